@@ -1,0 +1,26 @@
+// The `lhmap` command-line tool: one subcommand per capability; each parses its arguments and YAML
+// config, calls the library and prints or writes the result.
+#include <CLI/CLI.hpp>
+#include <exception>
+#include <iostream>
+
+#include "cli_common.h"
+
+int main(int argc, char** argv) {
+  CLI::App app{
+      "lhmap: localize a monocular camera in a LiDAR point-cloud map (LHMap-loc with a Ceres "
+      "hybrid refinement). Run `lhmap SUBCOMMAND --help` for each subcommand."};
+  app.require_subcommand(1);
+  app.set_version_flag("--version", std::string("lhmap ") + LHMAP_VERSION);
+  lhmap::cli::RegisterDatasetInfo(app);
+  lhmap::cli::RegisterPoseGraphDemo(app);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  } catch (const std::exception& e) {
+    std::cerr << "lhmap: error: " << e.what() << "\n";
+    return 1;
+  }
+  return 0;
+}

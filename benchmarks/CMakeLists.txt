@@ -1,0 +1,8 @@
+# Google Benchmark programs and timing apps (never timed unit tests: this machine is shared).
+add_executable(refine_vs_pnp refine_vs_pnp.cc)
+target_link_libraries(refine_vs_pnp PRIVATE lhmap_solver opencv_calib3d)
+lhmap_target_warnings(refine_vs_pnp)
+
+add_executable(refine_residuals_benchmark refine_residuals_benchmark.cc)
+target_link_libraries(refine_residuals_benchmark PRIVATE lhmap_solver benchmark::benchmark)
+lhmap_target_warnings(refine_residuals_benchmark)

@@ -1,0 +1,66 @@
+# Finds every dependency. A missing one stops CMake with the Debian 12 package that provides it;
+# scripts/install_deps.sh installs all of them.
+macro(lhmap_require found_var name debian_package)
+  if(NOT ${found_var})
+    message(FATAL_ERROR
+      "lhmap: ${name} not found. Install the Debian package '${debian_package}' "
+      "(or run scripts/install_deps.sh, which installs every dependency).")
+  endif()
+endmacro()
+
+find_package(Eigen3 3.3 QUIET NO_MODULE)
+lhmap_require(Eigen3_FOUND "Eigen3" "libeigen3-dev")
+
+find_package(Ceres QUIET)
+lhmap_require(Ceres_FOUND "Ceres Solver" "libceres-dev")
+
+find_package(OpenCV QUIET COMPONENTS core imgproc imgcodecs calib3d)
+lhmap_require(OpenCV_FOUND "OpenCV (core imgproc imgcodecs calib3d)"
+  "libopencv-dev")
+
+find_package(yaml-cpp QUIET)
+lhmap_require(yaml-cpp_FOUND "yaml-cpp" "libyaml-cpp-dev")
+
+find_package(nlohmann_json 3 QUIET)
+lhmap_require(nlohmann_json_FOUND "nlohmann-json" "nlohmann-json3-dev")
+
+find_package(CLI11 QUIET)
+lhmap_require(CLI11_FOUND "CLI11" "libcli11-dev")
+
+# SuiteSparse backs Ceres' SPARSE_NORMAL_CHOLESKY; check Ceres was built with it.
+find_path(LHMAP_CHOLMOD_INCLUDE cholmod.h PATH_SUFFIXES suitesparse)
+if(NOT LHMAP_CHOLMOD_INCLUDE)
+  set(LHMAP_CHOLMOD_FOUND FALSE)
+else()
+  set(LHMAP_CHOLMOD_FOUND TRUE)
+endif()
+lhmap_require(LHMAP_CHOLMOD_FOUND "SuiteSparse (CHOLMOD)" "libsuitesparse-dev")
+
+find_package(FLANN QUIET CONFIG)
+if(NOT FLANN_FOUND)
+  find_path(LHMAP_FLANN_INCLUDE flann/flann.hpp)
+  if(LHMAP_FLANN_INCLUDE)
+    set(FLANN_FOUND TRUE)
+  endif()
+endif()
+lhmap_require(FLANN_FOUND "FLANN" "libflann-dev")
+
+find_package(PCL 1.10 QUIET COMPONENTS common io filters kdtree)
+lhmap_require(PCL_FOUND "PCL (common io filters kdtree)" "libpcl-dev")
+
+find_package(embree 3 QUIET)
+lhmap_require(embree_FOUND "Embree 3" "libembree-dev")
+
+if(LHMAP_WITH_TORCH)
+  find_package(Torch QUIET)
+  lhmap_require(Torch_FOUND "LibTorch" "libtorch-dev")
+endif()
+
+if(LHMAP_BUILD_TESTS)
+  find_package(GTest QUIET)
+  lhmap_require(GTest_FOUND "GoogleTest" "libgtest-dev")
+endif()
+if(LHMAP_BUILD_BENCHMARKS)
+  find_package(benchmark QUIET)
+  lhmap_require(benchmark_FOUND "Google Benchmark" "libbenchmark-dev")
+endif()

@@ -1,0 +1,22 @@
+# lhmap::core — geometry, camera, KITTI datasets, configuration, file helpers.
+add_library(lhmap_core
+  src/camera.cc
+  src/config.cc
+  src/geometry.cc
+  src/io.cc
+  src/kitti.cc
+)
+add_library(lhmap::core ALIAS lhmap_core)
+set_target_properties(lhmap_core PROPERTIES EXPORT_NAME core OUTPUT_NAME lhmap_core)
+target_include_directories(lhmap_core PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_link_libraries(lhmap_core
+  PUBLIC Eigen3::Eigen opencv_core yaml-cpp
+  PRIVATE opencv_imgproc opencv_imgcodecs)
+lhmap_target_warnings(lhmap_core)
+
+install(TARGETS lhmap_core EXPORT lhmapTargets
+  ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+  LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(DIRECTORY include/lhmap DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})

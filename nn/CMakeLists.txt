@@ -1,0 +1,20 @@
+# lhmap::nn — LibTorch networks. Torch headers are heavy (~20 s, ~1.1 GB per translation unit):
+# keep them in few files of this folder.
+if(NOT LHMAP_WITH_TORCH)
+  return()
+endif()
+add_library(lhmap_nn
+  src/runtime.cc
+)
+add_library(lhmap::nn ALIAS lhmap_nn)
+set_target_properties(lhmap_nn PROPERTIES EXPORT_NAME nn OUTPUT_NAME lhmap_nn)
+target_include_directories(lhmap_nn PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_link_libraries(lhmap_nn PUBLIC lhmap_core PRIVATE ${TORCH_LIBRARIES})
+target_include_directories(lhmap_nn SYSTEM PRIVATE ${TORCH_INCLUDE_DIRS})
+lhmap_target_warnings(lhmap_nn)
+install(TARGETS lhmap_nn EXPORT lhmapTargets
+  ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+  LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(DIRECTORY include/lhmap DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})

@@ -1,0 +1,21 @@
+# lhmap::solver — Ceres residuals, heat-weighted refinement, covariance, relocalization factor.
+add_library(lhmap_solver
+  src/reprojection_normal_cost.cc
+  src/posegraph_demo.cc
+  src/refine.cc
+  src/relocalization_factor.cc
+  src/residuals.cc
+  src/synthetic.cc
+)
+add_library(lhmap::solver ALIAS lhmap_solver)
+set_target_properties(lhmap_solver PROPERTIES EXPORT_NAME solver OUTPUT_NAME lhmap_solver)
+target_include_directories(lhmap_solver PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_link_libraries(lhmap_solver PUBLIC lhmap_core Ceres::ceres)
+lhmap_target_warnings(lhmap_solver)
+
+install(TARGETS lhmap_solver EXPORT lhmapTargets
+  ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+  LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(DIRECTORY include/lhmap DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})

@@ -1,0 +1,243 @@
+#include "lhmap/solver/refine.h"
+
+#include <ceres/ceres.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <memory>
+#include <numeric>
+
+#include "lhmap/core/config.h"
+#include "lhmap/solver/pose_manifold.h"
+#include "lhmap/solver/reprojection_normal_cost.h"
+#include "lhmap/solver/residuals.h"
+
+namespace lhmap {
+namespace {
+
+ceres::LossFunction* NewRobustLoss(const std::string& name, double scale) {
+  if (name == "huber") return new ceres::HuberLoss(scale);
+  if (name == "cauchy") return new ceres::CauchyLoss(scale);
+  if (name == "soft_l1") return new ceres::SoftLOneLoss(scale);
+  if (name == "tukey") return new ceres::TukeyLoss(scale);
+  return nullptr;  // "none": plain least squares
+}
+
+double Median(std::vector<double> values) {
+  if (values.empty()) return 0.0;
+  auto mid = values.begin() + values.size() / 2;
+  std::nth_element(values.begin(), mid, values.end());
+  return *mid;
+}
+
+double ReprojectionErrorPx(const PinholeCamera& camera, const Rigid3d& cam_from_map,
+                           const Correspondence& c) {
+  const Eigen::Vector3d p = cam_from_map * c.point_in_map;
+  if (p.z() < kMinPointDepthM) return std::numeric_limits<double>::infinity();
+  return (camera.Project(p) - c.target_px).norm();
+}
+
+RefinementSummary Fail(const std::string& reason) {
+  RefinementSummary s;
+  s.success = false;
+  s.reason = reason;
+  return s;
+}
+
+}  // namespace
+
+void RefinerOptions::Check() const {
+  CheckOneOf("loss", loss, {"none", "huber", "cauchy", "soft_l1", "tukey"});
+  CheckPositive("loss_scale_px", loss_scale_px);
+  CheckInRange("annealing_stages", annealing_stages, 1, 10);
+  CheckInRange("annealing_max_points", annealing_max_points, 10, 1e9);
+  CheckOneOf("weighting", weighting, {"raw", "normalized", "top_k"});
+  CheckInRange("top_k", top_k, 1, 1e9);
+  CheckInRange("prior_weight", prior_weight, 0.0, 1e12);
+  CheckPositive("pixel_sigma_px", pixel_sigma_px);
+  CheckInRange("max_iterations", max_iterations, 1, 10000);
+  CheckInRange("min_correspondences", min_correspondences, 0, 1e9);
+  CheckInRange("num_threads", num_threads, 1, 256);
+}
+
+std::vector<double> ComputeWeights(const RefinerOptions& options, const std::vector<double>& heat) {
+  std::vector<double> w(heat);
+  if (w.empty()) return w;
+  if (options.weighting == "normalized") {
+    const double mean = std::accumulate(w.begin(), w.end(), 0.0) / static_cast<double>(w.size());
+    if (mean > 0.0)
+      for (double& x : w) x /= mean;
+  } else if (options.weighting == "top_k") {
+    const size_t k = std::min<size_t>(static_cast<size_t>(options.top_k), w.size());
+    std::vector<size_t> order(w.size());
+    std::iota(order.begin(), order.end(), 0);
+    std::stable_sort(order.begin(), order.end(),
+                     [&](size_t a, size_t b) { return heat[a] > heat[b]; });
+    std::fill(w.begin(), w.end(), 0.0);
+    for (size_t i = 0; i < k; ++i) w[order[i]] = heat[order[i]] > 0.0 ? 1.0 : 0.0;
+  }
+  return w;
+}
+
+RefinementSummary RefinePose(const RefinerOptions& options, const PinholeCamera& camera,
+                             const std::vector<Correspondence>& correspondences,
+                             const PosePrior& prior, Rigid3d* cam_from_map, Matrix6d* covariance) {
+  options.Check();
+  const auto start_time = std::chrono::steady_clock::now();
+  if (!IsFinite(*cam_from_map)) return Fail("the initial cam_from_map is not finite");
+  if (!IsFinite(prior.cam_from_map) || !prior.sqrt_information.allFinite()) {
+    return Fail("the prior is not finite");
+  }
+  std::vector<double> heat(correspondences.size());
+  for (size_t i = 0; i < correspondences.size(); ++i) {
+    const Correspondence& c = correspondences[i];
+    if (!c.point_in_map.allFinite() || !c.target_px.allFinite() || !std::isfinite(c.weight)) {
+      return Fail("correspondence " + std::to_string(i) + " has a NaN or infinite value");
+    }
+    if (c.weight < 0.0) {
+      return Fail("correspondence " + std::to_string(i) + " has a negative weight");
+    }
+    heat[i] = c.weight;
+  }
+  const std::vector<double> weights = ComputeWeights(options, heat);
+
+  // Keep the correspondences that can take part: positive weight, in front of the camera at the
+  // initial estimate (the behind-the-camera rule of ReprojectionError).
+  std::vector<size_t> used;
+  for (size_t i = 0; i < correspondences.size(); ++i) {
+    if (weights[i] <= 0.0) continue;
+    if ((*cam_from_map * correspondences[i].point_in_map).z() < kMinPointDepthM) continue;
+    used.push_back(i);
+  }
+  if (static_cast<int>(used.size()) < options.min_correspondences) {
+    RefinementSummary s = Fail("too few correspondences: " + std::to_string(used.size()) +
+                               " usable (finite, weight > 0, in front of the camera), need " +
+                               std::to_string(options.min_correspondences));
+    s.num_correspondences = static_cast<int>(used.size());
+    return s;
+  }
+
+  PoseBlock block = ToPoseBlock(*cam_from_map);
+  const bool robust_loss = options.loss != "none";
+  const bool has_prior = options.prior_weight > 0.0 && !prior.sqrt_information.isZero();
+  std::unique_ptr<ceres::LossFunction> robust;
+  // A problem over a subset of the used correspondences: every reprojection residual in one block
+  // (reprojection_normal_cost.h), the robust loss in pixels, the weights on each point's cost,
+  // and the prior.
+  auto make_problem = [&](const std::vector<size_t>& subset) {
+    std::vector<Eigen::Vector3d> points;
+    std::vector<Eigen::Vector2d> targets;
+    std::vector<double> subset_weights;
+    for (size_t i : subset) {
+      points.push_back(correspondences[i].point_in_map);
+      targets.push_back(correspondences[i].target_px);
+      subset_weights.push_back(weights[i]);
+    }
+    auto* reprojection =
+        new ReprojectionNormalCost(camera, options.pixel_sigma_px, std::move(points),
+                                   std::move(targets), std::move(subset_weights));
+    reprojection->set_loss(robust.get());
+    auto problem = std::make_unique<ceres::Problem>();
+    problem->AddResidualBlock(reprojection, nullptr, block.data());
+    if (has_prior) {
+      problem->AddResidualBlock(
+          PosePriorError::Create(prior.cam_from_map,
+                                 std::sqrt(options.prior_weight) * prior.sqrt_information),
+          nullptr, block.data());
+    }
+    problem->SetManifold(block.data(), NewPoseManifold());
+    return problem;
+  };
+
+  ceres::Solver::Options solver_options;
+  solver_options.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;
+  solver_options.max_num_iterations = options.max_iterations;
+  solver_options.num_threads = options.num_threads;
+  solver_options.logging_type = ceres::SILENT;
+  solver_options.minimizer_progress_to_stdout = false;
+
+  // Robust scale schedule: from the median initial residual (whitened) down to loss_scale_px, so
+  // that a start far from the solution still sees every inlier (graduated robustness). The early,
+  // coarse stages run on an evenly spread subset of at most annealing_max_points.
+  const double final_scale = options.loss_scale_px / options.pixel_sigma_px;
+  std::vector<double> initial_errors;
+  initial_errors.reserve(used.size());
+  for (size_t i : used) {
+    initial_errors.push_back(ReprojectionErrorPx(camera, *cam_from_map, correspondences[i]) /
+                             options.pixel_sigma_px);
+  }
+  const double first_scale = std::max(final_scale, Median(initial_errors));
+  const int stages = robust_loss ? options.annealing_stages : 1;
+  std::vector<size_t> coarse;
+  const size_t stride =
+      (used.size() + options.annealing_max_points - 1) / options.annealing_max_points;
+  for (size_t k = 0; k < used.size(); k += std::max<size_t>(1, stride)) coarse.push_back(used[k]);
+
+  RefinementSummary summary;
+  ceres::Solver::Summary ceres_summary;
+  std::unique_ptr<ceres::Problem> problem;
+  for (int stage = 0; stage < stages; ++stage) {
+    const bool last = stage == stages - 1;
+    const double t = stages == 1 ? 1.0 : static_cast<double>(stage) / (stages - 1);
+    const double scale = first_scale * std::pow(final_scale / first_scale, t);
+    if (robust_loss) robust.reset(NewRobustLoss(options.loss, scale));
+    problem = make_problem(last ? used : coarse);
+    if (last) {
+      // The initial cost at the final robust scale, so that initial and final cost compare.
+      const PoseBlock current = block;
+      block = ToPoseBlock(*cam_from_map);
+      problem->Evaluate(ceres::Problem::EvaluateOptions(), &summary.initial_cost, nullptr, nullptr,
+                        nullptr);
+      block = current;
+    }
+    ceres::Solve(solver_options, problem.get(), &ceres_summary);
+    summary.iterations += static_cast<int>(ceres_summary.iterations.size()) - 1;
+    if (!ceres_summary.IsSolutionUsable()) {
+      RefinementSummary s = Fail("Ceres failed: " + ceres_summary.message);
+      s.num_correspondences = static_cast<int>(used.size());
+      return s;
+    }
+  }
+  summary.final_cost = ceres_summary.final_cost;
+  summary.converged = ceres_summary.termination_type == ceres::CONVERGENCE;
+  summary.num_correspondences = static_cast<int>(used.size());
+  const Rigid3d solution = FromPoseBlock(block.data());
+  for (size_t i : used) {
+    if (ReprojectionErrorPx(camera, solution, correspondences[i]) < options.loss_scale_px) {
+      ++summary.num_inliers;
+    }
+  }
+
+  if (covariance != nullptr && options.compute_covariance) {
+    ceres::Covariance::Options cov_options;
+    cov_options.algorithm_type = ceres::DENSE_SVD;
+    cov_options.null_space_rank = 0;  // rank deficiency is a failure, not a pseudo-inverse
+    cov_options.num_threads = options.num_threads;
+    ceres::Covariance cov(cov_options);
+    std::vector<std::pair<const double*, const double*>> blocks = {{block.data(), block.data()}};
+    Eigen::Matrix<double, 6, 6, Eigen::RowMajor> c;
+    if (!cov.Compute(blocks, problem.get()) ||
+        !cov.GetCovarianceMatrixInTangentSpace({block.data()}, c.data()) || !c.allFinite()) {
+      RefinementSummary s = Fail(
+          "degenerate geometry: the pose is not constrained by the correspondences and the prior "
+          "(rank-deficient covariance)");
+      s.num_correspondences = summary.num_correspondences;
+      return s;
+    }
+    *covariance = c;
+    if (options.scale_covariance_by_residuals) {
+      const int dof = 2 * summary.num_correspondences - 6;
+      if (dof > 0) *covariance *= 2.0 * summary.final_cost / dof;
+    }
+  }
+
+  *cam_from_map = solution;
+  summary.success = true;
+  summary.reason = ceres_summary.message;
+  summary.solve_time_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start_time).count();
+  return summary;
+}
+
+}  // namespace lhmap

@@ -1,0 +1,45 @@
+# GoogleTest suites, one binary per library (torch tests in their own binary: each torch process
+# costs ~1 s to start), plus the install/find_package consumer check.
+include(GoogleTest)
+
+add_library(lhmap_test_util STATIC test_util.cc)
+target_include_directories(lhmap_test_util PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(lhmap_test_util PUBLIC lhmap_core lhmap_solver GTest::gtest opencv_imgcodecs)
+
+function(lhmap_add_test_binary name)
+  add_executable(${name} ${ARGN})
+  target_link_libraries(${name} PRIVATE lhmap_test_util GTest::gtest_main)
+  lhmap_target_warnings(${name})
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60)
+endfunction()
+
+lhmap_add_test_binary(core_tests
+  core/camera_test.cc
+  core/config_test.cc
+  core/geometry_test.cc
+  core/io_test.cc
+  core/kitti_test.cc
+)
+target_link_libraries(core_tests PRIVATE opencv_imgproc)
+
+lhmap_add_test_binary(solver_tests
+  solver/refine_test.cc
+  solver/reprojection_normal_cost_test.cc
+  solver/residuals_test.cc
+)
+
+lhmap_add_test_binary(cli_tests apps/cli_test.cc)
+target_link_libraries(cli_tests PRIVATE nlohmann_json::nlohmann_json)
+target_compile_definitions(cli_tests PRIVATE LHMAP_CLI_PATH="$<TARGET_FILE:lhmap>")
+add_dependencies(cli_tests lhmap)
+
+if(LHMAP_WITH_TORCH)
+  lhmap_add_test_binary(nn_tests nn/runtime_test.cc)
+  target_link_libraries(nn_tests PRIVATE lhmap_nn)
+endif()
+
+add_test(NAME install_and_find_package
+         COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${PROJECT_BINARY_DIR}
+                 -DSOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR}/consumer
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run_consumer_test.cmake)
+set_tests_properties(install_and_find_package PROPERTIES TIMEOUT 300)

@@ -1,0 +1,149 @@
+#include "lhmap/core/config.h"
+
+#include <gtest/gtest.h>
+
+#include "test_util.h"
+
+namespace lhmap {
+namespace {
+
+struct DemoOptions {
+  double scale_px = 2.0;
+  int iterations = 10;
+  bool verbose = false;
+  std::string mode = "hybrid";
+  std::vector<double> ranges = {2.0, 1.0, 0.6};
+
+  template <typename Visitor>
+  void VisitFields(Visitor& v) {
+    v("scale_px", scale_px);
+    v("iterations", iterations);
+    v("verbose", verbose);
+    v("mode", mode);
+    v("ranges", ranges);
+  }
+  void Check() const {
+    CheckPositive("scale_px", scale_px);
+    CheckInRange("iterations", iterations, 1, 100);
+    CheckOneOf("mode", mode, {"mlp", "ceres", "hybrid"});
+  }
+};
+
+std::string ErrorOf(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const ConfigError& e) {
+    return e.what();
+  }
+  return "no error";
+}
+
+TEST(Config, AbsentKeysKeepDefaults) {
+  Config config = Config::FromString("demo:\n  iterations: 20\n", "a.yaml");
+  DemoOptions o;
+  config.Load("demo", &o);
+  EXPECT_EQ(o.iterations, 20);
+  EXPECT_EQ(o.scale_px, 2.0);
+  EXPECT_EQ(o.mode, "hybrid");
+  DemoOptions other;
+  Config().Load("demo", &other);
+  EXPECT_TRUE(OptionsEqual(other, DemoOptions()));
+}
+
+TEST(Config, UnknownKeyNamesFileLineAndKey) {
+  Config config = Config::FromString("demo:\n  iterations: 20\n  scale: 3\n", "a.yaml");
+  DemoOptions o;
+  const std::string e = ErrorOf([&] { config.Load("demo", &o); });
+  EXPECT_NE(e.find("a.yaml:3: unknown key 'demo.scale'"), std::string::npos) << e;
+  EXPECT_NE(e.find("scale_px"), std::string::npos) << e;  // lists the known keys
+}
+
+TEST(Config, UnknownSectionIsAnError) {
+  Config config = Config::FromString("demo: {}\ndemos: {iterations: 3}\n", "b.yaml");
+  DemoOptions o;
+  config.Load("demo", &o);
+  const std::string e = ErrorOf([&] { config.RejectUnusedSections(); });
+  EXPECT_NE(e.find("b.yaml:2: unknown section 'demos'"), std::string::npos) << e;
+}
+
+TEST(Config, WrongTypeAndOutOfRangeNameTheKey) {
+  DemoOptions o;
+  std::string e = ErrorOf(
+      [&] { Config::FromString("demo:\n  iterations: many\n", "c.yaml").Load("demo", &o); });
+  EXPECT_NE(e.find("c.yaml:2: key 'demo.iterations': expected an integer, got 'many'"),
+            std::string::npos)
+      << e;
+  e = ErrorOf([&] { Config::FromString("demo: {iterations: 1000}", "c.yaml").Load("demo", &o); });
+  EXPECT_NE(e.find("c.yaml: demo.iterations must be in [1, 100], got 1000"), std::string::npos)
+      << e;
+  e = ErrorOf([&] { Config::FromString("demo: {mode: fast}", "c.yaml").Load("demo", &o); });
+  EXPECT_NE(e.find("demo.mode must be one of {mlp, ceres, hybrid}, got 'fast'"), std::string::npos)
+      << e;
+  e = ErrorOf([&] { Config::FromString("demo: {scale_px: .nan}", "c.yaml").Load("demo", &o); });
+  EXPECT_NE(e.find("expected a number"), std::string::npos) << e;
+  e = ErrorOf([&] { Config::FromString("demo: [1, 2]", "c.yaml").Load("demo", &o); });
+  EXPECT_NE(e.find("section 'demo' must be a map"), std::string::npos) << e;
+}
+
+TEST(Config, MalformedYamlAndMissingFile) {
+  std::string e = ErrorOf([] { Config::FromString("demo: {a: [1, 2}\n", "d.yaml"); });
+  EXPECT_NE(e.find("d.yaml:1: not valid YAML"), std::string::npos) << e;
+  e = ErrorOf([] { Config::FromFile("/nonexistent/e.yaml"); });
+  EXPECT_NE(e.find("/nonexistent/e.yaml: config file not found"), std::string::npos) << e;
+  e = ErrorOf([] { Config::FromString("- 1\n- 2\n", "f.yaml"); });
+  EXPECT_NE(e.find("must be a map of sections"), std::string::npos) << e;
+}
+
+TEST(Config, SetOverridesWinAndCreateSections) {
+  Config config = Config::FromString("demo: {iterations: 20}\n", "a.yaml");
+  config.ApplyOverrides(
+      {"demo.iterations=30", "demo.mode=mlp", "demo.ranges=[5, 6]", "outer.inner.verbose=true"});
+  DemoOptions o, nested;
+  config.Load("demo", &o);
+  config.Load("outer.inner", &nested);
+  config.RejectUnusedSections();
+  EXPECT_EQ(o.iterations, 30);
+  EXPECT_EQ(o.mode, "mlp");
+  EXPECT_EQ(o.ranges, (std::vector<double>{5, 6}));
+  EXPECT_TRUE(nested.verbose);
+  EXPECT_NE(
+      ErrorOf([&] { config.ApplyOverride("iterations=3"); }).find("expected section.key=value"),
+      std::string::npos);
+  EXPECT_NE(ErrorOf([&] { config.ApplyOverride("demo.iterations"); }).find("expected section.key"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf([&] { config.ApplyOverride("demo.ranges=[1,"); }).find("not valid YAML"),
+            std::string::npos);
+}
+
+TEST(Config, SaveThenLoadGivesEqualOptions) {
+  test::TempDir dir;
+  DemoOptions o;
+  o.scale_px = 0.1 + 0.2;  // not exactly representable in short decimal form
+  o.iterations = 42;
+  o.verbose = true;
+  o.mode = "ceres";
+  o.ranges = {1.0 / 3.0, 2.5};
+  Config out;
+  out.Store("demo", o);
+  out.Store("deep.nested", o);
+  out.Save(dir / "saved.yaml");
+  Config in = Config::FromFile(dir / "saved.yaml");
+  DemoOptions back, deep;
+  in.Load("demo", &back);
+  in.Load("deep.nested", &deep);
+  in.RejectUnusedSections();
+  EXPECT_TRUE(OptionsEqual(back, o));
+  EXPECT_TRUE(OptionsEqual(deep, o));
+  back.iterations = 41;
+  EXPECT_FALSE(OptionsEqual(back, o));
+}
+
+TEST(Config, FormatDoubleIsShortAndExact) {
+  EXPECT_EQ(config_internal::FormatDouble(0.1), "0.1");
+  EXPECT_EQ(config_internal::FormatDouble(2.0), "2");
+  const double tricky = 0.1 + 0.2;
+  EXPECT_EQ(std::strtod(config_internal::FormatDouble(tricky).c_str(), nullptr), tricky);
+}
+
+}  // namespace
+}  // namespace lhmap

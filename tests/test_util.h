@@ -1,0 +1,48 @@
+// Helpers shared by lhmap's tests: seeded random transforms, temporary folders, KITTI fixtures.
+#pragma once
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "lhmap/core/geometry.h"
+
+namespace lhmap::test {
+
+/// A fresh empty folder under the system temp dir, removed when the object goes out of scope.
+class TempDir {
+ public:
+  TempDir();
+  ~TempDir();
+  const std::string& path() const { return path_; }
+  std::string operator/(const std::string& name) const { return path_ + "/" + name; }
+
+ private:
+  std::string path_;
+};
+
+/// A rigid transform with a uniformly random rotation and a translation in [-scale, scale]^3.
+Rigid3d RandomRigid(std::mt19937_64& rng, double translation_scale = 10.0);
+
+/// KITTI odometry sequence 00's published calib.txt (P0..P3, Tr).
+extern const char* const kKitti00Calib;
+
+struct KittiFixtureOptions {
+  std::string sequence = "00";
+  int num_frames = 3;
+  int width = 64;
+  int height = 20;
+  int points_per_scan = 50;
+  bool crlf = false;
+  bool write_poses = true;
+};
+
+/// Writes a small KITTI-format sequence under `root` and returns the camera-0 poses it wrote.
+std::vector<Rigid3d> WriteKittiFixture(const std::string& root, const KittiFixtureOptions& options);
+
+void WriteText(const std::string& path, const std::string& text);
+
+}  // namespace lhmap::test
