@@ -25,5 +25,7 @@ bool MaybePrintConfig(const ConfigArgs& args, const Config& effective);
 
 void RegisterDatasetInfo(CLI::App& app);
 void RegisterPoseGraphDemo(CLI::App& app);
+void RegisterSimulate(CLI::App& app);
+void RegisterOverlay(CLI::App& app);
 
 }  // namespace lhmap::cli

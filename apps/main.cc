@@ -14,6 +14,8 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", std::string("lhmap ") + LHMAP_VERSION);
   lhmap::cli::RegisterDatasetInfo(app);
   lhmap::cli::RegisterPoseGraphDemo(app);
+  lhmap::cli::RegisterSimulate(app);
+  lhmap::cli::RegisterOverlay(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

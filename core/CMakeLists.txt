@@ -1,10 +1,15 @@
-# lhmap::core — geometry, camera, KITTI datasets, configuration, file helpers.
+# lhmap::core — geometry, camera, KITTI datasets, configuration, file helpers, the simulator.
 add_library(lhmap_core
   src/camera.cc
   src/config.cc
   src/geometry.cc
   src/io.cc
   src/kitti.cc
+  src/perturbation.cc
+  src/progress.cc
+  src/projection.cc
+  src/sim_world.cc
+  src/simulator.cc
 )
 add_library(lhmap::core ALIAS lhmap_core)
 set_target_properties(lhmap_core PROPERTIES EXPORT_NAME core OUTPUT_NAME lhmap_core)
@@ -13,7 +18,7 @@ target_include_directories(lhmap_core PUBLIC
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(lhmap_core
   PUBLIC Eigen3::Eigen opencv_core yaml-cpp
-  PRIVATE opencv_imgproc opencv_imgcodecs)
+  PRIVATE opencv_imgproc opencv_imgcodecs embree)
 lhmap_target_warnings(lhmap_core)
 
 install(TARGETS lhmap_core EXPORT lhmapTargets

@@ -19,8 +19,10 @@ lhmap_add_test_binary(core_tests
   core/geometry_test.cc
   core/io_test.cc
   core/kitti_test.cc
+  core/simulator_test.cc
 )
 target_link_libraries(core_tests PRIVATE opencv_imgproc)
+target_compile_definitions(core_tests PRIVATE LHMAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 lhmap_add_test_binary(solver_tests
   solver/refine_test.cc

@@ -34,6 +34,14 @@ Rigid3d RandomRigid(std::mt19937_64& rng, double translation_scale) {
   return Rigid3d(q.normalized(), Eigen::Vector3d(u(rng), u(rng), u(rng)));
 }
 
+Rigid3d FixedSizePerturbation(std::mt19937_64& rng, double distance_m, double angle_deg) {
+  std::normal_distribution<double> n(0.0, 1.0);
+  const Eigen::Vector3d axis = Eigen::Vector3d(n(rng), n(rng), n(rng)).normalized();
+  const Eigen::Vector3d dir = Eigen::Vector3d(n(rng), n(rng), n(rng)).normalized();
+  return Rigid3d(Eigen::Quaterniond(Eigen::AngleAxisd(angle_deg * M_PI / 180.0, axis)),
+                 distance_m * dir);
+}
+
 const char* const kKitti00Calib =
     "P0: 7.188560000000e+02 0.000000000000e+00 6.071928000000e+02 0.000000000000e+00 "
     "0.000000000000e+00 7.188560000000e+02 1.852157000000e+02 0.000000000000e+00 "

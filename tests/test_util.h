@@ -27,6 +27,10 @@ class TempDir {
 /// A rigid transform with a uniformly random rotation and a translation in [-scale, scale]^3.
 Rigid3d RandomRigid(std::mt19937_64& rng, double translation_scale = 10.0);
 
+/// A rotation of exactly `angle_deg` about a random axis and a translation of exactly
+/// `distance_m` in a random direction.
+Rigid3d FixedSizePerturbation(std::mt19937_64& rng, double distance_m, double angle_deg);
+
 /// KITTI odometry sequence 00's published calib.txt (P0..P3, Tr).
 extern const char* const kKitti00Calib;
 

@@ -31,7 +31,7 @@ std::string FormatDouble(double value) {
 void FieldReader::RejectUnknownKeys() const {
   for (const auto& item : section_) {
     const std::string key = item.first.as<std::string>();
-    if (known_.count(key)) continue;
+    if (known_.count(key) || item.second.IsMap()) continue;
     std::string known;
     for (const auto& k : known_) known += (known.empty() ? "" : ", ") + k;
     throw ConfigError(Location(file_, item.first) + "unknown key '" + prefix_ + key +
@@ -139,29 +139,31 @@ YAML::Node Config::FindOrCreate(const std::string& section) {
 }
 
 void Config::RejectUnusedSections() const {
-  // A key is used if it is a used section or lies on the path to one.
+  // A key is fine if it is a field of a loaded section, a loaded section, or on the path to one.
   std::set<std::string> used_prefixes;
-  for (const auto& s : used_sections_) {
+  for (const auto& [section, fields] : used_sections_) {
     std::string prefix;
-    for (const auto& part : SplitDots(s)) {
+    for (const auto& part : SplitDots(section)) {
       prefix += (prefix.empty() ? "" : ".") + part;
       used_prefixes.insert(prefix);
     }
   }
-  std::function<void(const YAML::Node&, const std::string&)> visit =
-      [&](const YAML::Node& node, const std::string& prefix) {
-        for (const auto& item : node) {
-          const std::string key = prefix + item.first.as<std::string>();
-          if (used_sections_.count(key)) continue;
-          if (!used_prefixes.count(key)) {
-            std::string known;
-            for (const auto& s : used_sections_) known += (known.empty() ? "" : ", ") + s;
-            throw ConfigError(config_internal::Location(name_, item.first) + "unknown section '" +
-                              key + "' (this command reads: " + known + ")");
-          }
-          if (item.second.IsMap()) visit(item.second, key + ".");
-        }
-      };
+  std::function<void(const YAML::Node&, const std::string&)> visit = [&](const YAML::Node& map,
+                                                                         const std::string& path) {
+    const auto section = used_sections_.find(path);
+    for (const auto& item : map) {
+      const std::string name = item.first.as<std::string>();
+      if (section != used_sections_.end() && section->second.count(name)) continue;
+      const std::string key = path.empty() ? name : path + "." + name;
+      if (!used_prefixes.count(key)) {
+        std::string known;
+        for (const auto& [s, f] : used_sections_) known += (known.empty() ? "" : ", ") + s;
+        throw ConfigError(config_internal::Location(name_, item.first) + "unknown section '" + key +
+                          "' (this command reads: " + known + ")");
+      }
+      if (item.second.IsMap()) visit(item.second, key);
+    }
+  };
   visit(root_, "");
 }
 

@@ -16,6 +16,7 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <map>
 #include <set>
 #include <sstream>
 #include <stdexcept>
@@ -105,8 +106,10 @@ class FieldReader {
     }
   }
 
-  /// Throws for a key of the section that no field has.
+  /// Throws for a key of the section that no field has. A key whose value is a map is a nested
+  /// section, left to Config::RejectUnusedSections.
   void RejectUnknownKeys() const;
+  const std::set<std::string>& known() const { return known_; }
 
  private:
   YAML::Node section_;
@@ -192,7 +195,7 @@ class Config {
   /// the file, the line and the full key; on error `options` is left unchanged.
   template <typename Options>
   void Load(const std::string& section, Options* options) {
-    used_sections_.insert(section);
+    std::set<std::string>& fields = used_sections_[section];
     Options loaded = *options;  // `options` changes only if the whole section is valid
     const YAML::Node node = Find(section);
     if (node.IsDefined() && !node.IsNull()) {
@@ -203,6 +206,7 @@ class Config {
       config_internal::FieldReader reader(node, section + ".", name_);
       loaded.VisitFields(reader);
       reader.RejectUnknownKeys();
+      fields = reader.known();
     }
     try {
       loaded.Check();
@@ -212,7 +216,7 @@ class Config {
     *options = loaded;
   }
 
-  /// Throws ConfigError for a top-level section (or nested section) that no Load() asked for.
+  /// Throws ConfigError for a section (top-level or nested) that no Load() asked for.
   void RejectUnusedSections() const;
 
   /// Writes `options` into `section` of this config.
@@ -234,7 +238,7 @@ class Config {
 
   YAML::Node root_;
   std::string name_ = "(defaults and --set)";
-  std::set<std::string> used_sections_;
+  std::map<std::string, std::set<std::string>> used_sections_;  // section -> its field names
 };
 
 /// True when every field of `a` equals that of `b`.

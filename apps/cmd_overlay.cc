@@ -1,0 +1,122 @@
+// lhmap overlay / lhmap project: a frame's LiDAR scan or a map projected into camera 2, as an
+// overlay PNG (with an alignment score) or a KITTI depth PNG.
+#include <cstdio>
+#include <iostream>
+#include <memory>
+#include <opencv2/imgcodecs.hpp>
+#include <random>
+
+#include "cli_common.h"
+#include "lhmap/core/kitti.h"
+#include "lhmap/core/perturbation.h"
+#include "lhmap/core/projection.h"
+
+namespace lhmap::cli {
+namespace {
+
+struct ProjectArgs {
+  ConfigArgs config;
+  std::string dataset, sequence = "00", perturb, out;
+  size_t frame = 0;
+  uint64_t seed = 1;
+  bool score = false;
+  double max_depth_m = 80.0;
+};
+
+// The frame's points in camera 2 at the ground truth (or a seeded perturbation of it).
+struct FrameProjection {
+  cv::Mat image;
+  DepthImage depth;
+  Rigid3d delta;  // applied perturbation (identity without --perturb)
+};
+
+FrameProjection ProjectFrame(const ProjectArgs& args) {
+  Config config = args.config.Load();
+  ProjectionOptions projection;
+  config.Load("projection", &projection);
+  config.RejectUnusedSections();
+  const KittiSequence seq(args.dataset, args.sequence);
+  FrameProjection out;
+  out.image = seq.ReadImage(args.frame);
+  if (!args.perturb.empty()) {
+    double max_t, max_r;
+    ParsePerturbation(args.perturb, &max_t, &max_r);
+    std::mt19937_64 rng(args.seed);
+    out.delta = SamplePerturbation(rng, max_t, max_r);
+  }
+  const Rigid3d cam2_from_velo = out.delta * seq.calibration().Cam2FromVelo();
+  const LidarScan scan = seq.ReadScan(args.frame);
+  std::vector<Eigen::Vector3f> points_in_cam;
+  points_in_cam.reserve(scan.size());
+  const Eigen::Matrix3f r = cam2_from_velo.rotation.toRotationMatrix().cast<float>();
+  const Eigen::Vector3f t = cam2_from_velo.translation.cast<float>();
+  for (const auto& p : scan.points) points_in_cam.push_back(r * p + t);
+  out.depth = ProjectPoints(points_in_cam, seq.camera2(), projection);
+  return out;
+}
+
+void WritePng(const std::string& path, const cv::Mat& image) {
+  std::vector<uchar> png;
+  if (!cv::imencode(".png", image, png)) throw FileError(path + ": PNG encoding failed");
+  WriteFileAtomically(path, [&](const std::string& tmp) {
+    FILE* f = std::fopen(tmp.c_str(), "wb");
+    const bool ok = f && std::fwrite(png.data(), 1, png.size(), f) == png.size();
+    if (f && std::fclose(f) != 0) throw FileError(path + ": write failed");
+    if (!ok) throw FileError(path + ": write failed");
+  });
+}
+
+void RunOverlay(const ProjectArgs& args) {
+  const FrameProjection p = ProjectFrame(args);
+  if (!args.out.empty()) {
+    WritePng(args.out, DrawDepthOverlay(p.image, p.depth, args.max_depth_m));
+    std::cout << "wrote " << args.out << " (" << p.depth.occupied.size() << " projected points)\n";
+  }
+  if (args.score) std::printf("alignment_score %.4f\n", AlignmentScore(p.image, p.depth));
+}
+
+void RunProject(const ProjectArgs& args) {
+  const FrameProjection p = ProjectFrame(args);
+  WriteKittiDepthPng(args.out, p.depth.depth_m);
+  std::cout << "wrote " << args.out << " (" << p.depth.occupied.size()
+            << " pixels with depth, uint16 metres*256)\n";
+}
+
+void AddCommon(CLI::App* sub, ProjectArgs* args) {
+  args->config.Register(sub, "projection.* keys of configs/projection.yaml");
+  sub->add_option("--dataset", args->dataset, "KITTI dataset root")->required();
+  sub->add_option("--sequence,-s", args->sequence, "Sequence name")->capture_default_str();
+  sub->add_option("--frame", args->frame, "Frame index")->capture_default_str();
+  sub->add_option("--perturb", args->perturb,
+                  "Perturb the pose: T_M,R_DEG uniform per axis, e.g. 0.3,1.5 (camera frame)");
+  sub->add_option("--seed", args->seed, "Seed of the perturbation")->capture_default_str();
+}
+
+}  // namespace
+
+void RegisterOverlay(CLI::App& app) {
+  auto args = std::make_shared<ProjectArgs>();
+  CLI::App* sub = app.add_subcommand(
+      "overlay",
+      "Draw a frame's LiDAR scan projected into camera 2 over its image, colour-coded by depth, "
+      "and optionally print the alignment score of depth edges against image edges");
+  AddCommon(sub, args.get());
+  sub->add_option("--out", args->out, "Overlay PNG to write");
+  sub->add_flag("--score", args->score, "Print the alignment score (higher is better aligned)");
+  sub->add_option("--max-depth", args->max_depth_m, "Depth of the far end of the colour map (m)")
+      ->capture_default_str();
+  sub->callback([args] {
+    if (args->out.empty() && !args->score) throw std::invalid_argument("give --out and/or --score");
+    RunOverlay(*args);
+  });
+  auto pargs = std::make_shared<ProjectArgs>();
+  CLI::App* psub = app.add_subcommand(
+      "project",
+      "Project a frame's LiDAR scan into camera 2 and write a KITTI depth-benchmark PNG (uint16, "
+      "metres x 256, 0 = empty)");
+  AddCommon(psub, pargs.get());
+  psub->add_option("--out-depth", pargs->out, "Depth PNG to write")->required();
+  psub->callback([pargs] { RunProject(*pargs); });
+}
+
+}  // namespace lhmap::cli

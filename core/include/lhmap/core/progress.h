@@ -1,0 +1,27 @@
+// A progress bar for long jobs, on stderr: redrawn in place on a terminal, a line every 10%
+// otherwise (logs, CI).
+#pragma once
+
+#include <chrono>
+#include <cstddef>
+#include <string>
+
+namespace lhmap {
+
+class ProgressBar {
+ public:
+  ProgressBar(std::string label, size_t total, bool enabled = true);
+  /// Reports `done` of `total` items finished.
+  void Update(size_t done);
+  /// Ends the bar with a summary line.
+  void Finish();
+
+ private:
+  std::string label_;
+  size_t total_;
+  bool enabled_, tty_;
+  int last_decile_ = -1;
+  std::chrono::steady_clock::time_point start_;
+};
+
+}  // namespace lhmap
