@@ -2,6 +2,7 @@
 add_executable(lhmap
   main.cc
   cli_common.cc
+  cmd_build_map.cc
   cmd_dataset_info.cc
   cmd_overlay.cc
   cmd_posegraph_demo.cc

@@ -27,5 +27,6 @@ void RegisterDatasetInfo(CLI::App& app);
 void RegisterPoseGraphDemo(CLI::App& app);
 void RegisterSimulate(CLI::App& app);
 void RegisterOverlay(CLI::App& app);
+void RegisterBuildMap(CLI::App& app);
 
 }  // namespace lhmap::cli

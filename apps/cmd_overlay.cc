@@ -9,6 +9,7 @@
 #include "cli_common.h"
 #include "lhmap/core/kitti.h"
 #include "lhmap/core/perturbation.h"
+#include "lhmap/core/point_map.h"
 #include "lhmap/core/projection.h"
 
 namespace lhmap::cli {
@@ -16,7 +17,7 @@ namespace {
 
 struct ProjectArgs {
   ConfigArgs config;
-  std::string dataset, sequence = "00", perturb, out;
+  std::string dataset, sequence = "00", perturb, out, map;
   size_t frame = 0;
   uint64_t seed = 1;
   bool score = false;
@@ -33,7 +34,9 @@ struct FrameProjection {
 FrameProjection ProjectFrame(const ProjectArgs& args) {
   Config config = args.config.Load();
   ProjectionOptions projection;
+  CropOptions crop;
   config.Load("projection", &projection);
+  config.Load("crop", &crop);
   config.RejectUnusedSections();
   const KittiSequence seq(args.dataset, args.sequence);
   FrameProjection out;
@@ -44,13 +47,24 @@ FrameProjection ProjectFrame(const ProjectArgs& args) {
     std::mt19937_64 rng(args.seed);
     out.delta = SamplePerturbation(rng, max_t, max_r);
   }
-  const Rigid3d cam2_from_velo = out.delta * seq.calibration().Cam2FromVelo();
-  const LidarScan scan = seq.ReadScan(args.frame);
+  const Rigid3d cam2_from_velo = seq.calibration().Cam2FromVelo();
   std::vector<Eigen::Vector3f> points_in_cam;
-  points_in_cam.reserve(scan.size());
-  const Eigen::Matrix3f r = cam2_from_velo.rotation.toRotationMatrix().cast<float>();
-  const Eigen::Vector3f t = cam2_from_velo.translation.cast<float>();
-  for (const auto& p : scan.points) points_in_cam.push_back(r * p + t);
+  if (args.map.empty()) {
+    // The frame's own scan, seen from the (perturbed) camera.
+    const Rigid3d cam_from_velo = out.delta * cam2_from_velo;
+    const LidarScan scan = seq.ReadScan(args.frame);
+    points_in_cam.reserve(scan.size());
+    const Eigen::Matrix3f r = cam_from_velo.rotation.toRotationMatrix().cast<float>();
+    const Eigen::Vector3f t = cam_from_velo.translation.cast<float>();
+    for (const auto& p : scan.points) points_in_cam.push_back(r * p + t);
+  } else {
+    // The local map cropped and projected at the (perturbed) camera pose.
+    const PointMap map = ReadPcd(args.map);
+    const MapIndex index(map);
+    const Rigid3d cam_from_map = out.delta * seq.Cam2FromMap(args.frame);
+    index.Crop(cam2_from_velo.Inverse() * cam_from_map, cam2_from_velo, crop, &points_in_cam,
+               nullptr);
+  }
   out.depth = ProjectPoints(points_in_cam, seq.camera2(), projection);
   return out;
 }
@@ -83,13 +97,16 @@ void RunProject(const ProjectArgs& args) {
 }
 
 void AddCommon(CLI::App* sub, ProjectArgs* args) {
-  args->config.Register(sub, "projection.* keys of configs/projection.yaml");
+  args->config.Register(sub, "projection.* and crop.* keys of configs/projection.yaml");
   sub->add_option("--dataset", args->dataset, "KITTI dataset root")->required();
   sub->add_option("--sequence,-s", args->sequence, "Sequence name")->capture_default_str();
   sub->add_option("--frame", args->frame, "Frame index")->capture_default_str();
   sub->add_option("--perturb", args->perturb,
                   "Perturb the pose: T_M,R_DEG uniform per axis, e.g. 0.3,1.5 (camera frame)");
   sub->add_option("--seed", args->seed, "Seed of the perturbation")->capture_default_str();
+  sub->add_option("--map", args->map,
+                  "Project this map (PCD from build-map), cropped around the pose, instead of the "
+                  "frame's own scan");
 }
 
 }  // namespace
@@ -98,8 +115,9 @@ void RegisterOverlay(CLI::App& app) {
   auto args = std::make_shared<ProjectArgs>();
   CLI::App* sub = app.add_subcommand(
       "overlay",
-      "Draw a frame's LiDAR scan projected into camera 2 over its image, colour-coded by depth, "
-      "and optionally print the alignment score of depth edges against image edges");
+      "Draw a frame's LiDAR scan, or a map cropped around the pose, projected into camera 2 over "
+      "its image, colour-coded by depth; optionally print the alignment score of depth edges "
+      "against image edges");
   AddCommon(sub, args.get());
   sub->add_option("--out", args->out, "Overlay PNG to write");
   sub->add_flag("--score", args->score, "Print the alignment score (higher is better aligned)");
@@ -112,8 +130,8 @@ void RegisterOverlay(CLI::App& app) {
   auto pargs = std::make_shared<ProjectArgs>();
   CLI::App* psub = app.add_subcommand(
       "project",
-      "Project a frame's LiDAR scan into camera 2 and write a KITTI depth-benchmark PNG (uint16, "
-      "metres x 256, 0 = empty)");
+      "Project a frame's LiDAR scan, or a map cropped around the pose, into camera 2 and write a "
+      "KITTI depth-benchmark PNG (uint16, metres x 256, 0 = empty)");
   AddCommon(psub, pargs.get());
   psub->add_option("--out-depth", pargs->out, "Depth PNG to write")->required();
   psub->callback([pargs] { RunProject(*pargs); });

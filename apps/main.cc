@@ -15,6 +15,7 @@ int main(int argc, char** argv) {
   lhmap::cli::RegisterDatasetInfo(app);
   lhmap::cli::RegisterPoseGraphDemo(app);
   lhmap::cli::RegisterSimulate(app);
+  lhmap::cli::RegisterBuildMap(app);
   lhmap::cli::RegisterOverlay(app);
   try {
     app.parse(argc, argv);

@@ -47,6 +47,14 @@ lhmap_require(FLANN_FOUND "FLANN" "libflann-dev")
 
 find_package(PCL 1.10 QUIET COMPONENTS common io filters kdtree)
 lhmap_require(PCL_FOUND "PCL (common io filters kdtree)" "libpcl-dev")
+# Link PCL's libraries by file, not through its imported targets: on Debian 12 those drag in
+# VTK's, whose VTK::mpi target needs an MPI that nothing of ours uses.
+set(LHMAP_PCL_LIBRARIES)
+foreach(lib pcl_common pcl_io pcl_io_ply pcl_filters pcl_kdtree pcl_search pcl_octree)
+  find_library(LHMAP_${lib}_LIBRARY ${lib})
+  lhmap_require(LHMAP_${lib}_LIBRARY "PCL library ${lib}" "libpcl-dev")
+  list(APPEND LHMAP_PCL_LIBRARIES ${LHMAP_${lib}_LIBRARY})
+endforeach()
 
 find_package(embree 3 QUIET)
 lhmap_require(embree_FOUND "Embree 3" "libembree-dev")

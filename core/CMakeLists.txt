@@ -5,7 +5,10 @@ add_library(lhmap_core
   src/geometry.cc
   src/io.cc
   src/kitti.cc
+  src/map_build.cc
+  src/pcd.cc
   src/perturbation.cc
+  src/point_map.cc
   src/progress.cc
   src/projection.cc
   src/sim_world.cc
@@ -18,7 +21,10 @@ target_include_directories(lhmap_core PUBLIC
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(lhmap_core
   PUBLIC Eigen3::Eigen opencv_core yaml-cpp
-  PRIVATE opencv_imgproc opencv_imgcodecs embree)
+  PRIVATE opencv_imgproc opencv_imgcodecs embree ${LHMAP_PCL_LIBRARIES})
+# PCL only in src/map_build.cc.
+target_include_directories(lhmap_core SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
+target_compile_definitions(lhmap_core PRIVATE ${PCL_DEFINITIONS})
 lhmap_target_warnings(lhmap_core)
 
 install(TARGETS lhmap_core EXPORT lhmapTargets

@@ -19,6 +19,7 @@ lhmap_add_test_binary(core_tests
   core/geometry_test.cc
   core/io_test.cc
   core/kitti_test.cc
+  core/map_test.cc
   core/simulator_test.cc
 )
 target_link_libraries(core_tests PRIVATE opencv_imgproc)
@@ -32,7 +33,8 @@ lhmap_add_test_binary(solver_tests
 
 lhmap_add_test_binary(cli_tests apps/cli_test.cc)
 target_link_libraries(cli_tests PRIVATE nlohmann_json::nlohmann_json)
-target_compile_definitions(cli_tests PRIVATE LHMAP_CLI_PATH="$<TARGET_FILE:lhmap>")
+target_compile_definitions(cli_tests PRIVATE LHMAP_CLI_PATH="$<TARGET_FILE:lhmap>"
+                                             LHMAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(cli_tests lhmap)
 
 if(LHMAP_WITH_TORCH)

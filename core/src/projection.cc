@@ -26,6 +26,12 @@ DepthProjector::DepthProjector(const PinholeCamera& camera, const ProjectionOpti
   image_.camera = camera;
   image_.depth_m = cv::Mat::zeros(camera.height, camera.width, CV_32F);
   image_.index = cv::Mat(camera.height, camera.width, CV_32S, cv::Scalar(-1));
+  if (options_.occlusion_filter) {
+    range_m_ = cv::Mat::zeros(camera.height, camera.width, CV_32F);
+    xyz_.resize(static_cast<size_t>(camera.width) * camera.height);
+    words_per_row_ = (camera.width + 63) / 64;
+    bits_.assign(static_cast<size_t>(words_per_row_) * camera.height, 0);
+  }
 }
 
 const DepthImage& DepthProjector::Project(const std::vector<Eigen::Vector3f>& points) {
@@ -35,6 +41,13 @@ const DepthImage& DepthProjector::Project(const std::vector<Eigen::Vector3f>& po
   for (int id : touched_) {
     depth[id] = 0.0f;
     index[id] = -1;
+  }
+  if (options_.occlusion_filter) {
+    auto* range = range_m_.ptr<float>();
+    for (int id : touched_) {
+      range[id] = 0.0f;
+      bits_[(id / w) * words_per_row_ + (id % w) / 64] = 0;
+    }
   }
   touched_.clear();
   const float fx = static_cast<float>(image_.camera.fx), fy = static_cast<float>(image_.camera.fy);
@@ -58,7 +71,6 @@ const DepthImage& DepthProjector::Project(const std::vector<Eigen::Vector3f>& po
     index[id] = static_cast<int32_t>(i);
   }
   if (options_.occlusion_filter) OcclusionFilter(points);
-  std::sort(touched_.begin(), touched_.end());
   image_.occupied.clear();
   for (int id : touched_) {
     if (index[id] >= 0) image_.occupied.emplace_back(id % w, id / w);
@@ -70,43 +82,90 @@ void DepthProjector::OcclusionFilter(const std::vector<Eigen::Vector3f>& points)
   // CMRNet's visibility test: for point v, in each of the four (r+1)x(r+1) quadrant windows take
   // the largest dot((c - v) / |c - v|, -v / |v|) over neighbours c; v is hidden when the four
   // maxima sum to at least the threshold (neighbours in every direction lie towards the camera).
+  //
+  // Two exact shortcuts. An empty quadrant contributes -1 (CMRNet's initial value). Within the
+  // window all rays are within theta = atan(r sqrt(2) / f) of v's, so a neighbour can only have a
+  // positive dot if |c| < |v| / cos(theta); when a quadrant has no such neighbour its maximum is
+  // <= 0, and with a threshold >= 3 the sum cannot reach it (each maximum is <= 1).
   const int w = image_.camera.width, h = image_.camera.height, r = options_.occlusion_radius_px;
   const float threshold = static_cast<float>(options_.occlusion_threshold);
   const auto* index = image_.index.ptr<int32_t>();
+  auto* range = range_m_.ptr<float>();
+  for (int id : touched_) {
+    const Eigen::Vector3f& p = points[index[id]];
+    xyz_[id] = p;
+    range[id] = p.norm();
+    bits_[(id / w) * words_per_row_ + (id % w) / 64] |= 1ull << ((id % w) % 64);
+  }
+  const double f_min = std::min(image_.camera.fx, image_.camera.fy);
+  const float nearer_factor =
+      static_cast<float>(1.0 / std::cos(std::atan(r * std::sqrt(2.0) / f_min))) + 1e-6f;
+  const bool bound_decides = threshold >= 3.0f;
+  // Whether row y has an occupied pixel in [x0, x1].
+  auto row_has = [&](int y, int x0, int x1) {
+    const uint64_t* row = bits_.data() + static_cast<size_t>(y) * words_per_row_;
+    for (int word = x0 / 64; word <= x1 / 64; ++word) {
+      uint64_t m = row[word];
+      if (word == x0 / 64) m &= ~0ull << (x0 % 64);
+      if (word == x1 / 64 && x1 % 64 != 63) m &= (1ull << (x1 % 64 + 1)) - 1;
+      if (m) return true;
+    }
+    return false;
+  };
   hidden_.clear();
   for (int id : touched_) {
-    const int vi = index[id];
     const int x = id % w, y = id / w;
-    const Eigen::Vector3f& v = points[vi];
-    const Eigen::Vector3f to_camera = -v.normalized();
+    const Eigen::Vector3f& v = xyz_[id];
+    const float v_range = range[id];
+    const float nearer = v_range * nearer_factor;
+    const Eigen::Vector3f to_camera = -v / v_range;
     float sum = 0.0f;
     int quadrant = 0;
     for (const auto& [sx, sy] : {std::pair{1, 1}, {1, -1}, {-1, 1}, {-1, -1}}) {
+      const int xa = sx > 0 ? x : std::max(0, x - r), xb = sx > 0 ? std::min(w - 1, x + r) : x;
       float best = -1.0f;
-      for (int dy = 0; dy <= r && best < 1.0f; ++dy) {
+      bool any_nearer = false;
+      for (int dy = 0; dy <= r; ++dy) {
         const int yy = y + sy * dy;
         if (yy < 0 || yy >= h) break;
-        const int32_t* row = index + yy * w;
-        for (int dx = 0; dx <= r; ++dx) {
-          const int xx = x + sx * dx;
-          if (xx < 0 || xx >= w) break;
-          const int ci = row[xx];
-          if (ci < 0 || ci == vi) continue;
-          const Eigen::Vector3f d = points[ci] - v;
+        if (!row_has(yy, xa, xb)) continue;
+        const float* range_row = range + yy * w;
+        for (int xx = xa; xx <= xb; ++xx) {
+          const float rc = range_row[xx];
+          if (rc <= 0.0f || (xx == x && yy == y)) continue;
+          if (rc >= nearer) {
+            // dot <= 0: only matters when the quadrant has no nearer neighbour at all.
+            if (!bound_decides && !any_nearer) {
+              const Eigen::Vector3f d = xyz_[yy * w + xx] - v;
+              const float n = d.norm();
+              if (n > 0.0f) best = std::max(best, d.dot(to_camera) / n);
+            }
+            continue;
+          }
+          if (!any_nearer) {
+            any_nearer = true;
+            best = -1.0f;
+          }
+          const Eigen::Vector3f d = xyz_[yy * w + xx] - v;
           const float n = d.norm();
-          if (n <= 0.0f) continue;
-          best = std::max(best, d.dot(to_camera) / n);
+          if (n > 0.0f) best = std::max(best, d.dot(to_camera) / n);
         }
+      }
+      if (bound_decides && !any_nearer) {
+        sum = -4.0f;  // this quadrant's maximum is <= 0: the sum stays below the threshold
+        break;
       }
       sum += best;
       ++quadrant;
       if (sum + (4 - quadrant) < threshold) break;  // cannot reach the threshold any more
     }
-    if (quadrant == 4 && sum >= threshold) hidden_.emplace_back(x, y);
+    if (quadrant == 4 && sum >= threshold) hidden_.push_back(id);
   }
-  for (const cv::Point& p : hidden_) {
-    image_.depth_m.at<float>(p) = 0.0f;
-    image_.index.at<int32_t>(p) = -1;
+  auto* depth = image_.depth_m.ptr<float>();
+  auto* index_w = image_.index.ptr<int32_t>();
+  for (int id : hidden_) {
+    depth[id] = 0.0f;
+    index_w[id] = -1;
   }
 }
 

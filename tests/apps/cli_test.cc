@@ -4,10 +4,13 @@
 
 #include <array>
 #include <cstdio>
+#include <filesystem>
 #include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
 #include <string>
 
 #include "lhmap/core/kitti.h"
+#include "lhmap/core/point_map.h"
 #include "test_util.h"
 
 namespace lhmap {
@@ -103,6 +106,66 @@ TEST(Cli, PoseGraphDemoConfigAndOverrides) {
   r = RunCli("posegraph-demo --set posegraph.seed=3 --print-config");
   EXPECT_EQ(r.exit_code, 0);
   EXPECT_NE(r.out.find("seed: 3"), std::string::npos) << r.out;
+}
+
+TEST(Cli, SimulateBuildMapProjectOverlay) {
+  test::TempDir dir;
+  const std::string tiny = std::string(LHMAP_SOURCE_DIR) + "/configs/sim/tiny.yaml";
+  CliRun r =
+      RunCli("simulate --config " + tiny + " --set sim.frames=[3] --quiet --out " + dir.path());
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  EXPECT_TRUE(std::filesystem::exists(dir / "simulation.yaml"));
+  r = RunCli("dataset-info " + dir.path());
+  EXPECT_NE(r.out.find("frames               3\n"), std::string::npos) << r.out;
+
+  r = RunCli("build-map --dataset " + dir.path() + " --quiet --out " + dir / "map.pcd");
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  EXPECT_NE(r.out.find("3 scans"), std::string::npos) << r.out;
+  EXPECT_GT(ReadPcd(dir / "map.pcd").size(), 1000u);
+
+  r = RunCli("project --dataset " + dir.path() + " --frame 1 --map " + dir / "map.pcd" +
+             " --perturb 0.3,1.5 --seed 2 --out-depth " + dir / "depth.png");
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  const cv::Mat depth = cv::imread(dir / "depth.png", cv::IMREAD_ANYDEPTH);
+  ASSERT_EQ(depth.type(), CV_16U);
+  EXPECT_EQ(depth.cols, 620);
+  EXPECT_GT(cv::countNonZero(depth), 1000);
+
+  r = RunCli("overlay --dataset " + dir.path() + " --frame 1 --map " + dir / "map.pcd" +
+             " --score --out " + dir / "overlay.png");
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  EXPECT_NE(r.out.find("alignment_score "), std::string::npos) << r.out;
+  EXPECT_EQ(cv::imread(dir / "overlay.png").cols, 620);
+  r = RunCli("overlay --dataset " + dir.path() + " --frame 0 --score");  // the frame's own scan
+  EXPECT_EQ(r.exit_code, 0) << r.out;
+}
+
+TEST(Cli, BadInputGivesOneLineAndNoPartialOutput) {
+  test::TempDir dir;
+  const std::string tiny = std::string(LHMAP_SOURCE_DIR) + "/configs/sim/tiny.yaml";
+  ASSERT_EQ(
+      RunCli("simulate --config " + tiny + " --set sim.frames=[2] --quiet --out " + dir.path())
+          .exit_code,
+      0);
+  test::WriteText(dir / "bad.pcd", "garbage\n");
+  CliRun r = RunCli("overlay --dataset " + dir.path() + " --map " + dir / "bad.pcd" + " --out " +
+                    dir / "o.png");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.out.find("bad.pcd"), std::string::npos) << r.out;
+  EXPECT_FALSE(std::filesystem::exists(dir / "o.png"));
+  r = RunCli("project --dataset " + dir.path() + " --frame 7 --out-depth " + dir / "d.png");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.out.find("frame 7 is out of range"), std::string::npos) << r.out;
+  r = RunCli("project --dataset " + dir.path() + " --perturb 1 --out-depth " + dir / "d.png");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.out.find("--perturb '1'"), std::string::npos) << r.out;
+  EXPECT_FALSE(std::filesystem::exists(dir / "d.png"));
+  r = RunCli("build-map --dataset " + dir.path() + " --out /nonexistent/dir/map.pcd --quiet");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.out.find("/nonexistent/dir"), std::string::npos) << r.out;
+  r = RunCli("simulate --config " + tiny + " --set sim.lidar.beams=1 --out " + dir / "x");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.out.find("sim.lidar.beams must be in [2, 256], got 1"), std::string::npos) << r.out;
 }
 
 }  // namespace

@@ -58,7 +58,13 @@ class DepthProjector {
   ProjectionOptions options_;
   DepthImage image_;
   std::vector<int> touched_;  // pixel ids written by the last call
-  std::vector<cv::Point> hidden_;
+  std::vector<int> hidden_;
+  // For the occlusion filter: per-pixel range |p| (0 = empty) and position, and a bit per pixel
+  // so that empty parts of windows are skipped a word at a time.
+  cv::Mat range_m_;
+  std::vector<Eigen::Vector3f> xyz_;
+  std::vector<uint64_t> bits_;
+  int words_per_row_ = 0;
 };
 
 /// One-shot DepthProjector.

@@ -1,0 +1,107 @@
+#include "lhmap/core/point_map.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+
+#include "lhmap/core/config.h"
+
+namespace lhmap {
+
+void MapBuildOptions::Check() const {
+  CheckInRange("ego_box_half_x_m", ego_box_half_x_m, 0.0, 50.0);
+  CheckInRange("ego_box_half_y_m", ego_box_half_y_m, 0.0, 50.0);
+  CheckInRange("scan_voxel_m", scan_voxel_m, 0.01, 10.0);
+  CheckInRange("map_voxel_m", map_voxel_m, 0.01, 10.0);
+  CheckInRange("outlier_neighbours", outlier_neighbours, 0, 1000);
+  CheckInRange("outlier_stddev", outlier_stddev, 0.0, 100.0);
+  CheckInRange("first_frame", first_frame, 0, 1e9);
+  CheckInRange("last_frame", last_frame, -1, 1e9);
+  CheckInRange("frame_step", frame_step, 1, 1e6);
+}
+
+void CropOptions::Check() const {
+  CheckInRange("x_max_m", x_max_m, x_min_m, 1e4);
+  CheckInRange("y_max_m", y_max_m, y_min_m, 1e4);
+  CheckInRange("z_max_m", z_max_m, z_min_m, 1e4);
+}
+
+int64_t MapIndex::Key(int x, int y, int z) {
+  return (static_cast<int64_t>(x) & 0x1FFFFF) | ((static_cast<int64_t>(y) & 0x1FFFFF) << 21) |
+         ((static_cast<int64_t>(z) & 0x1FFFFF) << 42);
+}
+
+MapIndex::MapIndex(const PointMap& map, double cell_m) : cell_m_(cell_m) {
+  const size_t n = map.size();
+  std::vector<int64_t> keys(n);
+  min_cell_ = Eigen::Vector3i::Constant(std::numeric_limits<int>::max());
+  max_cell_ = Eigen::Vector3i::Constant(std::numeric_limits<int>::min());
+  for (size_t i = 0; i < n; ++i) {
+    const Eigen::Vector3i c = (map.points[i].cast<double>() / cell_m).array().floor().cast<int>();
+    keys[i] = Key(c.x(), c.y(), c.z());
+    min_cell_ = min_cell_.cwiseMin(c);
+    max_cell_ = max_cell_.cwiseMax(c);
+  }
+  std::vector<uint32_t> order(n);
+  std::iota(order.begin(), order.end(), 0u);
+  std::stable_sort(order.begin(), order.end(),
+                   [&](uint32_t a, uint32_t b) { return keys[a] < keys[b]; });
+  points_.reserve(n);
+  original_ = order;
+  for (size_t k = 0; k < n; ++k) {
+    points_.push_back(map.points[order[k]]);
+    if (k == 0 || keys[order[k]] != keys[order[k - 1]]) {
+      cells_[keys[order[k]]] = {static_cast<uint32_t>(k), static_cast<uint32_t>(k)};
+    }
+    cells_[keys[order[k]]].second = static_cast<uint32_t>(k + 1);
+  }
+}
+
+void MapIndex::Crop(const Rigid3d& velo_from_map, const Rigid3d& cam_from_velo,
+                    const CropOptions& o, std::vector<Eigen::Vector3f>* points_in_cam,
+                    std::vector<uint32_t>* map_indices) const {
+  points_in_cam->clear();
+  if (map_indices) map_indices->clear();
+  if (points_.empty()) return;
+  // Cells overlapped by the crop box: the map-frame bounding box of its corners.
+  const Rigid3d map_from_velo = velo_from_map.Inverse();
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e300), hi = -lo;
+  for (int i = 0; i < 8; ++i) {
+    const Eigen::Vector3d corner(i & 1 ? o.x_max_m : o.x_min_m, i & 2 ? o.y_max_m : o.y_min_m,
+                                 i & 4 ? o.z_max_m : o.z_min_m);
+    const Eigen::Vector3d p = map_from_velo * corner;
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
+  }
+  const Eigen::Vector3i c0 =
+      (lo / cell_m_).array().floor().cast<int>().matrix().cwiseMax(min_cell_);
+  const Eigen::Vector3i c1 =
+      (hi / cell_m_).array().floor().cast<int>().matrix().cwiseMin(max_cell_);
+  const Eigen::Matrix3f r_velo = velo_from_map.rotation.toRotationMatrix().cast<float>();
+  const Eigen::Vector3f t_velo = velo_from_map.translation.cast<float>();
+  const Rigid3d cam_from_map = cam_from_velo * velo_from_map;
+  const Eigen::Matrix3f r_cam = cam_from_map.rotation.toRotationMatrix().cast<float>();
+  const Eigen::Vector3f t_cam = cam_from_map.translation.cast<float>();
+  const float x0 = static_cast<float>(o.x_min_m), x1 = static_cast<float>(o.x_max_m);
+  const float y0 = static_cast<float>(o.y_min_m), y1 = static_cast<float>(o.y_max_m);
+  const float z0 = static_cast<float>(o.z_min_m), z1 = static_cast<float>(o.z_max_m);
+  for (int cx = c0.x(); cx <= c1.x(); ++cx) {
+    for (int cy = c0.y(); cy <= c1.y(); ++cy) {
+      for (int cz = c0.z(); cz <= c1.z(); ++cz) {
+        const auto it = cells_.find(Key(cx, cy, cz));
+        if (it == cells_.end()) continue;
+        for (uint32_t k = it->second.first; k < it->second.second; ++k) {
+          const Eigen::Vector3f pv = r_velo * points_[k] + t_velo;
+          if (pv.x() < x0 || pv.x() > x1 || pv.y() < y0 || pv.y() > y1 || pv.z() < z0 ||
+              pv.z() > z1) {
+            continue;
+          }
+          points_in_cam->push_back(r_cam * points_[k] + t_cam);
+          if (map_indices) map_indices->push_back(original_[k]);
+        }
+      }
+    }
+  }
+}
+
+}  // namespace lhmap

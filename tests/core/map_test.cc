@@ -1,0 +1,262 @@
+// Projection, z-buffer, occlusion filter, crop, PCD files and map building.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <opencv2/imgcodecs.hpp>
+#include <unordered_set>
+
+#include "lhmap/core/config.h"
+#include "lhmap/core/point_map.h"
+#include "lhmap/core/projection.h"
+#include "lhmap/core/simulator.h"
+#include "test_util.h"
+
+namespace lhmap {
+namespace {
+
+constexpr double kMinMapScoreRatio = 1.1;  // map projection: GT over perturbed alignment score
+constexpr int kPerturbations = 8;
+
+const PinholeCamera kCamera(100.0, 100.0, 50.0, 40.0, 100, 80);
+
+ProjectionOptions NoOcclusion() {
+  ProjectionOptions o;
+  o.occlusion_filter = false;
+  return o;
+}
+
+TEST(Projection, HandComputedPixelDepthAndIndex) {
+  // (1, 0.5, 10): u = 100 * 0.1 + 50 = 60, v = 100 * 0.05 + 40 = 45.
+  // (-2.04, -1.96, 4): u = -51 + 50 = -1 -> outside; (0.2, 0.1, 2) -> (60, 45) too, nearer.
+  const std::vector<Eigen::Vector3f> pts = {
+      {1.0f, 0.5f, 10.0f}, {-2.04f, -1.96f, 4.0f}, {0.0f, 0.0f, -3.0f}, {0.0149f, 0.0f, 1.0f}};
+  const DepthImage d = ProjectPoints(pts, kCamera, NoOcclusion());
+  EXPECT_FLOAT_EQ(d.depth_m.at<float>(45, 60), 10.0f);
+  EXPECT_EQ(d.index.at<int32_t>(45, 60), 0);
+  // 0.0149 m at 1 m: u = 51.49 -> pixel 51 (round to nearest; centres at integers).
+  EXPECT_FLOAT_EQ(d.depth_m.at<float>(40, 51), 1.0f);
+  EXPECT_EQ(d.index.at<int32_t>(40, 51), 3);
+  EXPECT_EQ(d.occupied.size(), 2u);  // behind the camera and outside the image are dropped
+}
+
+TEST(Projection, ZBufferKeepsTheNearestPoint) {
+  const std::vector<Eigen::Vector3f> pts = {
+      {1.0f, 0.5f, 10.0f}, {0.5f, 0.25f, 5.0f}, {2.0f, 1.0f, 20.0f}};
+  const DepthImage d = ProjectPoints(pts, kCamera, NoOcclusion());
+  EXPECT_FLOAT_EQ(d.depth_m.at<float>(45, 60), 5.0f);
+  EXPECT_EQ(d.index.at<int32_t>(45, 60), 1);
+  EXPECT_EQ(d.occupied.size(), 1u);
+}
+
+TEST(Projection, OcclusionFilterHidesAPointBehindAWallAndKeepsOneInFront) {
+  // A sparse wall at 10 m (a point every 2 pixels), a point 20 m away seen through a gap, and a
+  // point 5 m away in front of the wall.
+  std::vector<Eigen::Vector3f> pts;
+  for (int v = 20; v <= 60; v += 2) {
+    for (int u = 30; u <= 70; u += 2) {
+      pts.push_back(kCamera.BackProject({static_cast<double>(u), static_cast<double>(v)}, 10.0)
+                        .cast<float>());
+    }
+  }
+  const Eigen::Vector3f behind = kCamera.BackProject({51.0, 41.0}, 20.0).cast<float>();
+  const Eigen::Vector3f front = kCamera.BackProject({47.0, 37.0}, 5.0).cast<float>();
+  pts.push_back(behind);
+  pts.push_back(front);
+  const DepthImage without = ProjectPoints(pts, kCamera, NoOcclusion());
+  EXPECT_FLOAT_EQ(without.depth_m.at<float>(41, 51), 20.0f);  // the z-buffer alone keeps it
+  const DepthImage with = ProjectPoints(pts, kCamera, ProjectionOptions());
+  EXPECT_FLOAT_EQ(with.depth_m.at<float>(41, 51), 0.0f);  // hidden
+  EXPECT_EQ(with.index.at<int32_t>(41, 51), -1);
+  EXPECT_FLOAT_EQ(with.depth_m.at<float>(37, 47), 5.0f);   // in front: kept
+  EXPECT_FLOAT_EQ(with.depth_m.at<float>(40, 50), 10.0f);  // the wall itself: kept
+}
+
+TEST(Projection, EmptyInputAndNothingVisibleGiveAnEmptyValidImage) {
+  for (const auto& pts :
+       {std::vector<Eigen::Vector3f>{}, std::vector<Eigen::Vector3f>{{0, 0, -5}, {100, 0, 1}}}) {
+    const DepthImage d = ProjectPoints(pts, kCamera, ProjectionOptions());
+    EXPECT_EQ(d.depth_m.rows, 80);
+    EXPECT_EQ(d.depth_m.cols, 100);
+    EXPECT_TRUE(d.occupied.empty());
+    EXPECT_EQ(cv::countNonZero(d.depth_m), 0);
+    EXPECT_EQ(AlignmentScore(cv::Mat::zeros(80, 100, CV_8UC3), d), 0.0);
+  }
+}
+
+TEST(Projection, ReusedProjectorClearsThePreviousPoints) {
+  DepthProjector projector(kCamera, NoOcclusion());
+  projector.Project({{1.0f, 0.5f, 10.0f}});
+  const DepthImage& d = projector.Project({{0.0f, 0.0f, 3.0f}});
+  EXPECT_FLOAT_EQ(d.depth_m.at<float>(45, 60), 0.0f);
+  EXPECT_EQ(d.index.at<int32_t>(45, 60), -1);
+  EXPECT_FLOAT_EQ(d.depth_m.at<float>(40, 50), 3.0f);
+  EXPECT_EQ(d.occupied.size(), 1u);
+}
+
+TEST(Projection, KittiDepthPng) {
+  test::TempDir dir;
+  cv::Mat depth = cv::Mat::zeros(4, 5, CV_32F);
+  depth.at<float>(1, 2) = 12.5f;
+  depth.at<float>(3, 4) = 255.0f;
+  WriteKittiDepthPng(dir / "d.png", depth);
+  const cv::Mat read = cv::imread(dir / "d.png", cv::IMREAD_ANYDEPTH);
+  ASSERT_EQ(read.type(), CV_16U);
+  EXPECT_EQ(read.at<uint16_t>(1, 2), 3200);
+  EXPECT_EQ(read.at<uint16_t>(3, 4), 65280);
+  EXPECT_EQ(read.at<uint16_t>(0, 0), 0);
+}
+
+TEST(MapIndex, CropBoundariesInTheLidarFrame) {
+  std::mt19937_64 rng(3);
+  const Rigid3d map_from_velo = test::RandomRigid(rng, 50.0);
+  const Rigid3d cam_from_velo = test::RandomRigid(rng, 1.0);
+  const std::vector<Eigen::Vector3d> in_velo = {
+      {99.0, 24.0, 0.0},  {-9.0, -24.0, 1.0}, {0.0, 0.0, 39.0},   // inside
+      {101.0, 0.0, 0.0},  {-11.0, 0.0, 0.0},  {50.0, 26.0, 0.0},  // outside
+      {50.0, -26.0, 0.0}, {50.0, 0.0, 41.0},  {50.0, 0.0, -21.0}};
+  PointMap map;
+  for (const auto& p : in_velo) {
+    map.points.push_back((map_from_velo * p).cast<float>());
+    map.intensity.push_back(0.5f);
+  }
+  const MapIndex index(map);
+  std::vector<Eigen::Vector3f> in_cam;
+  std::vector<uint32_t> ids;
+  index.Crop(map_from_velo.Inverse(), cam_from_velo, CropOptions(), &in_cam, &ids);
+  ASSERT_EQ(ids.size(), 3u);
+  std::vector<uint32_t> sorted = ids;
+  std::sort(sorted.begin(), sorted.end());
+  EXPECT_EQ(sorted, (std::vector<uint32_t>{0, 1, 2}));
+  for (size_t k = 0; k < ids.size(); ++k) {
+    EXPECT_LT((in_cam[k].cast<double>() - cam_from_velo * in_velo[ids[k]]).norm(), 1e-3);
+  }
+  PointMap empty;
+  MapIndex(empty).Crop(Rigid3d(), Rigid3d(), CropOptions(), &in_cam, &ids);
+  EXPECT_TRUE(in_cam.empty());
+}
+
+TEST(Pcd, RoundTripAndBadFiles) {
+  test::TempDir dir;
+  PointMap map;
+  map.points = {{1, 2, 3}, {-4.5f, 0.25f, 100}};
+  map.intensity = {0.1f, 0.9f};
+  WritePcd(dir / "m.pcd", map);
+  const PointMap read = ReadPcd(dir / "m.pcd");
+  ASSERT_EQ(read.size(), 2u);
+  EXPECT_EQ(read.points[1], map.points[1]);
+  EXPECT_FLOAT_EQ(read.intensity[1], 0.9f);
+  WritePcd(dir / "empty.pcd", PointMap());
+  EXPECT_EQ(ReadPcd(dir / "empty.pcd").size(), 0u);
+  EXPECT_THROW(ReadPcd(dir / "missing.pcd"), FileError);
+  test::WriteText(dir / "garbage.pcd", "this is not a point cloud\n");
+  EXPECT_THROW(ReadPcd(dir / "garbage.pcd"), FileError);
+  const std::string header =
+      "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 2\nHEIGHT 1\n"
+      "POINTS 2\nDATA ";
+  test::WriteText(dir / "ascii.pcd", header + "ascii\n1 2 3\r\n4 5 6\n");
+  const PointMap ascii = ReadPcd(dir / "ascii.pcd");
+  ASSERT_EQ(ascii.size(), 2u);
+  EXPECT_EQ(ascii.points[1], Eigen::Vector3f(4, 5, 6));
+  test::WriteText(dir / "short.pcd", header + "ascii\n1 2 3\n");
+  EXPECT_THROW(ReadPcd(dir / "short.pcd"), FileError);
+  test::WriteText(dir / "truncated.pcd", header + "binary\n" + std::string(20, '\0'));
+  try {
+    ReadPcd(dir / "truncated.pcd");
+    ADD_FAILURE() << "expected an error";
+  } catch (const FileError& e) {
+    EXPECT_NE(std::string(e.what()).find("truncated"), std::string::npos) << e.what();
+  }
+  test::WriteText(dir / "nan.pcd", header + "ascii\n1 nan 3\n4 5 6\n");
+  EXPECT_THROW(ReadPcd(dir / "nan.pcd"), FileError);
+}
+
+// A map built from the tiny simulated sequence, shared by the tests below.
+class TinyMapTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = new test::TempDir();
+    Config config = Config::FromFile(std::string(LHMAP_SOURCE_DIR) + "/configs/sim/tiny.yaml");
+    SimOptions sim;
+    LoadSimOptions(config, &sim);
+    SimulateDataset(sim, dir_->path(), false);
+    seq_ = new KittiSequence(dir_->path(), "00");
+    map_ = new PointMap(BuildMap(*seq_, MapBuildOptions(), false, &stats_));
+  }
+  static void TearDownTestSuite() {
+    delete map_;
+    delete seq_;
+    delete dir_;
+  }
+  static test::TempDir* dir_;
+  static KittiSequence* seq_;
+  static PointMap* map_;
+  static MapBuildStats stats_;
+};
+test::TempDir* TinyMapTest::dir_ = nullptr;
+KittiSequence* TinyMapTest::seq_ = nullptr;
+PointMap* TinyMapTest::map_ = nullptr;
+MapBuildStats TinyMapTest::stats_;
+
+TEST_F(TinyMapTest, ExpectedExtentAndDensity) {
+  ASSERT_GT(map_->size(), 10000u);
+  EXPECT_EQ(stats_.scans, 5u);
+  EXPECT_LT(stats_.after_scan_voxel, stats_.raw_points);
+  EXPECT_LE(stats_.final_points, stats_.after_map_voxel);
+  // Every point lies within the LiDAR's range of some pose.
+  for (size_t i = 0; i < map_->size(); i += 13) {
+    double nearest = 1e9;
+    for (size_t f = 0; f < seq_->size(); ++f) {
+      nearest = std::min(
+          nearest, (map_->points[i].cast<double>() - seq_->MapFromVelo(f).translation).norm());
+    }
+    ASSERT_LT(nearest, 120.0 + 0.5);
+  }
+  // At most one point per 0.1 m voxel.
+  std::unordered_set<int64_t> voxels;
+  for (const auto& p : map_->points) {
+    const Eigen::Vector3i c = (p / 0.1f).array().floor().cast<int>();
+    const int64_t key = (static_cast<int64_t>(c.x()) & 0x1FFFFF) |
+                        ((static_cast<int64_t>(c.y()) & 0x1FFFFF) << 21) |
+                        ((static_cast<int64_t>(c.z()) & 0x1FFFFF) << 42);
+    EXPECT_TRUE(voxels.insert(key).second);
+  }
+  WritePcd(dir_->path() + "/map.pcd", *map_);
+  EXPECT_EQ(ReadPcd(dir_->path() + "/map.pcd").size(), map_->size());
+}
+
+TEST_F(TinyMapTest, TheEgoBoxIsRemoved) {
+  MapBuildOptions one_scan;
+  one_scan.last_frame = 0;
+  const PointMap map = BuildMap(*seq_, one_scan, false);
+  ASSERT_GT(map.size(), 1000u);
+  const Rigid3d velo_from_map = seq_->MapFromVelo(0).Inverse();
+  for (const auto& p : map.points) {
+    const Eigen::Vector3d v = velo_from_map * p.cast<double>();
+    ASSERT_FALSE(std::abs(v.x()) < 3.0 - 0.1 && std::abs(v.y()) < 3.0 - 0.1) << v.transpose();
+  }
+}
+
+TEST_F(TinyMapTest, ProjectionAtTheTruthLinesUpBetterThanPerturbedFrameAfterFrame) {
+  const MapIndex index(*map_);
+  const Rigid3d cam2_from_velo = seq_->calibration().Cam2FromVelo();
+  std::mt19937_64 rng(11);
+  auto score_at = [&](size_t f, const Rigid3d& cam_from_map) {
+    std::vector<Eigen::Vector3f> local;
+    index.Crop(cam2_from_velo.Inverse() * cam_from_map, cam2_from_velo, CropOptions(), &local,
+               nullptr);
+    return AlignmentScore(seq_->ReadImage(f), ProjectPoints(local, seq_->camera2(), {}));
+  };
+  for (size_t f = 0; f < seq_->size(); ++f) {
+    const Rigid3d gt = seq_->Cam2FromMap(f);
+    const double at_truth = score_at(f, gt);
+    double off = 0.0;
+    for (int k = 0; k < kPerturbations; ++k) {
+      off += score_at(f, test::FixedSizePerturbation(rng, 0.3, 1.5) * gt) / kPerturbations;
+    }
+    EXPECT_GT(at_truth, kMinMapScoreRatio * off)
+        << "frame " << f << ": " << at_truth << " vs " << off;
+  }
+}
+
+}  // namespace
+}  // namespace lhmap
