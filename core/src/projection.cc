@@ -83,10 +83,11 @@ void DepthProjector::OcclusionFilter(const std::vector<Eigen::Vector3f>& points)
   // the largest dot((c - v) / |c - v|, -v / |v|) over neighbours c; v is hidden when the four
   // maxima sum to at least the threshold (neighbours in every direction lie towards the camera).
   //
-  // Two exact shortcuts. An empty quadrant contributes -1 (CMRNet's initial value). Within the
-  // window all rays are within theta = atan(r sqrt(2) / f) of v's, so a neighbour can only have a
-  // positive dot if |c| < |v| / cos(theta); when a quadrant has no such neighbour its maximum is
-  // <= 0, and with a threshold >= 3 the sum cannot reach it (each maximum is <= 1).
+  // Shortcuts. An empty quadrant contributes -1 (CMRNet's initial value). Within the window all
+  // rays are within theta = atan(r sqrt(2) / f) of v's, so a neighbour can only have a positive
+  // dot if |c| < |v| / cos(theta); when a quadrant has no such neighbour its maximum is <= 0, and
+  // with a threshold >= 3 the sum cannot reach it (each maximum is <= 1). A quadrant's scan stops
+  // once its maximum is within 1e-6 of 1, and the last one once the sum reaches the threshold.
   const int w = image_.camera.width, h = image_.camera.height, r = options_.occlusion_radius_px;
   const float threshold = static_cast<float>(options_.occlusion_threshold);
   const auto* index = image_.index.ptr<int32_t>();
@@ -101,6 +102,8 @@ void DepthProjector::OcclusionFilter(const std::vector<Eigen::Vector3f>& points)
   const float nearer_factor =
       static_cast<float>(1.0 / std::cos(std::atan(r * std::sqrt(2.0) / f_min))) + 1e-6f;
   const bool bound_decides = threshold >= 3.0f;
+  // A quadrant's scan stops once its maximum is within 1e-6 of 1, the largest a dot can be.
+  constexpr float kNearlyOne = 1.0f - 1e-6f;
   // Whether row y has an occupied pixel in [x0, x1].
   auto row_has = [&](int y, int x0, int x1) {
     const uint64_t* row = bits_.data() + static_cast<size_t>(y) * words_per_row_;
@@ -123,38 +126,31 @@ void DepthProjector::OcclusionFilter(const std::vector<Eigen::Vector3f>& points)
     int quadrant = 0;
     for (const auto& [sx, sy] : {std::pair{1, 1}, {1, -1}, {-1, 1}, {-1, -1}}) {
       const int xa = sx > 0 ? x : std::max(0, x - r), xb = sx > 0 ? std::min(w - 1, x + r) : x;
-      float best = -1.0f;
-      bool any_nearer = false;
-      for (int dy = 0; dy <= r; ++dy) {
+      // With a threshold >= 3 only positive dots matter (best = 0: none found); otherwise every
+      // neighbour counts and an empty quadrant gives -1.
+      float best = bound_decides ? 0.0f : -1.0f;
+      const float enough = quadrant == 3 ? threshold - sum : kNearlyOne;
+      for (int dy = 0; dy <= r && best < enough; ++dy) {
         const int yy = y + sy * dy;
         if (yy < 0 || yy >= h) break;
         if (!row_has(yy, xa, xb)) continue;
         const float* range_row = range + yy * w;
-        for (int xx = xa; xx <= xb; ++xx) {
+        for (int xx = xa; xx <= xb && best < enough; ++xx) {
           const float rc = range_row[xx];
           if (rc <= 0.0f || (xx == x && yy == y)) continue;
-          if (rc >= nearer) {
-            // dot <= 0: only matters when the quadrant has no nearer neighbour at all.
-            if (!bound_decides && !any_nearer) {
-              const Eigen::Vector3f d = xyz_[yy * w + xx] - v;
-              const float n = d.norm();
-              if (n > 0.0f) best = std::max(best, d.dot(to_camera) / n);
-            }
-            continue;
-          }
-          if (!any_nearer) {
-            any_nearer = true;
-            best = -1.0f;
-          }
+          if (bound_decides && rc >= nearer) continue;  // its dot is <= 0
           const Eigen::Vector3f d = xyz_[yy * w + xx] - v;
-          const float n = d.norm();
-          if (n > 0.0f) best = std::max(best, d.dot(to_camera) / n);
+          const float dot = d.dot(to_camera), n2 = d.squaredNorm();
+          if (n2 <= 0.0f) continue;
+          if (bound_decides) {
+            // dot / |d| > best, without a square root unless it improves.
+            if (dot > 0.0f && dot * dot > best * best * n2) best = dot / std::sqrt(n2);
+          } else {
+            best = std::max(best, dot / std::sqrt(n2));
+          }
         }
       }
-      if (bound_decides && !any_nearer) {
-        sum = -4.0f;  // this quadrant's maximum is <= 0: the sum stays below the threshold
-        break;
-      }
+      if (bound_decides && best <= 0.0f) break;  // this quadrant's maximum is <= 0: visible
       sum += best;
       ++quadrant;
       if (sum + (4 - quadrant) < threshold) break;  // cannot reach the threshold any more
