@@ -4,6 +4,8 @@ if(NOT LHMAP_WITH_TORCH)
   return()
 endif()
 add_library(lhmap_nn
+  src/losses.cc
+  src/pose_net.cc
   src/runtime.cc
 )
 add_library(lhmap::nn ALIAS lhmap_nn)
@@ -11,8 +13,9 @@ set_target_properties(lhmap_nn PROPERTIES EXPORT_NAME nn OUTPUT_NAME lhmap_nn)
 target_include_directories(lhmap_nn PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
-target_link_libraries(lhmap_nn PUBLIC lhmap_core PRIVATE ${TORCH_LIBRARIES})
-target_include_directories(lhmap_nn SYSTEM PRIVATE ${TORCH_INCLUDE_DIRS})
+# pose_net.h exposes LibTorch types: consumers of lhmap::nn compile against LibTorch too.
+target_link_libraries(lhmap_nn PUBLIC lhmap_core ${TORCH_LIBRARIES})
+target_include_directories(lhmap_nn SYSTEM PUBLIC ${TORCH_INCLUDE_DIRS})
 lhmap_target_warnings(lhmap_nn)
 install(TARGETS lhmap_nn EXPORT lhmapTargets
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}

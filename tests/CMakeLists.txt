@@ -38,8 +38,12 @@ target_compile_definitions(cli_tests PRIVATE LHMAP_CLI_PATH="$<TARGET_FILE:lhmap
 add_dependencies(cli_tests lhmap)
 
 if(LHMAP_WITH_TORCH)
-  lhmap_add_test_binary(nn_tests nn/runtime_test.cc)
-  target_link_libraries(nn_tests PRIVATE lhmap_nn)
+  # One ctest entry for the whole binary: each torch process costs ~1 s to start.
+  add_executable(nn_tests nn/pose_net_test.cc nn/runtime_test.cc)
+  target_link_libraries(nn_tests PRIVATE lhmap_test_util lhmap_nn GTest::gtest_main)
+  lhmap_target_warnings(nn_tests)
+  add_test(NAME nn_tests COMMAND nn_tests)
+  set_tests_properties(nn_tests PROPERTIES TIMEOUT 600)
 endif()
 
 add_test(NAME install_and_find_package

@@ -1,0 +1,60 @@
+// Google Benchmark: PoseNet forward at batch 1 for both presets and a training step at batch 8
+// (cpu preset), with 2 LibTorch threads, after a warm-up (Google Benchmark's own).
+#include <benchmark/benchmark.h>
+
+#include "lhmap/nn/losses.h"
+#include "lhmap/nn/pose_net.h"
+#include "lhmap/nn/runtime.h"
+
+namespace lhmap::nn {
+namespace {
+
+void SetThreads() {
+  TorchRuntimeOptions runtime;
+  runtime.num_threads = 2;
+  ConfigureTorchRuntime(runtime);
+}
+
+void Forward(benchmark::State& state, const std::string& preset) {
+  SetThreads();
+  PoseNet net(PoseNetOptions::Preset(preset));
+  net->eval();
+  const auto& o = net->options();
+  const torch::Tensor rgb = torch::randn({1, 3, o.input_height, o.input_width});
+  const torch::Tensor depth = torch::rand({1, 1, o.input_height, o.input_width});
+  torch::NoGradGuard no_grad;
+  for (int i = 0; i < 3; ++i) net->forward(rgb, depth);  // warm-up
+  for (auto _ : state) benchmark::DoNotOptimize(net->forward(rgb, depth).translation.data_ptr());
+}
+
+void BM_ForwardCpuPreset(benchmark::State& state) { Forward(state, "cpu"); }
+BENCHMARK(BM_ForwardCpuPreset)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+void BM_ForwardPaperPreset(benchmark::State& state) { Forward(state, "paper"); }
+BENCHMARK(BM_ForwardPaperPreset)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(2.0);
+
+void BM_TrainStepCpuPresetBatch8(benchmark::State& state) {
+  SetThreads();
+  PoseNet net(PoseNetOptions::Preset("cpu"));
+  const auto& o = net->options();
+  torch::optim::Adam adam(net->parameters(), torch::optim::AdamOptions(1e-4));
+  const torch::Tensor rgb = torch::randn({8, 3, o.input_height, o.input_width});
+  const torch::Tensor depth = torch::rand({8, 1, o.input_height, o.input_width});
+  const torch::Tensor q_gt = torch::tensor({{1.0f, 0.0f, 0.0f, 0.0f}}).repeat({8, 1});
+  const torch::Tensor t_gt = torch::zeros({8, 3});
+  for (auto _ : state) {
+    adam.zero_grad();
+    const PoseNetOutput out = net->forward(rgb, depth);
+    torch::Tensor loss =
+        LearnedWeightLoss(TranslationLoss(out.translation, t_gt),
+                          QuaternionAngleLoss(out.rotation_wxyz, q_gt), out.w_x, out.w_q);
+    loss.backward();
+    adam.step();
+  }
+}
+BENCHMARK(BM_TrainStepCpuPresetBatch8)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+}  // namespace
+}  // namespace lhmap::nn
+
+BENCHMARK_MAIN();

@@ -1,0 +1,40 @@
+// Training losses (paper Sec. III-B/C, docs/network.md). Quaternions are (w, x, y, z).
+#pragma once
+
+#include <torch/torch.h>
+
+namespace lhmap::nn {
+
+struct LossOptions {
+  double lambda = 1.0;          // L_p = L_t + lambda L_q (Eq. lamLoss); the paper's mapping net: 10
+  bool learned_weights = true;  // Eq. LOSS_2 with the network's w_x, w_q instead of L_p
+  double flow_weight = 1.0;     // weight of the masked flow end-point error (ours)
+  double alpha = 0.6, beta = 0.4;  // Eq. LOSS_1 for the two stages of the LHMap network
+
+  template <typename Visitor>
+  void VisitFields(Visitor& v) {
+    v("lambda", lambda);
+    v("learned_weights", learned_weights);
+    v("flow_weight", flow_weight);
+    v("alpha", alpha);
+    v("beta", beta);
+  }
+  void Check() const;
+};
+
+/// Mean over the batch of the angle 2 atan2(|v|, |w|) of q_pred * q_gt^-1, radians.
+torch::Tensor QuaternionAngleLoss(const torch::Tensor& q_pred, const torch::Tensor& q_gt);
+/// Smooth-L1 of the translation, summed over x y z, mean over the batch.
+torch::Tensor TranslationLoss(const torch::Tensor& t_pred, const torch::Tensor& t_gt);
+/// L_t + lambda L_q.
+torch::Tensor PoseLoss(const torch::Tensor& q_pred, const torch::Tensor& t_pred,
+                       const torch::Tensor& q_gt, const torch::Tensor& t_gt, double lambda);
+/// exp(-w_x) L_t + w_x + exp(-w_q) L_q + w_q (Eq. LOSS_2).
+torch::Tensor LearnedWeightLoss(const torch::Tensor& l_t, const torch::Tensor& l_q,
+                                const torch::Tensor& w_x, const torch::Tensor& w_q);
+/// Mean end-point error |flow_pred - flow_gt| over pixels where mask > 0 (mask [B, 1, H, W]); 0
+/// when the mask is empty.
+torch::Tensor MaskedFlowEpe(const torch::Tensor& flow_pred, const torch::Tensor& flow_gt,
+                            const torch::Tensor& mask);
+
+}  // namespace lhmap::nn

@@ -1,0 +1,108 @@
+// The online pose-regression network of LHMap-loc (paper Sec. III-C, the authors' CMRNet-derived
+// code: shared/reference/peers.md), with two outputs added for lhmap's hybrid solver: a per-pixel
+// flow and a per-pixel heat weight map (docs/network.md).
+//
+// Only this header and nn/src/*.cc see LibTorch types in lhmap; the rest of lhmap talks to the
+// network through lhmap::nn functions that take and return plain data.
+#pragma once
+
+#include <torch/torch.h>
+
+#include <string>
+#include <vector>
+
+namespace lhmap::nn {
+
+/// Architecture preset (YAML section `network`). `paper` is the authors' 384x1280 network; `cpu`
+/// is a smaller input and widths for this project's 2-core machines (docs/network.md).
+struct PoseNetOptions {
+  std::string preset = "cpu";
+  int input_height = 192;  // multiples of 64 (six stride-2 levels)
+  int input_width = 640;
+  std::vector<int> encoder_channels = {8, 16, 32, 48, 64, 96};  // levels 1/2 .. 1/64
+  int stem_channels = 4;                                        // RGB full-resolution stem
+  std::vector<int> dense_channels = {64, 64, 48, 32, 16};       // PWC dense block
+  int embedding_channels = 128;                                 // E (and the heat H) at 1/16
+  int mlp_hidden = 128;
+  int max_displacement = 4;     // correlation md: 81 channels
+  int flow_head_channels = 32;  // the per-pixel flow head
+
+  /// The named preset's values (throws std::invalid_argument for an unknown name).
+  static PoseNetOptions Preset(const std::string& name);
+  template <typename Visitor>
+  void VisitFields(Visitor& v) {
+    v("preset", preset);
+    v("input_height", input_height);
+    v("input_width", input_width);
+    v("encoder_channels", encoder_channels);
+    v("stem_channels", stem_channels);
+    v("dense_channels", dense_channels);
+    v("embedding_channels", embedding_channels);
+    v("mlp_hidden", mlp_hidden);
+    v("max_displacement", max_displacement);
+    v("flow_head_channels", flow_head_channels);
+  }
+  void Check() const;
+  /// A text that identifies the architecture; checkpoints store it and loading compares it.
+  std::string Fingerprint() const;
+};
+
+struct PoseNetOutput {
+  torch::Tensor rotation_wxyz;   // [B, 4], unit quaternion (w, x, y, z): the correction applied
+                                 // to the projected cloud (docs/network.md)
+  torch::Tensor translation;     // [B, 3], metres
+  torch::Tensor flow_px;         // [B, 2, H, W], pixels: where each projected point should move
+  torch::Tensor heat;            // [B, 1, H, W], sums to 1 over H x W: per-pixel residual weights
+  torch::Tensor embedding_heat;  // [B, C, h, w], softmax over h x w per channel (attention)
+  torch::Tensor w_x, w_q;        // learned loss weights (paper Eq. LOSS_2)
+};
+
+/// Correlation cost volume from shifted products: channel (dy + md)(2 md + 1) + (dx + md) holds
+/// mean_c f1[c, y, x] * f2[c, y + dy, x + dx] (zero outside), then LeakyReLU(0.1), as the authors'
+/// CUDA layer with kernel 1.
+torch::Tensor Correlation(const torch::Tensor& f1, const torch::Tensor& f2, int max_displacement);
+/// Bilinear warp of `features` by `flow` (pixels at that resolution), zero where the sample falls
+/// outside (validity mask threshold 0.9999, as the authors' code).
+torch::Tensor Warp(const torch::Tensor& features, const torch::Tensor& flow);
+/// Softmax over the spatial positions of each channel: [B, C, H, W] -> same shape.
+torch::Tensor SpatialSoftmax(const torch::Tensor& logits);
+
+class PoseNetImpl : public torch::nn::Module {
+ public:
+  explicit PoseNetImpl(const PoseNetOptions& options);
+  /// rgb [B, 3, H, W] (ImageNet-normalised), depth [B, 1, H, W] (metres / 100, 0 = empty), with
+  /// H, W the preset's input size.
+  PoseNetOutput forward(const torch::Tensor& rgb, const torch::Tensor& depth);
+  const PoseNetOptions& options() const { return options_; }
+
+ private:
+  torch::nn::Sequential Level(int in, int out);
+  torch::nn::Sequential Dense(int in);
+
+  PoseNetOptions options_;
+  torch::nn::Sequential rgb_stem_{nullptr};
+  std::vector<torch::nn::Sequential> rgb_levels_, depth_levels_;
+  torch::nn::Sequential dense6_{nullptr}, dense5_{nullptr};
+  torch::nn::Conv2d predict_flow6_{nullptr}, predict_flow5_{nullptr};
+  torch::nn::ConvTranspose2d upflow6_{nullptr}, upfeat6_{nullptr}, convlast_{nullptr};
+  torch::nn::ConvTranspose2d heat_up6_{nullptr}, heat_up5_{nullptr};
+  torch::nn::Conv2d heat_conv6_{nullptr}, heat_conv5a_{nullptr}, heat_conv5b_{nullptr};
+  torch::nn::Conv2d flow_reduce_{nullptr}, flow_fuse_{nullptr}, flow_out_{nullptr};
+  torch::nn::Linear fc_{nullptr}, fc_t1_{nullptr}, fc_t2_{nullptr}, fc_q1_{nullptr},
+      fc_q2_{nullptr};
+  torch::Tensor w_x_, w_q_;
+  int dense_out6_ = 0, dense_out5_ = 0;
+};
+TORCH_MODULE(PoseNet);
+
+/// Writes a checkpoint atomically: a header (format, preset, architecture fingerprint, step) and
+/// the parameters. `optimizer` (may be null) is stored too, for resuming training.
+void SaveCheckpoint(const std::string& path, PoseNet& net, int64_t step,
+                    torch::optim::Optimizer* optimizer = nullptr);
+/// Loads parameters (and the optimizer state if given and stored) into `net`; returns the step.
+/// Throws lhmap::FileError naming the file for a missing, truncated or foreign file, and when the
+/// stored preset or architecture differs from `net`'s (both named).
+int64_t LoadCheckpoint(const std::string& path, PoseNet& net,
+                       torch::optim::Optimizer* optimizer = nullptr);
+
+}  // namespace lhmap::nn

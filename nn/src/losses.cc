@@ -1,0 +1,50 @@
+#include "lhmap/nn/losses.h"
+
+#include "lhmap/core/config.h"
+
+namespace lhmap::nn {
+
+void LossOptions::Check() const {
+  CheckInRange("lambda", lambda, 0.0, 1e6);
+  CheckInRange("flow_weight", flow_weight, 0.0, 1e6);
+  CheckInRange("alpha", alpha, 0.0, 1.0);
+  CheckInRange("beta", beta, 0.0, 1.0);
+}
+
+torch::Tensor QuaternionAngleLoss(const torch::Tensor& q_pred, const torch::Tensor& q_gt) {
+  // q_err = q_pred * conj(q_gt), Hamilton product in (w, x, y, z).
+  const auto a = q_pred.unbind(1), b = q_gt.unbind(1);
+  const torch::Tensor bw = b[0], bx = -b[1], by = -b[2], bz = -b[3];
+  const torch::Tensor w = a[0] * bw - a[1] * bx - a[2] * by - a[3] * bz;
+  const torch::Tensor x = a[0] * bx + a[1] * bw + a[2] * bz - a[3] * by;
+  const torch::Tensor y = a[0] * by - a[1] * bz + a[2] * bw + a[3] * bx;
+  const torch::Tensor z = a[0] * bz + a[1] * by - a[2] * bx + a[3] * bw;
+  const torch::Tensor v = torch::sqrt(x * x + y * y + z * z + 1e-12);
+  return (2.0 * torch::atan2(v, w.abs())).mean();
+}
+
+torch::Tensor TranslationLoss(const torch::Tensor& t_pred, const torch::Tensor& t_gt) {
+  return torch::nn::functional::smooth_l1_loss(
+             t_pred, t_gt, torch::nn::functional::SmoothL1LossFuncOptions().reduction(torch::kNone))
+      .sum(1)
+      .mean();
+}
+
+torch::Tensor PoseLoss(const torch::Tensor& q_pred, const torch::Tensor& t_pred,
+                       const torch::Tensor& q_gt, const torch::Tensor& t_gt, double lambda) {
+  return TranslationLoss(t_pred, t_gt) + lambda * QuaternionAngleLoss(q_pred, q_gt);
+}
+
+torch::Tensor LearnedWeightLoss(const torch::Tensor& l_t, const torch::Tensor& l_q,
+                                const torch::Tensor& w_x, const torch::Tensor& w_q) {
+  return (torch::exp(-w_x) * l_t + w_x + torch::exp(-w_q) * l_q + w_q).sum();
+}
+
+torch::Tensor MaskedFlowEpe(const torch::Tensor& flow_pred, const torch::Tensor& flow_gt,
+                            const torch::Tensor& mask) {
+  const torch::Tensor epe = (flow_pred - flow_gt).pow(2).sum(1, true).add(1e-12).sqrt();
+  const torch::Tensor m = (mask > 0).to(flow_pred.dtype());
+  return (epe * m).sum() / m.sum().clamp_min(1.0);
+}
+
+}  // namespace lhmap::nn

@@ -1,0 +1,303 @@
+#include "lhmap/nn/pose_net.h"
+
+#include <sstream>
+#include <stdexcept>
+
+#include "lhmap/core/config.h"
+#include "lhmap/core/io.h"
+
+namespace lhmap::nn {
+namespace F = torch::nn::functional;
+namespace {
+
+constexpr char kCheckpointFormat[] = "lhmap-posenet-v1";
+
+torch::Tensor LRelu(const torch::Tensor& x) { return torch::leaky_relu(x, 0.1); }
+
+torch::nn::Conv2d Conv(int in, int out, int stride = 1) {
+  return torch::nn::Conv2d(torch::nn::Conv2dOptions(in, out, 3).stride(stride).padding(1));
+}
+
+torch::nn::ConvTranspose2d Deconv(int in, int out) {
+  return torch::nn::ConvTranspose2d(
+      torch::nn::ConvTranspose2dOptions(in, out, 4).stride(2).padding(1));
+}
+
+// Bilinear resize of a [B, C, h, w] tensor to `size`.
+torch::Tensor Resize(const torch::Tensor& x, std::vector<int64_t> size) {
+  return F::interpolate(
+      x, F::InterpolateFuncOptions().size(size).mode(torch::kBilinear).align_corners(false));
+}
+
+}  // namespace
+
+PoseNetOptions PoseNetOptions::Preset(const std::string& name) {
+  PoseNetOptions o;
+  o.preset = name;
+  if (name == "cpu") return o;
+  if (name == "paper") {
+    o.input_height = 384;
+    o.input_width = 1280;
+    o.encoder_channels = {16, 32, 64, 96, 128, 196};
+    o.stem_channels = 8;
+    o.dense_channels = {128, 128, 96, 64, 32};
+    o.embedding_channels = 512;
+    o.mlp_hidden = 512;
+    o.flow_head_channels = 64;
+    return o;
+  }
+  throw std::invalid_argument("network.preset must be one of {paper, cpu}, got '" + name + "'");
+}
+
+void PoseNetOptions::Check() const {
+  CheckOneOf("preset", preset, {"paper", "cpu", "custom"});
+  CheckInRange("input_height", input_height, 64, 4096);
+  CheckInRange("input_width", input_width, 64, 8192);
+  if (input_height % 64 != 0 || input_width % 64 != 0) {
+    throw std::invalid_argument("input_height and input_width must be multiples of 64, got " +
+                                std::to_string(input_height) + "x" + std::to_string(input_width));
+  }
+  if (encoder_channels.size() != 6) {
+    throw std::invalid_argument("encoder_channels must have 6 values (levels 1/2 .. 1/64)");
+  }
+  if (dense_channels.empty()) throw std::invalid_argument("dense_channels must not be empty");
+  for (int c : encoder_channels) CheckInRange("encoder_channels", c, 1, 4096);
+  for (int c : dense_channels) CheckInRange("dense_channels", c, 1, 4096);
+  CheckInRange("stem_channels", stem_channels, 1, 1024);
+  CheckInRange("embedding_channels", embedding_channels, 2, 8192);
+  CheckInRange("mlp_hidden", mlp_hidden, 2, 8192);
+  CheckInRange("max_displacement", max_displacement, 1, 16);
+  CheckInRange("flow_head_channels", flow_head_channels, 1, 1024);
+}
+
+std::string PoseNetOptions::Fingerprint() const {
+  std::ostringstream os;
+  os << "in " << input_height << "x" << input_width << " enc";
+  for (int c : encoder_channels) os << " " << c;
+  os << " stem " << stem_channels << " dense";
+  for (int c : dense_channels) os << " " << c;
+  os << " E " << embedding_channels << " mlp " << mlp_hidden << " md " << max_displacement
+     << " flowhead " << flow_head_channels;
+  return os.str();
+}
+
+torch::Tensor Correlation(const torch::Tensor& f1, const torch::Tensor& f2, int md) {
+  const int64_t h = f1.size(2), w = f1.size(3);
+  const torch::Tensor padded = torch::constant_pad_nd(f2, {md, md, md, md}, 0.0);
+  std::vector<torch::Tensor> planes;
+  planes.reserve((2 * md + 1) * (2 * md + 1));
+  for (int dy = 0; dy <= 2 * md; ++dy) {
+    for (int dx = 0; dx <= 2 * md; ++dx) {
+      planes.push_back((f1 * padded.slice(2, dy, dy + h).slice(3, dx, dx + w)).mean(1));
+    }
+  }
+  return LRelu(torch::stack(planes, 1));
+}
+
+torch::Tensor Warp(const torch::Tensor& features, const torch::Tensor& flow) {
+  const int64_t b = features.size(0), h = features.size(2), w = features.size(3);
+  const auto opts = features.options();
+  // Pixel-centre coordinates normalised for align_corners = false: (2 x + 1) / W - 1.
+  const torch::Tensor xs = torch::arange(w, opts).view({1, 1, w}).expand({b, h, w});
+  const torch::Tensor ys = torch::arange(h, opts).view({1, h, 1}).expand({b, h, w});
+  const torch::Tensor gx = (2.0 * (xs + flow.select(1, 0)) + 1.0) / w - 1.0;
+  const torch::Tensor gy = (2.0 * (ys + flow.select(1, 1)) + 1.0) / h - 1.0;
+  const torch::Tensor grid = torch::stack({gx, gy}, 3);
+  const auto sample = F::GridSampleFuncOptions()
+                          .mode(torch::kBilinear)
+                          .padding_mode(torch::kZeros)
+                          .align_corners(false);
+  const torch::Tensor warped = F::grid_sample(features, grid, sample);
+  const torch::Tensor mask =
+      F::grid_sample(torch::ones({b, 1, h, w}, opts), grid, sample).ge(0.9999).to(opts.dtype());
+  return warped * mask;
+}
+
+torch::Tensor SpatialSoftmax(const torch::Tensor& logits) {
+  const auto s = logits.sizes();
+  return torch::softmax(logits.flatten(2), 2).view(s);
+}
+
+torch::nn::Sequential PoseNetImpl::Level(int in, int out) {
+  torch::nn::Sequential level;
+  level->push_back(Conv(in, out, 2));
+  level->push_back(torch::nn::LeakyReLU(torch::nn::LeakyReLUOptions().negative_slope(0.1)));
+  level->push_back(Conv(out, out));
+  level->push_back(torch::nn::LeakyReLU(torch::nn::LeakyReLUOptions().negative_slope(0.1)));
+  level->push_back(Conv(out, out));
+  level->push_back(torch::nn::LeakyReLU(torch::nn::LeakyReLUOptions().negative_slope(0.1)));
+  return level;
+}
+
+// PWC's DenseNet block is a concatenation; kept as a list of convs applied in forward().
+torch::nn::Sequential PoseNetImpl::Dense(int in) {
+  torch::nn::Sequential dense;
+  int channels = in;
+  for (int c : options_.dense_channels) {
+    dense->push_back(Conv(channels, c));
+    channels += c;
+  }
+  return dense;
+}
+
+PoseNetImpl::PoseNetImpl(const PoseNetOptions& options) : options_(options) {
+  options_.Check();
+  const auto& c = options_.encoder_channels;
+  rgb_stem_ = register_module("rgb_stem", torch::nn::Sequential(Conv(3, options_.stem_channels)));
+  for (int l = 0; l < 6; ++l) {
+    rgb_levels_.push_back(register_module("rgb_level" + std::to_string(l + 1),
+                                          Level(l == 0 ? options_.stem_channels : c[l - 1], c[l])));
+    depth_levels_.push_back(
+        register_module("depth_level" + std::to_string(l + 1), Level(l == 0 ? 1 : c[l - 1], c[l])));
+  }
+  const int md = options_.max_displacement;
+  const int corr = (2 * md + 1) * (2 * md + 1);
+  int dense_sum = 0;
+  for (int d : options_.dense_channels) dense_sum += d;
+  dense_out6_ = corr + dense_sum;
+  dense_out5_ = corr + c[4] + 4 + dense_sum;
+  dense6_ = register_module("dense6", Dense(corr));
+  predict_flow6_ = register_module("predict_flow6", Conv(dense_out6_, 2));
+  upflow6_ = register_module("upflow6", Deconv(2, 2));
+  upfeat6_ = register_module("upfeat6", Deconv(dense_out6_, 2));
+  dense5_ = register_module("dense5", Dense(corr + c[4] + 4));
+  predict_flow5_ = register_module("predict_flow5", Conv(dense_out5_, 2));
+  convlast_ = register_module("convlast", Deconv(dense_out5_, options_.embedding_channels));
+  const int e = options_.embedding_channels;
+  heat_up6_ = register_module("heat_up6", Deconv(c[5], c[4]));
+  heat_conv6_ = register_module("heat_conv6", Conv(2 * c[4], c[4]));
+  heat_up5_ = register_module("heat_up5", Deconv(c[4], c[3]));
+  heat_conv5a_ = register_module("heat_conv5a", Conv(2 * c[3], std::max(1, e / 2)));
+  heat_conv5b_ = register_module("heat_conv5b", Conv(std::max(1, e / 2), e));
+  const int fh = options_.flow_head_channels;
+  flow_reduce_ = register_module("flow_reduce", Conv(e, fh));
+  flow_fuse_ = register_module("flow_fuse", Conv(fh + 2 * c[1], fh));
+  flow_out_ = register_module("flow_out", Conv(fh, 2));
+  const int hidden = options_.mlp_hidden;
+  fc_ = register_module("fc", torch::nn::Linear(e, hidden));
+  fc_t1_ = register_module("fc_t1", torch::nn::Linear(hidden, std::max(1, hidden / 2)));
+  fc_t2_ = register_module("fc_t2", torch::nn::Linear(std::max(1, hidden / 2), 3));
+  fc_q1_ = register_module("fc_q1", torch::nn::Linear(hidden, std::max(1, hidden / 2)));
+  fc_q2_ = register_module("fc_q2", torch::nn::Linear(std::max(1, hidden / 2), 4));
+  w_x_ = register_parameter("w_x", torch::zeros({1}));
+  w_q_ = register_parameter("w_q", torch::full({1}, -2.5));
+}
+
+PoseNetOutput PoseNetImpl::forward(const torch::Tensor& rgb, const torch::Tensor& depth) {
+  const int64_t h = rgb.size(2), w = rgb.size(3);
+  if (h != options_.input_height || w != options_.input_width || depth.size(2) != h ||
+      depth.size(3) != w) {
+    throw std::invalid_argument("PoseNet expects " + std::to_string(options_.input_height) + "x" +
+                                std::to_string(options_.input_width) + " inputs, got rgb " +
+                                std::to_string(h) + "x" + std::to_string(w));
+  }
+  // Feature pyramids (levels 1/2 .. 1/64), 3x3 convs with LeakyReLU(0.1), no batch norm.
+  std::vector<torch::Tensor> fr, fd;
+  torch::Tensor x = LRelu(rgb_stem_->forward(rgb)), y = depth;
+  for (int l = 0; l < 6; ++l) {
+    x = rgb_levels_[l]->forward(x);
+    y = depth_levels_[l]->forward(y);
+    fr.push_back(x);
+    fd.push_back(y);
+  }
+  const int md = options_.max_displacement;
+  auto dense = [](torch::nn::Sequential& block, torch::Tensor t) {
+    for (auto& conv : *block) t = torch::cat({t, LRelu(conv.forward(t))}, 1);
+    return t;
+  };
+  // PWC level 6 (1/64): correlation, dense block, flow.
+  torch::Tensor x6 = dense(dense6_, Correlation(fr[5], fd[5], md));
+  const torch::Tensor flow6 = predict_flow6_->forward(x6);
+  const torch::Tensor up_flow6 = upflow6_->forward(flow6);
+  const torch::Tensor up_feat6 = upfeat6_->forward(x6);
+  // Level 5 (1/32): the depth features warped by the upsampled flow, correlation again.
+  const torch::Tensor warped5 = Warp(fd[4], up_flow6);
+  torch::Tensor x5 =
+      dense(dense5_, torch::cat({Correlation(fr[4], warped5, md), fr[4], up_flow6, up_feat6}, 1));
+  // Flow embedding E at 1/16.
+  const torch::Tensor embedding = LRelu(convlast_->forward(x5));
+  // Heat H from the depth features alone, softmax over space per channel (Sec. III-C).
+  torch::Tensor heat = LRelu(heat_up6_->forward(fd[5]));
+  heat = LRelu(heat_conv6_->forward(torch::cat({heat, fd[4]}, 1)));
+  heat = LRelu(heat_up5_->forward(heat));
+  heat = LRelu(heat_conv5a_->forward(torch::cat({heat, fd[3]}, 1)));
+  const torch::Tensor heat_logits = heat_conv5b_->forward(heat);
+  const torch::Tensor attention = SpatialSoftmax(heat_logits);
+  // V = sum over h x w of E * softmax(H), then MLP_t and MLP_q.
+  const torch::Tensor v = (embedding * attention).sum({2, 3});
+  const torch::Tensor hidden = LRelu(fc_->forward(v));
+  PoseNetOutput out;
+  out.translation = fc_t2_->forward(LRelu(fc_t1_->forward(hidden)));
+  out.rotation_wxyz = F::normalize(fc_q2_->forward(LRelu(fc_q1_->forward(hidden))),
+                                   F::NormalizeFuncOptions().dim(1));
+  // Added: per-pixel flow at 1/4 from E and both 1/4 feature maps, upsampled to pixels.
+  torch::Tensor f = LRelu(flow_reduce_->forward(embedding));
+  f = Resize(f, {fr[1].size(2), fr[1].size(3)});
+  f = LRelu(flow_fuse_->forward(torch::cat({f, fr[1], fd[1]}, 1)));
+  out.flow_px = Resize(flow_out_->forward(f), {h, w});
+  // Added: per-pixel heat weights, the channel-mean heat logits softmax-normalised over space.
+  const torch::Tensor pixel_heat = SpatialSoftmax(heat_logits.mean(1, true));
+  const torch::Tensor full = Resize(pixel_heat, {h, w}).clamp_min(0.0);
+  out.heat = full / full.sum({2, 3}, true).clamp_min(1e-12);
+  out.embedding_heat = attention;
+  out.w_x = w_x_;
+  out.w_q = w_q_;
+  return out;
+}
+
+void SaveCheckpoint(const std::string& path, PoseNet& net, int64_t step,
+                    torch::optim::Optimizer* optimizer) {
+  torch::serialize::OutputArchive archive;
+  archive.write("lhmap.format", c10::IValue(std::string(kCheckpointFormat)));
+  archive.write("lhmap.preset", c10::IValue(net->options().preset));
+  archive.write("lhmap.architecture", c10::IValue(net->options().Fingerprint()));
+  archive.write("lhmap.step", c10::IValue(step));
+  torch::serialize::OutputArchive model;
+  net->save(model);
+  archive.write("model", model);
+  if (optimizer != nullptr) {
+    torch::serialize::OutputArchive state;
+    optimizer->save(state);
+    archive.write("optimizer", state);
+  }
+  WriteFileAtomically(path, [&](const std::string& tmp) { archive.save_to(tmp); });
+}
+
+int64_t LoadCheckpoint(const std::string& path, PoseNet& net, torch::optim::Optimizer* optimizer) {
+  torch::serialize::InputArchive archive;
+  try {
+    archive.load_from(path);
+  } catch (const c10::Error&) {
+    throw FileError(path +
+                    ": not a readable lhmap checkpoint (missing, truncated or another format)");
+  }
+  c10::IValue format, preset, architecture, step;
+  if (!archive.try_read("lhmap.format", format) || !format.isString() ||
+      format.toStringRef() != kCheckpointFormat) {
+    throw FileError(path + ": not an lhmap PoseNet checkpoint (expected format " +
+                    kCheckpointFormat + ")");
+  }
+  archive.read("lhmap.preset", preset);
+  archive.read("lhmap.architecture", architecture);
+  archive.read("lhmap.step", step);
+  if (architecture.toStringRef() != net->options().Fingerprint()) {
+    throw FileError(path + ": checkpoint is preset '" + preset.toStringRef() + "' (" +
+                    architecture.toStringRef() + "), the network is preset '" +
+                    net->options().preset + "' (" + net->options().Fingerprint() + ")");
+  }
+  try {
+    torch::serialize::InputArchive model;
+    archive.read("model", model);
+    net->load(model);
+    if (optimizer != nullptr) {
+      torch::serialize::InputArchive state;
+      if (archive.try_read("optimizer", state)) optimizer->load(state);
+    }
+  } catch (const c10::Error& e) {
+    throw FileError(path + ": checkpoint is damaged (" + std::string(e.what_without_backtrace()) +
+                    ")");
+  }
+  return step.toInt();
+}
+
+}  // namespace lhmap::nn

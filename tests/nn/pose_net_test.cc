@@ -1,0 +1,205 @@
+// lhmap::nn: shapes, the correlation layer against a naive loop, the spatial softmax, the warp,
+// losses at known values, a tiny overfit, checkpoints. One binary: each torch process costs ~1 s.
+#include "lhmap/nn/pose_net.h"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "lhmap/core/io.h"
+#include "lhmap/nn/losses.h"
+#include "lhmap/nn/runtime.h"
+#include "test_util.h"
+
+namespace lhmap::nn {
+namespace {
+
+constexpr double kTol = 1e-5;
+
+// A small custom network for fast tests (64x192 input).
+PoseNetOptions TestOptions() {
+  PoseNetOptions o = PoseNetOptions::Preset("cpu");
+  o.preset = "custom";
+  o.input_height = 64;
+  o.input_width = 192;
+  o.encoder_channels = {4, 8, 8, 16, 16, 16};
+  o.dense_channels = {16, 8};
+  o.embedding_channels = 32;
+  o.mlp_hidden = 32;
+  o.flow_head_channels = 8;
+  return o;
+}
+
+class NnTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    TorchRuntimeOptions runtime;
+    runtime.num_threads = 2;
+    ConfigureTorchRuntime(runtime);
+    torch::manual_seed(1);
+  }
+};
+
+void ExpectShapes(const PoseNetOptions& o) {
+  PoseNet net(o);
+  torch::NoGradGuard no_grad;
+  const int64_t h = o.input_height, w = o.input_width;
+  const PoseNetOutput out = net->forward(torch::randn({2, 3, h, w}), torch::rand({2, 1, h, w}));
+  EXPECT_EQ(out.rotation_wxyz.sizes(), (std::vector<int64_t>{2, 4}));
+  EXPECT_EQ(out.translation.sizes(), (std::vector<int64_t>{2, 3}));
+  EXPECT_EQ(out.flow_px.sizes(), (std::vector<int64_t>{2, 2, h, w}));
+  EXPECT_EQ(out.heat.sizes(), (std::vector<int64_t>{2, 1, h, w}));
+  EXPECT_EQ(out.embedding_heat.size(1), o.embedding_channels);
+  EXPECT_EQ(out.embedding_heat.size(2), h / 16);
+  EXPECT_NEAR(out.rotation_wxyz.norm(2, 1).sub(1).abs().max().item<double>(), 0.0, kTol);
+  EXPECT_NEAR(out.heat.sum({2, 3}).sub(1).abs().max().item<double>(), 0.0, 1e-4);
+  EXPECT_NEAR(out.w_q.item<double>(), -2.5, 1e-12);
+  EXPECT_NEAR(out.w_x.item<double>(), 0.0, 1e-12);
+}
+
+TEST_F(NnTest, OutputShapesForBothPresetsAndACustomNetwork) {
+  ExpectShapes(TestOptions());
+  ExpectShapes(PoseNetOptions::Preset("cpu"));
+  ExpectShapes(PoseNetOptions::Preset("paper"));
+  EXPECT_THROW(PoseNetOptions::Preset("gpu"), std::invalid_argument);
+  PoseNet net(TestOptions());
+  EXPECT_THROW(net->forward(torch::zeros({1, 3, 64, 128}), torch::zeros({1, 1, 64, 128})),
+               std::invalid_argument);
+  PoseNetOptions bad = TestOptions();
+  bad.input_width = 100;
+  EXPECT_THROW(PoseNet{bad}, std::invalid_argument);
+}
+
+TEST_F(NnTest, CorrelationMatchesANaiveLoop) {
+  const int md = 2;
+  const torch::Tensor f1 = torch::randn({2, 3, 5, 6}), f2 = torch::randn({2, 3, 5, 6});
+  const torch::Tensor c = Correlation(f1, f2, md);
+  ASSERT_EQ(c.size(1), (2 * md + 1) * (2 * md + 1));
+  auto a1 = f1.accessor<float, 4>(), a2 = f2.accessor<float, 4>();
+  auto ac = c.accessor<float, 4>();
+  for (int b = 0; b < 2; ++b)
+    for (int dy = -md; dy <= md; ++dy)
+      for (int dx = -md; dx <= md; ++dx)
+        for (int y = 0; y < 5; ++y)
+          for (int x = 0; x < 6; ++x) {
+            double sum = 0.0;
+            if (y + dy >= 0 && y + dy < 5 && x + dx >= 0 && x + dx < 6) {
+              for (int ch = 0; ch < 3; ++ch) sum += a1[b][ch][y][x] * a2[b][ch][y + dy][x + dx];
+            }
+            const double mean = sum / 3.0;
+            const double expected = mean > 0 ? mean : 0.1 * mean;  // LeakyReLU(0.1)
+            ASSERT_NEAR(ac[b][(dy + md) * (2 * md + 1) + (dx + md)][y][x], expected, kTol);
+          }
+}
+
+TEST_F(NnTest, SpatialSoftmaxSumsToOnePerChannel) {
+  const torch::Tensor s = SpatialSoftmax(torch::randn({2, 7, 4, 5}) * 10);
+  EXPECT_NEAR(s.sum({2, 3}).sub(1).abs().max().item<double>(), 0.0, kTol);
+  EXPECT_GE(s.min().item<double>(), 0.0);
+}
+
+TEST_F(NnTest, WarpByAKnownShift) {
+  const torch::Tensor f = torch::arange(20, torch::kFloat).view({1, 1, 4, 5});
+  torch::Tensor flow = torch::zeros({1, 2, 4, 5});
+  EXPECT_NEAR((Warp(f, flow) - f).abs().max().item<double>(), 0.0, kTol);
+  flow.select(1, 0).fill_(1.0);  // sample one pixel to the right
+  const torch::Tensor w = Warp(f, flow);
+  EXPECT_NEAR(w[0][0][1][2].item<double>(), f[0][0][1][3].item<double>(), kTol);
+  EXPECT_NEAR(w[0][0][1][4].item<double>(), 0.0, kTol);  // outside: masked
+}
+
+TEST_F(NnTest, LossesAtKnownValues) {
+  const torch::Tensor q_id = torch::tensor({{1.0f, 0.0f, 0.0f, 0.0f}});
+  const float half = static_cast<float>(std::sin(0.25)), cosh = static_cast<float>(std::cos(0.25));
+  const torch::Tensor q_half_rad = torch::tensor({{cosh, half, 0.0f, 0.0f}});  // 0.5 rad about x
+  EXPECT_NEAR(QuaternionAngleLoss(q_half_rad, q_id).item<double>(), 0.5, 1e-5);
+  EXPECT_NEAR(QuaternionAngleLoss(-q_half_rad, q_id).item<double>(), 0.5, 1e-5);  // sign-free
+  EXPECT_NEAR(QuaternionAngleLoss(q_id, q_id).item<double>(), 0.0, 1e-5);
+  // Smooth-L1: 0.5 d^2 below 1, |d| - 0.5 above; summed over xyz.
+  const torch::Tensor t =
+      TranslationLoss(torch::tensor({{0.5f, 2.0f, 0.0f}}), torch::zeros({1, 3}));
+  EXPECT_NEAR(t.item<double>(), 0.125 + 1.5, 1e-6);
+  EXPECT_NEAR(
+      PoseLoss(q_half_rad, torch::tensor({{0.5f, 2.0f, 0.0f}}), q_id, torch::zeros({1, 3}), 10.0)
+          .item<double>(),
+      1.625 + 5.0, 1e-4);
+  const torch::Tensor lw = LearnedWeightLoss(torch::tensor(2.0), torch::tensor(3.0),
+                                             torch::tensor({0.0}), torch::tensor({-2.5}));
+  EXPECT_NEAR(lw.item<double>(), 2.0 + 0.0 + std::exp(2.5) * 3.0 - 2.5, 1e-4);
+  torch::Tensor pred = torch::zeros({1, 2, 2, 2}), gt = torch::zeros({1, 2, 2, 2});
+  gt[0][0][0][0] = 3.0f;
+  gt[0][1][0][0] = 4.0f;    // EPE 5 at (0, 0)
+  gt[0][0][1][1] = 100.0f;  // masked out
+  torch::Tensor mask = torch::zeros({1, 1, 2, 2});
+  mask[0][0][0][0] = 1.0f;
+  mask[0][0][0][1] = 1.0f;
+  EXPECT_NEAR(MaskedFlowEpe(pred, gt, mask).item<double>(), 2.5, 1e-5);
+  EXPECT_NEAR(MaskedFlowEpe(pred, gt, torch::zeros({1, 1, 2, 2})).item<double>(), 0.0, 1e-9);
+}
+
+TEST_F(NnTest, ATinyOverfitHalvesTheLoss) {
+  PoseNet net(TestOptions());
+  torch::optim::Adam adam(net->parameters(), torch::optim::AdamOptions(1e-3));
+  const torch::Tensor rgb = torch::randn({4, 3, 64, 192}), depth = torch::rand({4, 1, 64, 192});
+  const torch::Tensor t_gt = torch::randn({4, 3}) * 0.5;
+  const torch::Tensor q_gt = torch::nn::functional::normalize(
+      torch::tensor({{1.0f, 0.05f, -0.02f, 0.03f}}).repeat({4, 1}) + torch::randn({4, 4}) * 0.02,
+      torch::nn::functional::NormalizeFuncOptions().dim(1));
+  const torch::Tensor flow_gt = torch::randn({4, 2, 64, 192}) * 2;
+  const torch::Tensor mask = (depth > 0.7).to(torch::kFloat);
+  auto loss_of = [&] {
+    const PoseNetOutput out = net->forward(rgb, depth);
+    return PoseLoss(out.rotation_wxyz, out.translation, q_gt, t_gt, 1.0) +
+           0.1 * MaskedFlowEpe(out.flow_px, flow_gt, mask);
+  };
+  const double first = loss_of().item<double>();
+  for (int step = 0; step < 60; ++step) {
+    adam.zero_grad();
+    torch::Tensor loss = loss_of();
+    loss.backward();
+    adam.step();
+  }
+  EXPECT_LT(loss_of().item<double>(), 0.5 * first);
+}
+
+TEST_F(NnTest, CheckpointRoundTripIsBitIdentical) {
+  test::TempDir dir;
+  PoseNet net(TestOptions());
+  torch::optim::Adam adam(net->parameters(), torch::optim::AdamOptions(1e-3));
+  SaveCheckpoint(dir / "a.ckpt", net, 42, &adam);
+  torch::manual_seed(7);
+  PoseNet other(TestOptions());
+  torch::optim::Adam other_adam(other->parameters(), torch::optim::AdamOptions(1e-3));
+  EXPECT_EQ(LoadCheckpoint(dir / "a.ckpt", other, &other_adam), 42);
+  torch::NoGradGuard no_grad;
+  const torch::Tensor rgb = torch::randn({1, 3, 64, 192}), depth = torch::rand({1, 1, 64, 192});
+  const PoseNetOutput a = net->forward(rgb, depth), b = other->forward(rgb, depth);
+  EXPECT_TRUE(torch::equal(a.translation, b.translation));
+  EXPECT_TRUE(torch::equal(a.flow_px, b.flow_px));
+  EXPECT_TRUE(torch::equal(a.heat, b.heat));
+}
+
+TEST_F(NnTest, WrongPresetAndTruncatedCheckpointsGiveClearErrors) {
+  test::TempDir dir;
+  PoseNet net(TestOptions());
+  SaveCheckpoint(dir / "a.ckpt", net, 1);
+  PoseNet cpu(PoseNetOptions::Preset("cpu"));
+  try {
+    LoadCheckpoint(dir / "a.ckpt", cpu);
+    FAIL() << "expected an error";
+  } catch (const FileError& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("checkpoint is preset 'custom'"), std::string::npos) << m;
+    EXPECT_NE(m.find("the network is preset 'cpu'"), std::string::npos) << m;
+  }
+  const std::string bytes = ReadTextFile(dir / "a.ckpt");
+  test::WriteText(dir / "cut.ckpt", bytes.substr(0, bytes.size() / 2));
+  EXPECT_THROW(LoadCheckpoint(dir / "cut.ckpt", net), FileError);
+  test::WriteText(dir / "text.ckpt", "not a checkpoint");
+  EXPECT_THROW(LoadCheckpoint(dir / "text.ckpt", net), FileError);
+  EXPECT_THROW(LoadCheckpoint(dir / "missing.ckpt", net), FileError);
+}
+
+}  // namespace
+}  // namespace lhmap::nn
