@@ -7,9 +7,10 @@ add_executable(lhmap
   cmd_overlay.cc
   cmd_posegraph_demo.cc
   cmd_simulate.cc
+  cmd_train.cc
 )
 target_compile_definitions(lhmap PRIVATE LHMAP_VERSION="${PROJECT_VERSION}")
-target_link_libraries(lhmap PRIVATE lhmap_core lhmap_solver CLI11::CLI11 nlohmann_json::nlohmann_json
-  opencv_imgcodecs)
+target_link_libraries(lhmap PRIVATE lhmap_core lhmap_solver lhmap_nn CLI11::CLI11
+  nlohmann_json::nlohmann_json opencv_imgcodecs)
 lhmap_target_warnings(lhmap)
 install(TARGETS lhmap RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

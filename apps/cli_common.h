@@ -28,5 +28,6 @@ void RegisterPoseGraphDemo(CLI::App& app);
 void RegisterSimulate(CLI::App& app);
 void RegisterOverlay(CLI::App& app);
 void RegisterBuildMap(CLI::App& app);
+void RegisterTrain(CLI::App& app);
 
 }  // namespace lhmap::cli

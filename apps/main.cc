@@ -17,6 +17,7 @@ int main(int argc, char** argv) {
   lhmap::cli::RegisterSimulate(app);
   lhmap::cli::RegisterBuildMap(app);
   lhmap::cli::RegisterOverlay(app);
+  lhmap::cli::RegisterTrain(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -7,6 +7,8 @@ add_library(lhmap_nn
   src/losses.cc
   src/pose_net.cc
   src/runtime.cc
+  src/train.cc
+  src/training_data.cc
 )
 add_library(lhmap::nn ALIAS lhmap_nn)
 set_target_properties(lhmap_nn PROPERTIES EXPORT_NAME nn OUTPUT_NAME lhmap_nn)

@@ -30,8 +30,8 @@ void ProgressBar::Update(size_t done) {
   const int decile = static_cast<int>(fraction * 10.0);
   if (decile != last_decile_) {
     last_decile_ = decile;
-    std::fprintf(stderr, "%s %zu/%zu (%d%%)  %.1f s\n", label_.c_str(), done, total_, decile * 10,
-                 elapsed);
+    std::fprintf(stderr, "%s %zu/%zu (%d%%)  %.1f s\n", label_.c_str(), done, total_,
+                 static_cast<int>(100.0 * fraction), elapsed);
   }
 }
 

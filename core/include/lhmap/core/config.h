@@ -216,6 +216,23 @@ class Config {
     *options = loaded;
   }
 
+  /// The value of section.key if present, else `fallback` (for options that choose the defaults
+  /// of the others, like a network preset). Throws ConfigError for a value of the wrong type.
+  template <typename T>
+  T Peek(const std::string& section, const std::string& key, const T& fallback) const {
+    const YAML::Node node = Find(section);
+    if (!node.IsDefined() || !node.IsMap()) return fallback;
+    const YAML::Node& const_node = node;
+    const YAML::Node value = const_node[key];
+    if (!value.IsDefined() || value.IsNull()) return fallback;
+    T out;
+    if (!config_internal::Decode(value, &out)) {
+      throw ConfigError(config_internal::Location(name_, value) + "key '" + section + "." + key +
+                        "': expected " + config_internal::TypeName<T>());
+    }
+    return out;
+  }
+
   /// Throws ConfigError for a section (top-level or nested) that no Load() asked for.
   void RejectUnusedSections() const;
 

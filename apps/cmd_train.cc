@@ -1,0 +1,75 @@
+// lhmap train --config configs/train/NAME.yaml: trains PoseNet (docs/network.md).
+#include <cstdio>
+#include <memory>
+
+#include "cli_common.h"
+#include "lhmap/nn/train.h"
+
+namespace lhmap::cli {
+namespace {
+
+struct TrainArgs {
+  ConfigArgs config;
+  int max_steps = -2;
+  double max_minutes = -2.0;
+  bool quiet = false;
+};
+
+void Run(const TrainArgs& args) {
+  Config config = args.config.Load();
+  nn::TrainOptions train;
+  // The preset chooses the defaults of every other network key.
+  nn::PoseNetOptions network =
+      nn::PoseNetOptions::Preset(config.Peek<std::string>("network", "preset", "cpu"));
+  nn::LossOptions loss;
+  nn::SampleOptions samples;
+  nn::TorchRuntimeOptions runtime;
+  if (args.max_steps != -2)
+    config.ApplyOverride("train.max_steps=" + std::to_string(args.max_steps));
+  if (args.max_minutes != -2.0) {
+    config.ApplyOverride("train.max_minutes=" + std::to_string(args.max_minutes));
+  }
+  config.Load("train", &train);
+  config.Load("network", &network);
+  config.Load("loss", &loss);
+  config.Load("samples", &samples);
+  config.Load("torch", &runtime);
+  config.RejectUnusedSections();
+  Config effective;
+  effective.Store("train", train);
+  effective.Store("network", network);
+  effective.Store("loss", loss);
+  effective.Store("samples", samples);
+  effective.Store("torch", runtime);
+  if (MaybePrintConfig(args.config, effective)) return;
+  const nn::TrainResult r = nn::TrainPoseNet(train, network, loss, samples, runtime, !args.quiet);
+  effective.Save(train.out_dir + "/train.yaml");
+  std::printf("trained %lld steps: loss %.4f -> %.4f\n", static_cast<long long>(r.steps),
+              r.first_loss, r.last_loss);
+  for (size_t e = 0; e < r.validation.size(); ++e) {
+    if (r.validation[e].frames > 0) {
+      std::printf("epoch %zu validation: median %.3f m, %.3f deg over %d frames\n", e,
+                  r.validation[e].median_translation_m, r.validation[e].median_rotation_deg,
+                  r.validation[e].frames);
+    }
+  }
+  std::printf("wrote %s, %s/log.csv, %s/validation.csv, %s/loss.png\n", r.checkpoint.c_str(),
+              train.out_dir.c_str(), train.out_dir.c_str(), train.out_dir.c_str());
+}
+
+}  // namespace
+
+void RegisterTrain(CLI::App& app) {
+  auto args = std::make_shared<TrainArgs>();
+  CLI::App* sub = app.add_subcommand(
+      "train",
+      "Train the pose-regression network on KITTI-format sequences (simulated or real) with Adam; "
+      "checkpoints with resume, validation every epoch, CSV log and loss plot (docs/network.md)");
+  args->config.Register(sub, "configs/train/cpu.yaml keys");
+  sub->add_option("--max-steps", args->max_steps, "Stop after this many steps (train.max_steps)");
+  sub->add_option("--max-minutes", args->max_minutes, "Stop after this many minutes");
+  sub->add_flag("--quiet", args->quiet, "No progress bar");
+  sub->callback([args] { Run(*args); });
+}
+
+}  // namespace lhmap::cli

@@ -1,0 +1,73 @@
+// Training PoseNet (`lhmap train`, docs/network.md "Training").
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "lhmap/nn/losses.h"
+#include "lhmap/nn/pose_net.h"
+#include "lhmap/nn/runtime.h"
+#include "lhmap/nn/training_data.h"
+
+namespace lhmap::nn {
+
+struct TrainOptions {
+  std::string dataset;  // KITTI-format root
+  std::vector<std::string> train_sequences = {"03", "05", "06", "07", "08", "09"};
+  std::vector<std::string> train_maps;  // PCDs per training sequence; empty: build
+  std::string val_sequence = "00";      // "" for none
+  std::string val_map;
+  int val_frames = 50;  // evenly spread validation frames
+  int batch_size = 8;
+  double learning_rate = 1e-4;  // Adam, constant (as the authors' runs)
+  double weight_decay = 5e-6;
+  int epochs = 10;
+  int max_steps = -1;  // stop early (-1: no limit)
+  double max_minutes = -1.0;
+  int workers = 2;  // sample-building threads
+  int seed = 1;
+  std::string out_dir = "out/train";  // checkpoint.ckpt, log.csv, loss.png
+  bool resume = false;
+
+  template <typename Visitor>
+  void VisitFields(Visitor& v) {
+    v("dataset", dataset);
+    v("train_sequences", train_sequences);
+    v("train_maps", train_maps);
+    v("val_sequence", val_sequence);
+    v("val_map", val_map);
+    v("val_frames", val_frames);
+    v("batch_size", batch_size);
+    v("learning_rate", learning_rate);
+    v("weight_decay", weight_decay);
+    v("epochs", epochs);
+    v("max_steps", max_steps);
+    v("max_minutes", max_minutes);
+    v("workers", workers);
+    v("seed", seed);
+    v("out_dir", out_dir);
+    v("resume", resume);
+  }
+  void Check() const;
+};
+
+struct ValidationResult {
+  double median_translation_m = 0.0, median_rotation_deg = 0.0;
+  int frames = 0;
+};
+
+struct TrainResult {
+  int64_t steps = 0;
+  double first_loss = 0.0, last_loss = 0.0;
+  std::vector<ValidationResult> validation;  // one per epoch
+  std::string checkpoint;
+};
+
+/// Trains PoseNet with Adam on samples from the training sequences, validating every epoch on the
+/// held-out sequence, writing out_dir/{checkpoint.ckpt, log.csv, loss.png} (atomically) and
+/// resuming from the checkpoint when asked.
+TrainResult TrainPoseNet(const TrainOptions& train, const PoseNetOptions& network,
+                         const LossOptions& loss, const SampleOptions& samples,
+                         const TorchRuntimeOptions& runtime, bool progress);
+
+}  // namespace lhmap::nn

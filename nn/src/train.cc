@@ -1,0 +1,284 @@
+#include "lhmap/nn/train.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <numeric>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <random>
+#include <thread>
+
+#include "lhmap/core/config.h"
+#include "lhmap/core/io.h"
+#include "lhmap/core/progress.h"
+
+namespace lhmap::nn {
+namespace {
+
+// A per-sample seed from the run's seed, the step and the slot in the batch.
+uint64_t sim_seed(int64_t seed, int64_t step, int64_t slot) {
+  uint64_t x = static_cast<uint64_t>(seed) * 0x9E3779B97F4A7C15ull ^
+               static_cast<uint64_t>(step) * 0xBF58476D1CE4E5B9ull ^
+               static_cast<uint64_t>(slot + 1) * 0x94D049BB133111EBull;
+  x ^= x >> 31;
+  return x;
+}
+
+struct Batch {
+  torch::Tensor rgb, depth, flow, mask, q_gt, t_gt;
+  std::vector<TrainingSample> samples;
+};
+
+// cv::Mat HxWxC float -> tensor CxHxW.
+torch::Tensor ToChw(const cv::Mat& m) {
+  const int c = m.channels();
+  torch::Tensor t =
+      torch::from_blob(const_cast<float*>(m.ptr<float>()), {m.rows, m.cols, c}, torch::kFloat);
+  return t.permute({2, 0, 1}).clone();
+}
+
+Batch MakeBatch(std::vector<TrainingSample> samples, const torch::Device& device) {
+  Batch b;
+  std::vector<torch::Tensor> rgb, depth, flow, mask, q, t;
+  for (const TrainingSample& s : samples) {
+    rgb.push_back(ToChw(s.rgb));
+    depth.push_back(ToChw(s.depth));
+    flow.push_back(ToChw(s.flow));
+    mask.push_back(ToChw(s.flow_mask));
+    const Eigen::Quaterniond& r = s.correction.rotation;
+    q.push_back(torch::tensor({static_cast<float>(r.w()), static_cast<float>(r.x()),
+                               static_cast<float>(r.y()), static_cast<float>(r.z())}));
+    const Eigen::Vector3d& tr = s.correction.translation;
+    t.push_back(torch::tensor(
+        {static_cast<float>(tr.x()), static_cast<float>(tr.y()), static_cast<float>(tr.z())}));
+  }
+  b.rgb = torch::stack(rgb).to(device);
+  b.depth = torch::stack(depth).to(device);
+  b.flow = torch::stack(flow).to(device);
+  b.mask = torch::stack(mask).to(device);
+  b.q_gt = torch::stack(q).to(device);
+  b.t_gt = torch::stack(t).to(device);
+  b.samples = std::move(samples);
+  return b;
+}
+
+Rigid3d ToRigid(const torch::Tensor& q_wxyz, const torch::Tensor& t, int64_t i) {
+  const auto q = q_wxyz[i].to(torch::kCPU).to(torch::kDouble);
+  const auto tt = t[i].to(torch::kCPU).to(torch::kDouble);
+  return Rigid3d(Eigen::Quaterniond(q[0].item<double>(), q[1].item<double>(), q[2].item<double>(),
+                                    q[3].item<double>()),
+                 Eigen::Vector3d(tt[0].item<double>(), tt[1].item<double>(), tt[2].item<double>()));
+}
+
+double Median(std::vector<double> v) {
+  if (v.empty()) return 0.0;
+  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+  return v[v.size() / 2];
+}
+
+struct LogRow {
+  int64_t step;
+  int epoch;
+  double loss, l_t, l_q, epe, seconds;
+};
+
+void WriteLog(const std::string& path, const std::vector<LogRow>& rows,
+              const std::vector<ValidationResult>& validation) {
+  std::string csv = "step,epoch,loss,l_t,l_q,flow_epe_px,seconds\n";
+  char buf[256];
+  for (const LogRow& r : rows) {
+    std::snprintf(buf, sizeof(buf), "%lld,%d,%.6f,%.6f,%.6f,%.6f,%.2f\n",
+                  static_cast<long long>(r.step), r.epoch, r.loss, r.l_t, r.l_q, r.epe, r.seconds);
+    csv += buf;
+  }
+  WriteTextFileAtomically(path + "/log.csv", csv);
+  std::string val = "epoch,frames,median_translation_m,median_rotation_deg\n";
+  for (size_t e = 0; e < validation.size(); ++e) {
+    std::snprintf(buf, sizeof(buf), "%zu,%d,%.6f,%.6f\n", e, validation[e].frames,
+                  validation[e].median_translation_m, validation[e].median_rotation_deg);
+    val += buf;
+  }
+  WriteTextFileAtomically(path + "/validation.csv", val);
+  // The loss curve as a PNG.
+  cv::Mat plot(320, 640, CV_8UC3, cv::Scalar(255, 255, 255));
+  if (rows.size() >= 2) {
+    double hi = 0.0, lo = 1e300;
+    for (const LogRow& r : rows) {
+      hi = std::max(hi, r.loss);
+      lo = std::min(lo, r.loss);
+    }
+    const double span = std::max(1e-9, hi - lo);
+    auto at = [&](size_t k) {
+      return cv::Point(40 + static_cast<int>(590.0 * k / (rows.size() - 1)),
+                       290 - static_cast<int>(260.0 * (rows[k].loss - lo) / span));
+    };
+    for (size_t k = 1; k < rows.size(); ++k) cv::line(plot, at(k - 1), at(k), {200, 80, 20}, 1);
+    std::snprintf(buf, sizeof(buf), "loss %.3f .. %.3f over %lld steps", lo, hi,
+                  static_cast<long long>(rows.back().step));
+    cv::putText(plot, buf, {45, 20}, cv::FONT_HERSHEY_SIMPLEX, 0.5, {0, 0, 0}, 1);
+  }
+  std::vector<uchar> png;
+  cv::imencode(".png", plot, png);
+  WriteFileAtomically(path + "/loss.png", [&](const std::string& tmp) {
+    FILE* f = std::fopen(tmp.c_str(), "wb");
+    const bool ok = f && std::fwrite(png.data(), 1, png.size(), f) == png.size();
+    if (f) std::fclose(f);
+    if (!ok) throw FileError(path + "/loss.png: write failed");
+  });
+}
+
+}  // namespace
+
+void TrainOptions::Check() const {
+  if (dataset.empty()) throw std::invalid_argument("dataset must name a KITTI-format root");
+  if (train_sequences.empty()) throw std::invalid_argument("train_sequences must not be empty");
+  if (!train_maps.empty() && train_maps.size() != train_sequences.size()) {
+    throw std::invalid_argument("train_maps must be empty or have one PCD per training sequence");
+  }
+  CheckInRange("val_frames", val_frames, 0, 1e6);
+  CheckInRange("batch_size", batch_size, 1, 1024);
+  CheckPositive("learning_rate", learning_rate);
+  CheckInRange("weight_decay", weight_decay, 0.0, 1.0);
+  CheckInRange("epochs", epochs, 1, 1e6);
+  CheckInRange("max_steps", max_steps, -1, 1e9);
+  CheckInRange("workers", workers, 1, 64);
+  if (out_dir.empty()) throw std::invalid_argument("out_dir must not be empty");
+}
+
+TrainResult TrainPoseNet(const TrainOptions& o, const PoseNetOptions& network,
+                         const LossOptions& loss_options, const SampleOptions& sample_options,
+                         const TorchRuntimeOptions& runtime, bool progress) {
+  o.Check();
+  loss_options.Check();
+  const torch::Device device(ConfigureTorchRuntime(runtime) == "cuda" ? torch::kCUDA : torch::kCPU);
+  SampleOptions samples = sample_options;
+  samples.input_height = network.input_height;
+  samples.input_width = network.input_width;
+  std::error_code ec;
+  std::filesystem::create_directories(o.out_dir, ec);
+  if (ec) throw FileError(o.out_dir + ": cannot create the output folder (" + ec.message() + ")");
+
+  std::vector<std::unique_ptr<SequenceSamples>> train;
+  std::vector<std::pair<size_t, size_t>> items;  // (sequence, frame)
+  for (size_t k = 0; k < o.train_sequences.size(); ++k) {
+    train.push_back(std::make_unique<SequenceSamples>(
+        o.dataset, o.train_sequences[k], o.train_maps.empty() ? "" : o.train_maps[k], samples));
+    for (size_t f = 0; f < train.back()->size(); ++f) items.emplace_back(k, f);
+  }
+  std::unique_ptr<SequenceSamples> val;
+  if (!o.val_sequence.empty() && o.val_frames > 0) {
+    val = std::make_unique<SequenceSamples>(o.dataset, o.val_sequence, o.val_map, samples);
+  }
+
+  torch::manual_seed(static_cast<uint64_t>(o.seed));
+  PoseNet net(network);
+  net->to(device);
+  torch::optim::Adam adam(net->parameters(),
+                          torch::optim::AdamOptions(o.learning_rate).weight_decay(o.weight_decay));
+  const std::string checkpoint = o.out_dir + "/checkpoint.ckpt";
+  TrainResult result;
+  result.checkpoint = checkpoint;
+  int64_t step = 0;
+  if (o.resume && std::filesystem::exists(checkpoint))
+    step = LoadCheckpoint(checkpoint, net, &adam);
+
+  const int64_t per_epoch = std::max<int64_t>(1, static_cast<int64_t>(items.size()) / o.batch_size);
+  const int64_t total = o.max_steps >= 0 ? std::min<int64_t>(o.max_steps, per_epoch * o.epochs)
+                                         : per_epoch * o.epochs;
+  const auto start = std::chrono::steady_clock::now();
+  auto minutes = [&] {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() / 60.0;
+  };
+  std::vector<LogRow> rows;
+  ProgressBar bar("train", static_cast<size_t>(total), progress);
+
+  // Builds the batch of `step` in worker threads; every sample draws from its own seeded stream,
+  // so batches do not depend on the number of workers.
+  auto build_batch = [&](int64_t in_epoch, int64_t at_step, const std::vector<size_t>& order,
+                         bool augment) {
+    std::vector<TrainingSample> out(o.batch_size);
+    std::vector<std::thread> pool;
+    for (int wkr = 0; wkr < o.workers; ++wkr) {
+      pool.emplace_back([&, wkr] {
+        for (int k = wkr; k < o.batch_size; k += o.workers) {
+          const auto& [seq, frame] = items[order[(in_epoch * o.batch_size + k) % order.size()]];
+          std::mt19937_64 rng(sim_seed(o.seed, at_step, k));
+          out[k] = train[seq]->Build(frame, rng, augment);
+        }
+      });
+    }
+    for (auto& th : pool) th.join();
+    return MakeBatch(std::move(out), device);
+  };
+
+  int epoch = static_cast<int>(step / per_epoch);
+  while (step < total && (o.max_minutes < 0 || minutes() < o.max_minutes)) {
+    // Seeded shuffle of this epoch's order.
+    std::vector<size_t> order(items.size());
+    std::iota(order.begin(), order.end(), 0);
+    std::mt19937_64 shuffle_rng(static_cast<uint64_t>(o.seed) * 1000003u + epoch);
+    std::shuffle(order.begin(), order.end(), shuffle_rng);
+    net->train();
+    for (int64_t in_epoch = step % per_epoch; in_epoch < per_epoch && step < total; ++in_epoch) {
+      if (o.max_minutes >= 0 && minutes() >= o.max_minutes) break;
+      const Batch batch = build_batch(in_epoch, step, order, true);
+      adam.zero_grad();
+      const PoseNetOutput out = net->forward(batch.rgb, batch.depth);
+      const torch::Tensor l_t = TranslationLoss(out.translation, batch.t_gt);
+      const torch::Tensor l_q = QuaternionAngleLoss(out.rotation_wxyz, batch.q_gt);
+      const torch::Tensor epe = MaskedFlowEpe(out.flow_px, batch.flow, batch.mask);
+      torch::Tensor loss = loss_options.learned_weights
+                               ? LearnedWeightLoss(l_t, l_q, out.w_x, out.w_q)
+                               : l_t + loss_options.lambda * l_q;
+      loss = loss + loss_options.flow_weight * epe;
+      loss.backward();
+      adam.step();
+      ++step;
+      rows.push_back({step, epoch, loss.item<double>(), l_t.item<double>(), l_q.item<double>(),
+                      epe.item<double>(), minutes() * 60.0});
+      if (step == 1) result.first_loss = rows.back().loss;
+      result.last_loss = rows.back().loss;
+      bar.Update(static_cast<size_t>(step));
+    }
+    // Validation: fixed, seeded perturbations of evenly spread frames, no augmentation.
+    ValidationResult v;
+    if (val) {
+      torch::NoGradGuard no_grad;
+      net->eval();
+      std::vector<double> t_err, r_err;
+      const size_t n = std::min<size_t>(o.val_frames, val->size());
+      for (size_t k = 0; k < n; ++k) {
+        const size_t frame = k * val->size() / n;
+        std::mt19937_64 rng(sim_seed(o.seed + 7919, static_cast<int64_t>(frame), 0));
+        std::vector<TrainingSample> one = {val->Build(frame, rng, false)};
+        const Batch b = MakeBatch(std::move(one), device);
+        const PoseNetOutput out = net->forward(b.rgb, b.depth);
+        const Rigid3d estimate =
+            ToRigid(out.rotation_wxyz, out.translation, 0) * b.samples[0].init_cam_from_map;
+        const PoseError e = ComputePoseError(estimate, b.samples[0].gt_cam_from_map);
+        t_err.push_back(e.translation_m);
+        r_err.push_back(e.rotation_deg);
+      }
+      v.frames = static_cast<int>(n);
+      v.median_translation_m = Median(t_err);
+      v.median_rotation_deg = Median(r_err);
+      if (progress) {
+        std::fprintf(stderr, "epoch %d: validation on %s, %d frames: median %.3f m, %.3f deg\n",
+                     epoch, o.val_sequence.c_str(), v.frames, v.median_translation_m,
+                     v.median_rotation_deg);
+      }
+    }
+    result.validation.push_back(v);
+    SaveCheckpoint(checkpoint, net, step, &adam);
+    WriteLog(o.out_dir, rows, result.validation);
+    ++epoch;
+  }
+  bar.Finish();
+  result.steps = step;
+  return result;
+}
+
+}  // namespace lhmap::nn

@@ -1,0 +1,116 @@
+#include "lhmap/nn/training_data.h"
+
+#include <opencv2/imgproc.hpp>
+
+#include "lhmap/core/config.h"
+#include "lhmap/core/perturbation.h"
+
+namespace lhmap::nn {
+
+void SampleOptions::Check() const {
+  CheckInRange("input_height", input_height, 64, 4096);
+  CheckInRange("input_width", input_width, 64, 8192);
+  CheckInRange("resize_scale", resize_scale, 0.05, 4.0);
+  CheckInRange("max_t_m", max_t_m, 0.0, 20.0);
+  CheckInRange("max_r_deg", max_r_deg, 0.0, 90.0);
+  CheckInRange("color_jitter", color_jitter, 0.0, 0.9);
+  CheckInRange("flip_probability", flip_probability, 0.0, 1.0);
+}
+
+SequenceSamples::SequenceSamples(const std::string& root, const std::string& sequence,
+                                 const std::string& map_pcd, const SampleOptions& options)
+    : options_(options), sequence_(std::make_unique<KittiSequence>(root, sequence)) {
+  options_.Check();
+  if (!sequence_->has_poses()) {
+    throw std::invalid_argument("sequence " + sequence + " has no poses: it cannot be trained on");
+  }
+  map_ = std::make_unique<PointMap>(map_pcd.empty() ? BuildMap(*sequence_, MapBuildOptions(), false)
+                                                    : ReadPcd(map_pcd));
+  index_ = std::make_unique<MapIndex>(*map_);
+}
+
+void ComputeFlowTarget(const DepthImage& depth, const std::vector<Eigen::Vector3f>& points_in_init,
+                       const Rigid3d& correction, cv::Mat* flow, cv::Mat* mask) {
+  *flow = cv::Mat::zeros(depth.depth_m.size(), CV_32FC2);
+  *mask = cv::Mat::zeros(depth.depth_m.size(), CV_32F);
+  const Eigen::Matrix3f r = correction.rotation.toRotationMatrix().cast<float>();
+  const Eigen::Vector3f t = correction.translation.cast<float>();
+  for (const cv::Point& px : depth.occupied) {
+    const Eigen::Vector3f p = r * points_in_init[depth.index.at<int32_t>(px)] + t;
+    if (p.z() < 0.1f) continue;
+    const Eigen::Vector2d target = depth.camera.Project(p.cast<double>());
+    flow->at<cv::Vec2f>(px) =
+        cv::Vec2f(static_cast<float>(target.x() - px.x), static_cast<float>(target.y() - px.y));
+    mask->at<float>(px) = 1.0f;
+  }
+}
+
+TrainingSample SequenceSamples::Build(size_t frame, std::mt19937_64& rng, bool augment) const {
+  const SampleOptions& o = options_;
+  std::uniform_real_distribution<double> u01(0.0, 1.0);
+  TrainingSample s;
+  s.gt_cam_from_map = sequence_->Cam2FromMap(frame);
+  const Rigid3d delta = SamplePerturbation(rng, o.max_t_m, o.max_r_deg);
+  s.init_cam_from_map = delta * s.gt_cam_from_map;
+  s.correction = delta.Inverse();
+
+  // Image: resized (intrinsics with it), then optionally mirrored.
+  cv::Mat image = sequence_->ReadImage(frame);
+  PinholeCamera camera = sequence_->camera2();
+  if (o.resize_scale != 1.0) {
+    const int w = static_cast<int>(std::lround(camera.width * o.resize_scale));
+    const int h = static_cast<int>(std::lround(camera.height * o.resize_scale));
+    image = ResizeImage(image, camera, w, h, false, &camera);
+  }
+  const bool flip = augment && u01(rng) < o.flip_probability;
+  // The network sees the image bottom/right padded or cropped to its input size; K is unchanged.
+  camera.width = o.input_width;
+  camera.height = o.input_height;
+  if (flip) {
+    cv::flip(image, image, 1);
+    camera.cx = (image.cols - 1) - camera.cx;  // mirrored about the image's own centre
+  }
+  s.camera = camera;
+
+  // Local map at the perturbed pose, in its camera frame (mirrored with the image).
+  const Rigid3d cam2_from_velo = sequence_->calibration().Cam2FromVelo();
+  std::vector<Eigen::Vector3f> points;
+  index_->Crop(cam2_from_velo.Inverse() * s.init_cam_from_map, cam2_from_velo, o.crop, &points,
+               nullptr);
+  Rigid3d correction = s.correction;
+  if (flip) {
+    for (auto& p : points) p.x() = -p.x();
+    // M correction M with M = diag(-1, 1, 1): the same motion seen in the mirror.
+    const Eigen::Matrix3d m = Eigen::Vector3d(-1, 1, 1).asDiagonal();
+    correction = Rigid3d(Eigen::Quaterniond(m * correction.rotation.toRotationMatrix() * m),
+                         m * correction.translation);
+  }
+  s.correction = correction;
+  const DepthImage depth = ProjectPoints(points, camera, o.projection);
+  depth.depth_m.convertTo(s.depth, CV_32F, 1.0 / 100.0);
+  ComputeFlowTarget(depth, points, correction, &s.flow, &s.flow_mask);
+
+  // Colour jitter, RGB order, ImageNet normalisation, then the zero padding (as the authors do).
+  cv::Mat rgb;
+  cv::cvtColor(image, rgb, cv::COLOR_BGR2RGB);
+  rgb.convertTo(rgb, CV_32FC3, 1.0 / 255.0);
+  if (augment && o.color_jitter > 0.0) {
+    std::uniform_real_distribution<double> j(1.0 - o.color_jitter, 1.0 + o.color_jitter);
+    const double brightness = j(rng), contrast = j(rng), saturation = j(rng);
+    rgb *= brightness;
+    const cv::Scalar mean = cv::mean(rgb);
+    const double grey_mean = (mean[0] + mean[1] + mean[2]) / 3.0;
+    rgb = (rgb - cv::Scalar::all(grey_mean)) * contrast + cv::Scalar::all(grey_mean);
+    cv::Mat grey;
+    cv::cvtColor(rgb, grey, cv::COLOR_RGB2GRAY);
+    cv::cvtColor(grey, grey, cv::COLOR_GRAY2RGB);
+    rgb = grey + (rgb - grey) * saturation;
+    cv::min(cv::max(rgb, 0.0), 1.0, rgb);
+  }
+  rgb = (rgb - cv::Scalar(0.485, 0.456, 0.406));
+  cv::divide(rgb, cv::Scalar(0.229, 0.224, 0.225), rgb);
+  s.rgb = PadOrCropBottomRight(rgb, o.input_width, o.input_height);
+  return s;
+}
+
+}  // namespace lhmap::nn

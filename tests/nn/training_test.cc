@@ -1,0 +1,111 @@
+// Training data and the training loop on the tiny simulated sequence.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+
+#include "lhmap/core/config.h"
+#include "lhmap/core/simulator.h"
+#include "lhmap/nn/train.h"
+#include "lhmap/nn/training_data.h"
+#include "test_util.h"
+
+namespace lhmap::nn {
+namespace {
+
+TEST(TrainingData, FlowTargetOfAKnownTransform) {
+  const PinholeCamera camera(100.0, 100.0, 50.0, 40.0, 100, 80);
+  const std::vector<Eigen::Vector3f> points = {{0.0f, 0.0f, 10.0f}, {1.0f, 0.5f, 5.0f}};
+  ProjectionOptions no_filter;
+  no_filter.occlusion_filter = false;
+  const DepthImage depth = ProjectPoints(points, camera, no_filter);
+  // Shift by 0.1 m along x: a point at depth z moves by fx * 0.1 / z pixels.
+  const Rigid3d correction(Eigen::Quaterniond::Identity(), Eigen::Vector3d(0.1, 0.0, 0.0));
+  cv::Mat flow, mask;
+  ComputeFlowTarget(depth, points, correction, &flow, &mask);
+  EXPECT_NEAR(flow.at<cv::Vec2f>(40, 50)[0], 1.0f, 1e-4);
+  EXPECT_NEAR(flow.at<cv::Vec2f>(40, 50)[1], 0.0f, 1e-4);
+  // (1, 0.5, 5) projects to (70, 50); moved to (1.1, 0.5, 5): u = 72.
+  EXPECT_NEAR(flow.at<cv::Vec2f>(50, 70)[0], 2.0f, 1e-4);
+  EXPECT_EQ(mask.at<float>(50, 70), 1.0f);
+  EXPECT_EQ(cv::countNonZero(mask), 2);
+}
+
+class TinySequenceTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = new test::TempDir();
+    Config config = Config::FromFile(std::string(LHMAP_SOURCE_DIR) + "/configs/sim/tiny.yaml");
+    SimOptions sim;
+    LoadSimOptions(config, &sim);
+    SimulateDataset(sim, dir_->path(), false);
+  }
+  static void TearDownTestSuite() { delete dir_; }
+  static test::TempDir* dir_;
+};
+test::TempDir* TinySequenceTest::dir_ = nullptr;
+
+TEST_F(TinySequenceTest, SamplesHaveTheInputSizeAndAConsistentTarget) {
+  SampleOptions o;
+  o.input_height = 64;
+  o.input_width = 192;
+  o.resize_scale = 0.3;
+  const SequenceSamples samples(dir_->path(), "00", "", o);
+  std::mt19937_64 rng(3);
+  for (int k = 0; k < 4; ++k) {
+    const TrainingSample s = samples.Build(k, rng, /*augment=*/false);
+    EXPECT_EQ(s.rgb.rows, 64);
+    EXPECT_EQ(s.rgb.cols, 192);
+    EXPECT_EQ(s.rgb.type(), CV_32FC3);
+    EXPECT_EQ(s.depth.size(), s.rgb.size());
+    EXPECT_GT(cv::countNonZero(s.depth), 100);
+    EXPECT_GT(cv::countNonZero(s.flow_mask), 100);
+    // correction * init = gt.
+    EXPECT_LT(TranslationDistance(s.correction * s.init_cam_from_map, s.gt_cam_from_map), 1e-9);
+    EXPECT_LT(RotationAngle(s.correction * s.init_cam_from_map, s.gt_cam_from_map), 1e-9);
+    // Within the protocol's ranges: +-2 m per axis, +-10 deg per Euler angle.
+    EXPECT_LE(s.correction.translation.cwiseAbs().maxCoeff(), 2.0 + 1e-9);
+  }
+  // Same seed, same sample; augmentation draws flips.
+  std::mt19937_64 a(9), b(9);
+  EXPECT_EQ(cv::norm(samples.Build(1, a, true).rgb, samples.Build(1, b, true).rgb), 0.0);
+}
+
+TEST_F(TinySequenceTest, TrainingWritesCheckpointLogsAndResumes) {
+  test::TempDir out;
+  TrainOptions t;
+  t.dataset = dir_->path();
+  t.train_sequences = {"00"};
+  t.val_sequence = "00";
+  t.val_frames = 2;
+  t.batch_size = 2;
+  t.epochs = 1;
+  t.out_dir = out.path();
+  PoseNetOptions n = PoseNetOptions::Preset("cpu");
+  n.preset = "custom";
+  n.input_height = 64;
+  n.input_width = 192;
+  n.encoder_channels = {4, 8, 8, 16, 16, 16};
+  n.dense_channels = {16, 8};
+  n.embedding_channels = 32;
+  n.mlp_hidden = 32;
+  n.flow_head_channels = 8;
+  SampleOptions s;
+  s.resize_scale = 0.3;
+  TorchRuntimeOptions runtime;
+  const TrainResult first = TrainPoseNet(t, n, LossOptions(), s, runtime, false);
+  EXPECT_EQ(first.steps, 2);  // 5 frames / batch 2
+  ASSERT_EQ(first.validation.size(), 1u);
+  EXPECT_EQ(first.validation[0].frames, 2);
+  for (const char* f : {"checkpoint.ckpt", "log.csv", "validation.csv", "loss.png"}) {
+    EXPECT_TRUE(std::filesystem::exists(out / f)) << f;
+  }
+  t.epochs = 2;
+  t.resume = true;
+  const TrainResult second = TrainPoseNet(t, n, LossOptions(), s, runtime, false);
+  EXPECT_EQ(second.steps, 4);  // continued from step 2
+  t.train_maps = {"a.pcd", "b.pcd"};
+  EXPECT_THROW(TrainPoseNet(t, n, LossOptions(), s, runtime, false), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace lhmap::nn
