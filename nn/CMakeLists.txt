@@ -4,6 +4,7 @@ if(NOT LHMAP_WITH_TORCH)
   return()
 endif()
 add_library(lhmap_nn
+  src/lhmap_net.cc
   src/losses.cc
   src/pose_net.cc
   src/runtime.cc

@@ -45,6 +45,43 @@ void ComputeFlowTarget(const DepthImage& depth, const std::vector<Eigen::Vector3
   }
 }
 
+MappingSample SequenceSamples::BuildMapping(size_t frame, std::mt19937_64& rng) const {
+  MappingSample m;
+  m.base = Build(frame, rng, /*augment=*/false);
+  const TrainingSample& s = m.base;
+  const Rigid3d cam2_from_velo = sequence_->calibration().Cam2FromVelo();
+  std::vector<Eigen::Vector3f> init_points;
+  std::vector<uint32_t> map_ids;
+  index_->Crop(cam2_from_velo.Inverse() * s.init_cam_from_map, cam2_from_velo, options_.crop,
+               &init_points, &map_ids);
+  std::vector<Eigen::Vector3f> gt_points(init_points.size());
+  const Eigen::Matrix3f r = s.correction.rotation.toRotationMatrix().cast<float>();
+  const Eigen::Vector3f t = s.correction.translation.cast<float>();
+  for (size_t i = 0; i < init_points.size(); ++i) gt_points[i] = r * init_points[i] + t;
+  const DepthImage init = ProjectPoints(init_points, s.camera, options_.projection);
+  const DepthImage gt = ProjectPoints(gt_points, s.camera, options_.projection);
+  gt.depth_m.convertTo(m.gt_depth, CV_32F, 1.0 / 100.0);
+  m.both_visible = cv::Mat::zeros(gt.depth_m.size(), CV_32F);
+  m.gt_to_init = cv::Mat::zeros(gt.depth_m.size(), CV_32FC2);
+  m.gt_map_index = cv::Mat(gt.depth_m.size(), CV_32S, cv::Scalar(-1));
+  for (const cv::Point& px : gt.occupied) {
+    const int32_t i = gt.index.at<int32_t>(px);
+    m.gt_map_index.at<int32_t>(px) = static_cast<int32_t>(map_ids[i]);
+    const Eigen::Vector3f& p = init_points[i];
+    const Eigen::Vector2d q = s.camera.Project(p.cast<double>());
+    const cv::Point init_px(static_cast<int>(std::floor(q.x() + 0.5)),
+                            static_cast<int>(std::floor(q.y() + 0.5)));
+    if (init_px.x < 0 || init_px.y < 0 || init_px.x >= s.camera.width ||
+        init_px.y >= s.camera.height || init.index.at<int32_t>(init_px) != i) {
+      continue;
+    }
+    m.both_visible.at<float>(px) = 1.0f;
+    m.gt_to_init.at<cv::Vec2f>(px) =
+        cv::Vec2f(static_cast<float>(init_px.x), static_cast<float>(init_px.y));
+  }
+  return m;
+}
+
 TrainingSample SequenceSamples::Build(size_t frame, std::mt19937_64& rng, bool augment) const {
   const SampleOptions& o = options_;
   std::uniform_real_distribution<double> u01(0.0, 1.0);

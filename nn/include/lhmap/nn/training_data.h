@@ -50,6 +50,17 @@ struct TrainingSample {
   PinholeCamera camera;  // of the network input (resized, maybe mirrored)
 };
 
+/// A sample for the LHMap generation network: the same cropped map points projected at the
+/// perturbed pose and at the ground truth (no augmentation).
+struct MappingSample {
+  TrainingSample base;   // rgb, depth (= init_depth), correction, poses, camera
+  cv::Mat gt_depth;      // CV_32F, metres / 100, at the ground truth
+  cv::Mat both_visible;  // CV_32F, 1 where the ground-truth pixel's point also wins the
+                         // z-buffer in the perturbed view
+  cv::Mat gt_to_init;    // CV_32FC2, for those pixels the perturbed-view pixel (x, y)
+  cv::Mat gt_map_index;  // CV_32S, map point index at each ground-truth pixel (-1 empty)
+};
+
 /// One sequence with its map (built in memory at construction from the sequence's own scans unless
 /// a PCD is given).
 class SequenceSamples {
@@ -60,6 +71,8 @@ class SequenceSamples {
   const KittiSequence& sequence() const { return *sequence_; }
   /// Builds the sample of `frame` with the random draws of `rng` (perturbation, augmentation).
   TrainingSample Build(size_t frame, std::mt19937_64& rng, bool augment) const;
+  /// The LHMap network's sample of `frame`.
+  MappingSample BuildMapping(size_t frame, std::mt19937_64& rng) const;
 
  private:
   SampleOptions options_;
