@@ -21,6 +21,7 @@ void Run(const TrainArgs& args) {
   // The preset chooses the defaults of every other network key.
   nn::PoseNetOptions network =
       nn::PoseNetOptions::Preset(config.Peek<std::string>("network", "preset", "cpu"));
+  nn::LHMapNetOptions lhmap;
   nn::LossOptions loss;
   nn::SampleOptions samples;
   nn::TorchRuntimeOptions runtime;
@@ -31,6 +32,7 @@ void Run(const TrainArgs& args) {
   }
   config.Load("train", &train);
   config.Load("network", &network);
+  config.Load("lhmap", &lhmap);
   config.Load("loss", &loss);
   config.Load("samples", &samples);
   config.Load("torch", &runtime);
@@ -38,11 +40,12 @@ void Run(const TrainArgs& args) {
   Config effective;
   effective.Store("train", train);
   effective.Store("network", network);
+  effective.Store("lhmap", lhmap);
   effective.Store("loss", loss);
   effective.Store("samples", samples);
   effective.Store("torch", runtime);
   if (MaybePrintConfig(args.config, effective)) return;
-  const nn::TrainResult r = nn::TrainPoseNet(train, network, loss, samples, runtime, !args.quiet);
+  const nn::TrainResult r = nn::Train(train, network, lhmap, loss, samples, runtime, !args.quiet);
   effective.Save(train.out_dir + "/train.yaml");
   std::printf("trained %lld steps: loss %.4f -> %.4f\n", static_cast<long long>(r.steps),
               r.first_loss, r.last_loss);
@@ -63,8 +66,9 @@ void RegisterTrain(CLI::App& app) {
   auto args = std::make_shared<TrainArgs>();
   CLI::App* sub = app.add_subcommand(
       "train",
-      "Train the pose-regression network on KITTI-format sequences (simulated or real) with Adam; "
-      "checkpoints with resume, validation every epoch, CSV log and loss plot (docs/network.md)");
+      "Train the pose-regression network (or, with train.model=lhmap, the LHMap generation "
+      "network) on KITTI-format sequences with Adam; checkpoints with resume, validation every "
+      "epoch, CSV log and loss plot (docs/network.md)");
   args->config.Register(sub, "configs/train/cpu.yaml keys");
   sub->add_option("--max-steps", args->max_steps, "Stop after this many steps (train.max_steps)");
   sub->add_option("--max-minutes", args->max_minutes, "Stop after this many minutes");

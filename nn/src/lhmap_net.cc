@@ -22,6 +22,18 @@ void LHMapNetOptions::Check() const {
   CheckInRange("top_n", top_n, 1, 1e7);
 }
 
+std::string LHMapNetOptions::Fingerprint() const {
+  std::string f = "heat";
+  for (int c : heat_channels) f += " " + std::to_string(c);
+  return f + " out " + std::to_string(heat_out_channels) + " aux " + std::to_string(aux_channels);
+}
+
+CheckpointIdentity LHMapNetIdentity(const LHMapNetOptions& options,
+                                    const PoseNetOptions& localization) {
+  return {"lhmap-lhmapnet-v1", localization.preset,
+          options.Fingerprint() + " | " + localization.Fingerprint()};
+}
+
 LHMapNetImpl::LHMapNetImpl(const LHMapNetOptions& options, const PoseNetOptions& localization)
     : options_(options) {
   options_.Check();

@@ -245,15 +245,16 @@ PoseNetOutput PoseNetImpl::forward(const torch::Tensor& rgb, const torch::Tensor
   return out;
 }
 
-void SaveCheckpoint(const std::string& path, PoseNet& net, int64_t step,
-                    torch::optim::Optimizer* optimizer) {
+void SaveModuleCheckpoint(const std::string& path, torch::nn::Module& module,
+                          const CheckpointIdentity& id, int64_t step,
+                          torch::optim::Optimizer* optimizer) {
   torch::serialize::OutputArchive archive;
-  archive.write("lhmap.format", c10::IValue(std::string(kCheckpointFormat)));
-  archive.write("lhmap.preset", c10::IValue(net->options().preset));
-  archive.write("lhmap.architecture", c10::IValue(net->options().Fingerprint()));
+  archive.write("lhmap.format", c10::IValue(id.format));
+  archive.write("lhmap.preset", c10::IValue(id.preset));
+  archive.write("lhmap.architecture", c10::IValue(id.architecture));
   archive.write("lhmap.step", c10::IValue(step));
   torch::serialize::OutputArchive model;
-  net->save(model);
+  module.save(model);
   archive.write("model", model);
   if (optimizer != nullptr) {
     torch::serialize::OutputArchive state;
@@ -263,7 +264,8 @@ void SaveCheckpoint(const std::string& path, PoseNet& net, int64_t step,
   WriteFileAtomically(path, [&](const std::string& tmp) { archive.save_to(tmp); });
 }
 
-int64_t LoadCheckpoint(const std::string& path, PoseNet& net, torch::optim::Optimizer* optimizer) {
+int64_t LoadModuleCheckpoint(const std::string& path, torch::nn::Module& module,
+                             const CheckpointIdentity& id, torch::optim::Optimizer* optimizer) {
   torch::serialize::InputArchive archive;
   try {
     archive.load_from(path);
@@ -273,22 +275,23 @@ int64_t LoadCheckpoint(const std::string& path, PoseNet& net, torch::optim::Opti
   }
   c10::IValue format, preset, architecture, step;
   if (!archive.try_read("lhmap.format", format) || !format.isString() ||
-      format.toStringRef() != kCheckpointFormat) {
-    throw FileError(path + ": not an lhmap PoseNet checkpoint (expected format " +
-                    kCheckpointFormat + ")");
+      format.toStringRef() != id.format) {
+    throw FileError(path + ": not a checkpoint of this network (expected format " + id.format +
+                    (format.isString() ? ", file has " + format.toStringRef() : std::string()) +
+                    ")");
   }
   archive.read("lhmap.preset", preset);
   archive.read("lhmap.architecture", architecture);
   archive.read("lhmap.step", step);
-  if (architecture.toStringRef() != net->options().Fingerprint()) {
+  if (architecture.toStringRef() != id.architecture) {
     throw FileError(path + ": checkpoint is preset '" + preset.toStringRef() + "' (" +
-                    architecture.toStringRef() + "), the network is preset '" +
-                    net->options().preset + "' (" + net->options().Fingerprint() + ")");
+                    architecture.toStringRef() + "), the network is preset '" + id.preset + "' (" +
+                    id.architecture + ")");
   }
   try {
     torch::serialize::InputArchive model;
     archive.read("model", model);
-    net->load(model);
+    module.load(model);
     if (optimizer != nullptr) {
       torch::serialize::InputArchive state;
       if (archive.try_read("optimizer", state)) optimizer->load(state);
@@ -298,6 +301,19 @@ int64_t LoadCheckpoint(const std::string& path, PoseNet& net, torch::optim::Opti
                     ")");
   }
   return step.toInt();
+}
+
+CheckpointIdentity PoseNetIdentity(const PoseNetOptions& options) {
+  return {kCheckpointFormat, options.preset, options.Fingerprint()};
+}
+
+void SaveCheckpoint(const std::string& path, PoseNet& net, int64_t step,
+                    torch::optim::Optimizer* optimizer) {
+  SaveModuleCheckpoint(path, *net, PoseNetIdentity(net->options()), step, optimizer);
+}
+
+int64_t LoadCheckpoint(const std::string& path, PoseNet& net, torch::optim::Optimizer* optimizer) {
+  return LoadModuleCheckpoint(path, *net, PoseNetIdentity(net->options()), optimizer);
 }
 
 }  // namespace lhmap::nn

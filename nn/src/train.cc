@@ -29,6 +29,7 @@ uint64_t sim_seed(int64_t seed, int64_t step, int64_t slot) {
 
 struct Batch {
   torch::Tensor rgb, depth, flow, mask, q_gt, t_gt;
+  torch::Tensor gt_depth, both_visible, gt_to_init;  // LHMap network only
   std::vector<TrainingSample> samples;
 };
 
@@ -62,6 +63,22 @@ Batch MakeBatch(std::vector<TrainingSample> samples, const torch::Device& device
   b.q_gt = torch::stack(q).to(device);
   b.t_gt = torch::stack(t).to(device);
   b.samples = std::move(samples);
+  return b;
+}
+
+Batch MakeMappingBatch(std::vector<MappingSample> mapping, const torch::Device& device) {
+  std::vector<TrainingSample> base;
+  std::vector<torch::Tensor> gt, both, to_init;
+  for (const MappingSample& m : mapping) {
+    base.push_back(m.base);
+    gt.push_back(ToChw(m.gt_depth));
+    both.push_back(ToChw(m.both_visible));
+    to_init.push_back(ToChw(m.gt_to_init));
+  }
+  Batch b = MakeBatch(std::move(base), device);
+  b.gt_depth = torch::stack(gt).to(device);
+  b.both_visible = torch::stack(both).to(device);
+  b.gt_to_init = torch::stack(to_init).to(device);
   return b;
 }
 
@@ -133,6 +150,7 @@ void WriteLog(const std::string& path, const std::vector<LogRow>& rows,
 }  // namespace
 
 void TrainOptions::Check() const {
+  CheckOneOf("model", model, {"posenet", "lhmap"});
   if (dataset.empty()) throw std::invalid_argument("dataset must name a KITTI-format root");
   if (train_sequences.empty()) throw std::invalid_argument("train_sequences must not be empty");
   if (!train_maps.empty() && train_maps.size() != train_sequences.size()) {
@@ -148,9 +166,10 @@ void TrainOptions::Check() const {
   if (out_dir.empty()) throw std::invalid_argument("out_dir must not be empty");
 }
 
-TrainResult TrainPoseNet(const TrainOptions& o, const PoseNetOptions& network,
-                         const LossOptions& loss_options, const SampleOptions& sample_options,
-                         const TorchRuntimeOptions& runtime, bool progress) {
+TrainResult Train(const TrainOptions& o, const PoseNetOptions& network,
+                  const LHMapNetOptions& lhmap, const LossOptions& loss_options,
+                  const SampleOptions& sample_options, const TorchRuntimeOptions& runtime,
+                  bool progress) {
   o.Check();
   loss_options.Check();
   const torch::Device device(ConfigureTorchRuntime(runtime) == "cuda" ? torch::kCUDA : torch::kCPU);
@@ -174,16 +193,28 @@ TrainResult TrainPoseNet(const TrainOptions& o, const PoseNetOptions& network,
   }
 
   torch::manual_seed(static_cast<uint64_t>(o.seed));
-  PoseNet net(network);
-  net->to(device);
-  torch::optim::Adam adam(net->parameters(),
+  const bool mapping = o.model == "lhmap";
+  PoseNet net{nullptr};
+  LHMapNet lhmap_net{nullptr};
+  if (mapping) {
+    lhmap_net = LHMapNet(lhmap, network);
+  } else {
+    net = PoseNet(network);
+  }
+  torch::nn::Module& module =
+      mapping ? static_cast<torch::nn::Module&>(*lhmap_net) : static_cast<torch::nn::Module&>(*net);
+  const CheckpointIdentity identity =
+      mapping ? LHMapNetIdentity(lhmap, network) : PoseNetIdentity(network);
+  module.to(device);
+  torch::optim::Adam adam(module.parameters(),
                           torch::optim::AdamOptions(o.learning_rate).weight_decay(o.weight_decay));
   const std::string checkpoint = o.out_dir + "/checkpoint.ckpt";
   TrainResult result;
   result.checkpoint = checkpoint;
   int64_t step = 0;
-  if (o.resume && std::filesystem::exists(checkpoint))
-    step = LoadCheckpoint(checkpoint, net, &adam);
+  if (o.resume && std::filesystem::exists(checkpoint)) {
+    step = LoadModuleCheckpoint(checkpoint, module, identity, &adam);
+  }
 
   const int64_t per_epoch = std::max<int64_t>(1, static_cast<int64_t>(items.size()) / o.batch_size);
   const int64_t total = o.max_steps >= 0 ? std::min<int64_t>(o.max_steps, per_epoch * o.epochs)
@@ -199,19 +230,25 @@ TrainResult TrainPoseNet(const TrainOptions& o, const PoseNetOptions& network,
   // so batches do not depend on the number of workers.
   auto build_batch = [&](int64_t in_epoch, int64_t at_step, const std::vector<size_t>& order,
                          bool augment) {
-    std::vector<TrainingSample> out(o.batch_size);
+    std::vector<TrainingSample> out(mapping ? 0 : o.batch_size);
+    std::vector<MappingSample> out_mapping(mapping ? o.batch_size : 0);
     std::vector<std::thread> pool;
     for (int wkr = 0; wkr < o.workers; ++wkr) {
       pool.emplace_back([&, wkr] {
         for (int k = wkr; k < o.batch_size; k += o.workers) {
           const auto& [seq, frame] = items[order[(in_epoch * o.batch_size + k) % order.size()]];
           std::mt19937_64 rng(sim_seed(o.seed, at_step, k));
-          out[k] = train[seq]->Build(frame, rng, augment);
+          if (mapping) {
+            out_mapping[k] = train[seq]->BuildMapping(frame, rng);
+          } else {
+            out[k] = train[seq]->Build(frame, rng, augment);
+          }
         }
       });
     }
     for (auto& th : pool) th.join();
-    return MakeBatch(std::move(out), device);
+    return mapping ? MakeMappingBatch(std::move(out_mapping), device)
+                   : MakeBatch(std::move(out), device);
   };
 
   int epoch = static_cast<int>(step / per_epoch);
@@ -221,19 +258,29 @@ TrainResult TrainPoseNet(const TrainOptions& o, const PoseNetOptions& network,
     std::iota(order.begin(), order.end(), 0);
     std::mt19937_64 shuffle_rng(static_cast<uint64_t>(o.seed) * 1000003u + epoch);
     std::shuffle(order.begin(), order.end(), shuffle_rng);
-    net->train();
+    module.train();
     for (int64_t in_epoch = step % per_epoch; in_epoch < per_epoch && step < total; ++in_epoch) {
       if (o.max_minutes >= 0 && minutes() >= o.max_minutes) break;
       const Batch batch = build_batch(in_epoch, step, order, true);
       adam.zero_grad();
-      const PoseNetOutput out = net->forward(batch.rgb, batch.depth);
-      const torch::Tensor l_t = TranslationLoss(out.translation, batch.t_gt);
-      const torch::Tensor l_q = QuaternionAngleLoss(out.rotation_wxyz, batch.q_gt);
-      const torch::Tensor epe = MaskedFlowEpe(out.flow_px, batch.flow, batch.mask);
-      torch::Tensor loss = loss_options.learned_weights
-                               ? LearnedWeightLoss(l_t, l_q, out.w_x, out.w_q)
-                               : l_t + loss_options.lambda * l_q;
-      loss = loss + loss_options.flow_weight * epe;
+      torch::Tensor loss, l_t, l_q, epe;
+      if (mapping) {
+        // Eq. LOSS_1 over both stages; L_t, L_q and the EPE logged for the final pose.
+        const LHMapNetOutput out = lhmap_net->forward(batch.rgb, batch.depth, batch.gt_depth,
+                                                      batch.both_visible, batch.gt_to_init);
+        loss = LHMapLoss(out, batch.q_gt, batch.t_gt, loss_options);
+        l_t = TranslationLoss(out.stage2.translation, batch.t_gt);
+        l_q = QuaternionAngleLoss(out.stage2.rotation_wxyz, batch.q_gt);
+        epe = MaskedFlowEpe(out.stage2.flow_px, batch.flow, batch.mask);
+      } else {
+        const PoseNetOutput out = net->forward(batch.rgb, batch.depth);
+        l_t = TranslationLoss(out.translation, batch.t_gt);
+        l_q = QuaternionAngleLoss(out.rotation_wxyz, batch.q_gt);
+        epe = MaskedFlowEpe(out.flow_px, batch.flow, batch.mask);
+        loss = loss_options.learned_weights ? LearnedWeightLoss(l_t, l_q, out.w_x, out.w_q)
+                                            : l_t + loss_options.lambda * l_q;
+        loss = loss + loss_options.flow_weight * epe;
+      }
       loss.backward();
       adam.step();
       ++step;
@@ -247,15 +294,23 @@ TrainResult TrainPoseNet(const TrainOptions& o, const PoseNetOptions& network,
     ValidationResult v;
     if (val) {
       torch::NoGradGuard no_grad;
-      net->eval();
+      module.eval();
       std::vector<double> t_err, r_err;
       const size_t n = std::min<size_t>(o.val_frames, val->size());
       for (size_t k = 0; k < n; ++k) {
         const size_t frame = k * val->size() / n;
         std::mt19937_64 rng(sim_seed(o.seed + 7919, static_cast<int64_t>(frame), 0));
-        std::vector<TrainingSample> one = {val->Build(frame, rng, false)};
-        const Batch b = MakeBatch(std::move(one), device);
-        const PoseNetOutput out = net->forward(b.rgb, b.depth);
+        PoseNetOutput out;
+        Batch b;
+        if (mapping) {
+          std::vector<MappingSample> one = {val->BuildMapping(frame, rng)};
+          b = MakeMappingBatch(std::move(one), device);
+          out = lhmap_net->forward(b.rgb, b.depth, b.gt_depth, b.both_visible, b.gt_to_init).stage2;
+        } else {
+          std::vector<TrainingSample> one = {val->Build(frame, rng, false)};
+          b = MakeBatch(std::move(one), device);
+          out = net->forward(b.rgb, b.depth);
+        }
         const Rigid3d estimate =
             ToRigid(out.rotation_wxyz, out.translation, 0) * b.samples[0].init_cam_from_map;
         const PoseError e = ComputePoseError(estimate, b.samples[0].gt_cam_from_map);
@@ -272,7 +327,7 @@ TrainResult TrainPoseNet(const TrainOptions& o, const PoseNetOptions& network,
       }
     }
     result.validation.push_back(v);
-    SaveCheckpoint(checkpoint, net, step, &adam);
+    SaveModuleCheckpoint(checkpoint, module, identity, step, &adam);
     WriteLog(o.out_dir, rows, result.validation);
     ++epoch;
   }

@@ -15,6 +15,10 @@ void SampleOptions::Check() const {
   CheckInRange("max_r_deg", max_r_deg, 0.0, 90.0);
   CheckInRange("color_jitter", color_jitter, 0.0, 0.9);
   CheckInRange("flip_probability", flip_probability, 0.0, 1.0);
+  if (noise_levels.size() % 2 != 0) {
+    throw std::invalid_argument("noise_levels must hold pairs: [t1_m, r1_deg, t2_m, r2_deg, ...]");
+  }
+  for (double v : noise_levels) CheckInRange("noise_levels", v, 0.0, 90.0);
 }
 
 SequenceSamples::SequenceSamples(const std::string& root, const std::string& sequence,
@@ -87,7 +91,14 @@ TrainingSample SequenceSamples::Build(size_t frame, std::mt19937_64& rng, bool a
   std::uniform_real_distribution<double> u01(0.0, 1.0);
   TrainingSample s;
   s.gt_cam_from_map = sequence_->Cam2FromMap(frame);
-  const Rigid3d delta = SamplePerturbation(rng, o.max_t_m, o.max_r_deg);
+  double max_t = o.max_t_m, max_r = o.max_r_deg;
+  if (!o.noise_levels.empty()) {
+    const size_t level =
+        std::uniform_int_distribution<size_t>(0, o.noise_levels.size() / 2 - 1)(rng);
+    max_t = o.noise_levels[2 * level];
+    max_r = o.noise_levels[2 * level + 1];
+  }
+  const Rigid3d delta = SamplePerturbation(rng, max_t, max_r);
   s.init_cam_from_map = delta * s.gt_cam_from_map;
   s.correction = delta.Inverse();
 

@@ -4,6 +4,7 @@
 #include <filesystem>
 
 #include "lhmap/core/config.h"
+#include "lhmap/core/io.h"
 #include "lhmap/core/simulator.h"
 #include "lhmap/nn/train.h"
 #include "lhmap/nn/training_data.h"
@@ -92,7 +93,7 @@ TEST_F(TinySequenceTest, TrainingWritesCheckpointLogsAndResumes) {
   SampleOptions s;
   s.resize_scale = 0.3;
   TorchRuntimeOptions runtime;
-  const TrainResult first = TrainPoseNet(t, n, LossOptions(), s, runtime, false);
+  const TrainResult first = Train(t, n, LHMapNetOptions(), LossOptions(), s, runtime, false);
   EXPECT_EQ(first.steps, 2);  // 5 frames / batch 2
   ASSERT_EQ(first.validation.size(), 1u);
   EXPECT_EQ(first.validation[0].frames, 2);
@@ -101,10 +102,30 @@ TEST_F(TinySequenceTest, TrainingWritesCheckpointLogsAndResumes) {
   }
   t.epochs = 2;
   t.resume = true;
-  const TrainResult second = TrainPoseNet(t, n, LossOptions(), s, runtime, false);
+  const TrainResult second = Train(t, n, LHMapNetOptions(), LossOptions(), s, runtime, false);
   EXPECT_EQ(second.steps, 4);  // continued from step 2
+  // The LHMap generation network trains through the same loop, with shared-weight noise levels.
+  test::TempDir lhmap_out;
+  t.model = "lhmap";
+  t.resume = false;
+  t.epochs = 1;
+  t.out_dir = lhmap_out.path();
+  s.noise_levels = {2.0, 10.0, 0.6, 1.0};
+  LHMapNetOptions l;
+  l.heat_channels = {4, 8, 8, 16};
+  l.heat_out_channels = 8;
+  l.aux_channels = 8;
+  l.top_n = 200;
+  const TrainResult mapping = Train(t, n, l, LossOptions(), s, runtime, false);
+  EXPECT_EQ(mapping.steps, 2);
+  EXPECT_TRUE(std::filesystem::exists(lhmap_out / "checkpoint.ckpt"));
+  // A PoseNet cannot resume from an LHMap network's checkpoint.
+  t.model = "posenet";
+  t.resume = true;
+  EXPECT_THROW(Train(t, n, l, LossOptions(), s, runtime, false), FileError);
+  t.resume = false;
   t.train_maps = {"a.pcd", "b.pcd"};
-  EXPECT_THROW(TrainPoseNet(t, n, LossOptions(), s, runtime, false), std::invalid_argument);
+  EXPECT_THROW(Train(t, n, l, LossOptions(), s, runtime, false), std::invalid_argument);
 }
 
 }  // namespace

@@ -28,6 +28,7 @@ struct LHMapNetOptions {
     v("top_n", top_n);
   }
   void Check() const;
+  std::string Fingerprint() const;
 };
 
 struct LHMapNetOutput {
@@ -62,6 +63,10 @@ class LHMapNetImpl : public torch::nn::Module {
   PoseNet localization_{nullptr};
 };
 TORCH_MODULE(LHMapNet);
+
+/// Checkpoint identity: format lhmap-lhmapnet-v1, the localization preset, both fingerprints.
+CheckpointIdentity LHMapNetIdentity(const LHMapNetOptions& options,
+                                    const PoseNetOptions& localization);
 
 /// alpha L_p(t0, q0) + beta L_p(t1, q1) with L_p = L_t + lambda L_q (Eq. LOSS_1).
 torch::Tensor LHMapLoss(const LHMapNetOutput& out, const torch::Tensor& q_gt,

@@ -95,6 +95,20 @@ class PoseNetImpl : public torch::nn::Module {
 };
 TORCH_MODULE(PoseNet);
 
+/// What a checkpoint says it holds: a format name per network kind, the preset, and an
+/// architecture fingerprint that loading compares.
+struct CheckpointIdentity {
+  std::string format, preset, architecture;
+};
+CheckpointIdentity PoseNetIdentity(const PoseNetOptions& options);
+/// Any lhmap network (see SaveCheckpoint / LoadCheckpoint for PoseNet).
+void SaveModuleCheckpoint(const std::string& path, torch::nn::Module& module,
+                          const CheckpointIdentity& id, int64_t step,
+                          torch::optim::Optimizer* optimizer = nullptr);
+int64_t LoadModuleCheckpoint(const std::string& path, torch::nn::Module& module,
+                             const CheckpointIdentity& id,
+                             torch::optim::Optimizer* optimizer = nullptr);
+
 /// Writes a checkpoint atomically: a header (format, preset, architecture fingerprint, step) and
 /// the parameters. `optimizer` (may be null) is stored too, for resuming training.
 void SaveCheckpoint(const std::string& path, PoseNet& net, int64_t step,

@@ -4,6 +4,7 @@
 #include <string>
 #include <vector>
 
+#include "lhmap/nn/lhmap_net.h"
 #include "lhmap/nn/losses.h"
 #include "lhmap/nn/pose_net.h"
 #include "lhmap/nn/runtime.h"
@@ -12,7 +13,8 @@
 namespace lhmap::nn {
 
 struct TrainOptions {
-  std::string dataset;  // KITTI-format root
+  std::string model = "posenet";  // posenet | lhmap (the LHMap generation network)
+  std::string dataset;            // KITTI-format root
   std::vector<std::string> train_sequences = {"03", "05", "06", "07", "08", "09"};
   std::vector<std::string> train_maps;  // PCDs per training sequence; empty: build
   std::string val_sequence = "00";      // "" for none
@@ -31,6 +33,7 @@ struct TrainOptions {
 
   template <typename Visitor>
   void VisitFields(Visitor& v) {
+    v("model", model);
     v("dataset", dataset);
     v("train_sequences", train_sequences);
     v("train_maps", train_maps);
@@ -63,11 +66,12 @@ struct TrainResult {
   std::string checkpoint;
 };
 
-/// Trains PoseNet with Adam on samples from the training sequences, validating every epoch on the
-/// held-out sequence, writing out_dir/{checkpoint.ckpt, log.csv, loss.png} (atomically) and
-/// resuming from the checkpoint when asked.
-TrainResult TrainPoseNet(const TrainOptions& train, const PoseNetOptions& network,
-                         const LossOptions& loss, const SampleOptions& samples,
-                         const TorchRuntimeOptions& runtime, bool progress);
+/// Trains PoseNet (or, with train.model = lhmap, the LHMap generation network around a PoseNet of
+/// `network`) with Adam on samples from the training sequences, validating every epoch on the
+/// held-out sequence (the final pose), writing out_dir/{checkpoint.ckpt, log.csv, validation.csv,
+/// loss.png} (atomically) and resuming from the checkpoint when asked.
+TrainResult Train(const TrainOptions& train, const PoseNetOptions& network,
+                  const LHMapNetOptions& lhmap, const LossOptions& loss,
+                  const SampleOptions& samples, const TorchRuntimeOptions& runtime, bool progress);
 
 }  // namespace lhmap::nn

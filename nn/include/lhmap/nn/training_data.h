@@ -21,6 +21,9 @@ struct SampleOptions {
   double resize_scale = 0.5;  // image and intrinsics resized first (1 for the paper preset)
   double max_t_m = 2.0;       // perturbation, uniform per axis (iteration 1 of the protocol)
   double max_r_deg = 10.0;
+  // Weights shared across iterations (paper Table II): [t1, r1, t2, r2, ...]; each sample draws
+  // one of these (max_t_m, max_r_deg) pairs. Empty: always max_t_m, max_r_deg.
+  std::vector<double> noise_levels;
   double color_jitter = 0.1;      // brightness, contrast and saturation in [1 - j, 1 + j]
   double flip_probability = 0.5;  // horizontal flip with cx mirrored
   ProjectionOptions projection;
@@ -33,6 +36,7 @@ struct SampleOptions {
     v("resize_scale", resize_scale);
     v("max_t_m", max_t_m);
     v("max_r_deg", max_r_deg);
+    v("noise_levels", noise_levels);
     v("color_jitter", color_jitter);
     v("flip_probability", flip_probability);
   }
