@@ -7,6 +7,7 @@
 #include <random>
 
 #include "cli_common.h"
+#include "lhmap/core/image_io.h"
 #include "lhmap/core/kitti.h"
 #include "lhmap/core/perturbation.h"
 #include "lhmap/core/point_map.h"
@@ -67,17 +68,6 @@ FrameProjection ProjectFrame(const ProjectArgs& args) {
   }
   out.depth = ProjectPoints(points_in_cam, seq.camera2(), projection);
   return out;
-}
-
-void WritePng(const std::string& path, const cv::Mat& image) {
-  std::vector<uchar> png;
-  if (!cv::imencode(".png", image, png)) throw FileError(path + ": PNG encoding failed");
-  WriteFileAtomically(path, [&](const std::string& tmp) {
-    FILE* f = std::fopen(tmp.c_str(), "wb");
-    const bool ok = f && std::fwrite(png.data(), 1, png.size(), f) == png.size();
-    if (f && std::fclose(f) != 0) throw FileError(path + ": write failed");
-    if (!ok) throw FileError(path + ": write failed");
-  });
 }
 
 void RunOverlay(const ProjectArgs& args) {

@@ -3,6 +3,7 @@ add_library(lhmap_core
   src/camera.cc
   src/config.cc
   src/geometry.cc
+  src/image_io.cc
   src/io.cc
   src/kitti.cc
   src/map_build.cc

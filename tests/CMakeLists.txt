@@ -4,6 +4,7 @@ include(GoogleTest)
 
 add_library(lhmap_test_util STATIC test_util.cc)
 target_include_directories(lhmap_test_util PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_definitions(lhmap_test_util PUBLIC LHMAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_link_libraries(lhmap_test_util PUBLIC lhmap_core lhmap_solver GTest::gtest opencv_imgcodecs)
 
 function(lhmap_add_test_binary name)
@@ -23,7 +24,6 @@ lhmap_add_test_binary(core_tests
   core/simulator_test.cc
 )
 target_link_libraries(core_tests PRIVATE opencv_imgproc)
-target_compile_definitions(core_tests PRIVATE LHMAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 lhmap_add_test_binary(solver_tests
   solver/refine_test.cc
@@ -33,8 +33,7 @@ lhmap_add_test_binary(solver_tests
 
 lhmap_add_test_binary(cli_tests apps/cli_test.cc)
 target_link_libraries(cli_tests PRIVATE nlohmann_json::nlohmann_json)
-target_compile_definitions(cli_tests PRIVATE LHMAP_CLI_PATH="$<TARGET_FILE:lhmap>"
-                                             LHMAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+target_compile_definitions(cli_tests PRIVATE LHMAP_CLI_PATH="$<TARGET_FILE:lhmap>")
 add_dependencies(cli_tests lhmap)
 
 if(LHMAP_WITH_TORCH)
@@ -42,7 +41,6 @@ if(LHMAP_WITH_TORCH)
   add_executable(nn_tests nn/lhmap_net_test.cc nn/pose_net_test.cc nn/runtime_test.cc
                           nn/training_test.cc)
   target_link_libraries(nn_tests PRIVATE lhmap_test_util lhmap_nn GTest::gtest_main)
-  target_compile_definitions(nn_tests PRIVATE LHMAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   lhmap_target_warnings(nn_tests)
   add_test(NAME nn_tests COMMAND nn_tests)
   set_tests_properties(nn_tests PROPERTIES TIMEOUT 600)

@@ -6,7 +6,9 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include "lhmap/core/config.h"
 #include "lhmap/core/kitti.h"
+#include "lhmap/core/simulator.h"
 
 namespace lhmap::test {
 namespace fs = std::filesystem;
@@ -58,6 +60,19 @@ const char* const kKitti00Calib =
     "Tr: 4.276802385584e-04 -9.999672484946e-01 -8.084491683471e-03 -1.198459927713e-02 "
     "-7.210626507497e-03 8.081198471645e-03 -9.999413164504e-01 -5.403984729748e-02 "
     "9.999738645903e-01 4.859485810390e-04 -7.206933692422e-03 -2.921968648686e-01\n";
+
+SimOptions TinySimOptions(int frames) {
+  Config config = Config::FromFile(std::string(LHMAP_SOURCE_DIR) + "/configs/sim/tiny.yaml");
+  SimOptions options;
+  LoadSimOptions(config, &options);
+  config.RejectUnusedSections();
+  if (frames > 0) options.frames = {frames};
+  return options;
+}
+
+void SimulateTiny(const std::string& root, int frames) {
+  SimulateDataset(TinySimOptions(frames), root, false);
+}
 
 void WriteText(const std::string& path, const std::string& text) {
   std::ofstream out(path, std::ios::binary);

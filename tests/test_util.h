@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "lhmap/core/geometry.h"
+#include "lhmap/core/sim_options.h"
 
 namespace lhmap::test {
 
@@ -48,5 +49,10 @@ struct KittiFixtureOptions {
 std::vector<Rigid3d> WriteKittiFixture(const std::string& root, const KittiFixtureOptions& options);
 
 void WriteText(const std::string& path, const std::string& text);
+
+/// configs/sim/tiny.yaml, optionally with another number of frames.
+SimOptions TinySimOptions(int frames = -1);
+/// Simulates the tiny sequence 00 into `root`.
+void SimulateTiny(const std::string& root, int frames = -1);
 
 }  // namespace lhmap::test

@@ -13,7 +13,7 @@ ProgressBar::ProgressBar(std::string label, size_t total, bool enabled)
       tty_(::isatty(STDERR_FILENO) != 0),
       start_(std::chrono::steady_clock::now()) {}
 
-void ProgressBar::Update(size_t done) {
+void ProgressBar::Update(size_t done, const std::string& detail) {
   if (!enabled_ || total_ == 0) return;
   const double elapsed =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
@@ -22,16 +22,17 @@ void ProgressBar::Update(size_t done) {
   if (tty_) {
     constexpr int kWidth = 30;
     const int filled = static_cast<int>(fraction * kWidth);
-    std::fprintf(stderr, "\r%s [%.*s%*s] %zu/%zu  %.1f s, %.0f s left ", label_.c_str(), filled,
-                 "##############################", kWidth - filled, "", done, total_, elapsed, eta);
+    std::fprintf(stderr, "\r%s [%.*s%*s] %zu/%zu  %.1f s, %.0f s left  %s ", label_.c_str(), filled,
+                 "##############################", kWidth - filled, "", done, total_, elapsed, eta,
+                 detail.c_str());
     std::fflush(stderr);
     return;
   }
   const int decile = static_cast<int>(fraction * 10.0);
   if (decile != last_decile_) {
     last_decile_ = decile;
-    std::fprintf(stderr, "%s %zu/%zu (%d%%)  %.1f s\n", label_.c_str(), done, total_,
-                 static_cast<int>(100.0 * fraction), elapsed);
+    std::fprintf(stderr, "%s %zu/%zu (%d%%)  %.1f s, %.0f s left  %s\n", label_.c_str(), done,
+                 total_, static_cast<int>(100.0 * fraction), elapsed, eta, detail.c_str());
   }
 }
 

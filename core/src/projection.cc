@@ -6,6 +6,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "lhmap/core/config.h"
+#include "lhmap/core/image_io.h"
 #include "lhmap/core/io.h"
 
 namespace lhmap {
@@ -184,18 +185,7 @@ cv::Mat EncodeKittiDepth(const cv::Mat& depth_m) {
 }
 
 void WriteKittiDepthPng(const std::string& path, const cv::Mat& depth_m) {
-  std::vector<uchar> png;
-  if (!cv::imencode(".png", EncodeKittiDepth(depth_m), png)) {
-    throw FileError(path + ": PNG encoding failed");
-  }
-  WriteFileAtomically(path, [&](const std::string& tmp) {
-    FILE* f = std::fopen(tmp.c_str(), "wb");
-    if (!f || std::fwrite(png.data(), 1, png.size(), f) != png.size()) {
-      if (f) std::fclose(f);
-      throw FileError(path + ": write failed");
-    }
-    if (std::fclose(f) != 0) throw FileError(path + ": write failed");
-  });
+  WritePng(path, EncodeKittiDepth(depth_m));
 }
 
 cv::Mat DrawDepthOverlay(const cv::Mat& image_bgr, const DepthImage& depth, double max_depth_m,

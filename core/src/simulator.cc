@@ -13,6 +13,7 @@
 #include <thread>
 
 #include "lhmap/core/config.h"
+#include "lhmap/core/image_io.h"
 #include "lhmap/core/progress.h"
 #include "sim_world.h"
 
@@ -324,15 +325,6 @@ std::string FormatMatrix(const char* key, const Matrix3x4d& m) {
   return out + "\n";
 }
 
-void WriteBytes(const std::string& path, const std::vector<uchar>& bytes) {
-  WriteFileAtomically(path, [&](const std::string& tmp) {
-    std::ofstream out(tmp, std::ios::binary);
-    out.write(reinterpret_cast<const char*>(bytes.data()),
-              static_cast<std::streamsize>(bytes.size()));
-    if (!out) throw FileError(path + ": write failed");
-  });
-}
-
 }  // namespace
 
 // -----------------------------------------------------------------------------------------------
@@ -572,9 +564,7 @@ void SequenceSimulator::Write(const std::string& root, bool progress) const {
   ProgressBar bar("simulate " + s.name, num_frames(), progress);
   for (size_t f = 0; f < num_frames(); ++f) {
     std::snprintf(buf, sizeof(buf), "%06zu", f);
-    std::vector<uchar> png;
-    cv::imencode(".png", s.Render(f), png);
-    WriteBytes((seq / "image_2" / (std::string(buf) + ".png")).string(), png);
+    WritePng((seq / "image_2" / (std::string(buf) + ".png")).string(), s.Render(f));
     WriteVelodyneBin((seq / "velodyne" / (std::string(buf) + ".bin")).string(), s.ScanFrame(f));
     bar.Update(f + 1);
   }

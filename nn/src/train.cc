@@ -12,6 +12,7 @@
 #include <thread>
 
 #include "lhmap/core/config.h"
+#include "lhmap/core/image_io.h"
 #include "lhmap/core/io.h"
 #include "lhmap/core/progress.h"
 
@@ -137,14 +138,7 @@ void WriteLog(const std::string& path, const std::vector<LogRow>& rows,
                   static_cast<long long>(rows.back().step));
     cv::putText(plot, buf, {45, 20}, cv::FONT_HERSHEY_SIMPLEX, 0.5, {0, 0, 0}, 1);
   }
-  std::vector<uchar> png;
-  cv::imencode(".png", plot, png);
-  WriteFileAtomically(path + "/loss.png", [&](const std::string& tmp) {
-    FILE* f = std::fopen(tmp.c_str(), "wb");
-    const bool ok = f && std::fwrite(png.data(), 1, png.size(), f) == png.size();
-    if (f) std::fclose(f);
-    if (!ok) throw FileError(path + "/loss.png: write failed");
-  });
+  WritePng(path + "/loss.png", plot);
 }
 
 }  // namespace
@@ -288,7 +282,9 @@ TrainResult Train(const TrainOptions& o, const PoseNetOptions& network,
                       epe.item<double>(), minutes() * 60.0});
       if (step == 1) result.first_loss = rows.back().loss;
       result.last_loss = rows.back().loss;
-      bar.Update(static_cast<size_t>(step));
+      char detail[64];
+      std::snprintf(detail, sizeof(detail), "loss %.4f", rows.back().loss);
+      bar.Update(static_cast<size_t>(step), detail);
     }
     // Validation: fixed, seeded perturbations of evenly spread frames, no augmentation.
     ValidationResult v;

@@ -175,10 +175,7 @@ class TinyMapTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
     dir_ = new test::TempDir();
-    Config config = Config::FromFile(std::string(LHMAP_SOURCE_DIR) + "/configs/sim/tiny.yaml");
-    SimOptions sim;
-    LoadSimOptions(config, &sim);
-    SimulateDataset(sim, dir_->path(), false);
+    test::SimulateTiny(dir_->path());
     seq_ = new KittiSequence(dir_->path(), "00");
     map_ = new PointMap(BuildMap(*seq_, MapBuildOptions(), false, &stats_));
   }

@@ -24,13 +24,7 @@ constexpr double kRayDepthAgreement = 0.90;  // fraction of points whose camera 
 constexpr double kMinScoreRatio = 1.03;      // GT alignment score over perturbed ones
 constexpr int kPerturbations = 8;
 
-SimOptions TinyOptions() {
-  Config config = Config::FromFile(std::string(LHMAP_SOURCE_DIR) + "/configs/sim/tiny.yaml");
-  SimOptions options;
-  LoadSimOptions(config, &options);
-  config.RejectUnusedSections();
-  return options;
-}
+SimOptions TinyOptions() { return test::TinySimOptions(); }
 
 // One simulated tiny dataset shared by the tests of this file.
 class SimulatorTest : public ::testing::Test {

@@ -6,23 +6,11 @@
 #include "lhmap/core/config.h"
 #include "lhmap/core/simulator.h"
 #include "lhmap/nn/training_data.h"
+#include "nn_test_util.h"
 #include "test_util.h"
 
 namespace lhmap::nn {
 namespace {
-
-PoseNetOptions TinyPoseNet() {
-  PoseNetOptions n = PoseNetOptions::Preset("cpu");
-  n.preset = "custom";
-  n.input_height = 64;
-  n.input_width = 192;
-  n.encoder_channels = {4, 8, 8, 16, 16, 16};
-  n.dense_channels = {16, 8};
-  n.embedding_channels = 32;
-  n.mlp_hidden = 32;
-  n.flow_head_channels = 8;
-  return n;
-}
 
 torch::Tensor Chw(const cv::Mat& m) {
   return torch::from_blob(const_cast<float*>(m.ptr<float>()), {m.rows, m.cols, m.channels()},
@@ -34,11 +22,7 @@ torch::Tensor Chw(const cv::Mat& m) {
 
 TEST(LHMapNet, SelectsTopNAmongPointsVisibleInBothViewsAndLearns) {
   test::TempDir dir;
-  Config config = Config::FromFile(std::string(LHMAP_SOURCE_DIR) + "/configs/sim/tiny.yaml");
-  SimOptions sim;
-  LoadSimOptions(config, &sim);
-  sim.frames = {2};
-  SimulateDataset(sim, dir.path(), false);
+  test::SimulateTiny(dir.path(), 2);
   SampleOptions so;
   so.input_height = 64;
   so.input_width = 192;
@@ -65,7 +49,7 @@ TEST(LHMapNet, SelectsTopNAmongPointsVisibleInBothViewsAndLearns) {
   o.heat_out_channels = 8;
   o.aux_channels = 8;
   o.top_n = 100;
-  LHMapNet net(o, TinyPoseNet());
+  LHMapNet net(o, test::TinyPoseNetOptions());
   const torch::Tensor rgb = Chw(m.base.rgb), init = Chw(m.base.depth), gt = Chw(m.gt_depth);
   const torch::Tensor both = Chw(m.both_visible), map = Chw(m.gt_to_init);
   const LHMapNetOutput out = net->forward(rgb, init, gt, both, map);

@@ -10,6 +10,7 @@
 #include "lhmap/core/io.h"
 #include "lhmap/nn/losses.h"
 #include "lhmap/nn/runtime.h"
+#include "nn_test_util.h"
 #include "test_util.h"
 
 namespace lhmap::nn {
@@ -17,19 +18,7 @@ namespace {
 
 constexpr double kTol = 1e-5;
 
-// A small custom network for fast tests (64x192 input).
-PoseNetOptions TestOptions() {
-  PoseNetOptions o = PoseNetOptions::Preset("cpu");
-  o.preset = "custom";
-  o.input_height = 64;
-  o.input_width = 192;
-  o.encoder_channels = {4, 8, 8, 16, 16, 16};
-  o.dense_channels = {16, 8};
-  o.embedding_channels = 32;
-  o.mlp_hidden = 32;
-  o.flow_head_channels = 8;
-  return o;
-}
+PoseNetOptions TestOptions() { return test::TinyPoseNetOptions(); }
 
 class NnTest : public ::testing::Test {
  protected:

@@ -8,6 +8,7 @@
 #include "lhmap/core/simulator.h"
 #include "lhmap/nn/train.h"
 #include "lhmap/nn/training_data.h"
+#include "nn_test_util.h"
 #include "test_util.h"
 
 namespace lhmap::nn {
@@ -35,10 +36,7 @@ class TinySequenceTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
     dir_ = new test::TempDir();
-    Config config = Config::FromFile(std::string(LHMAP_SOURCE_DIR) + "/configs/sim/tiny.yaml");
-    SimOptions sim;
-    LoadSimOptions(config, &sim);
-    SimulateDataset(sim, dir_->path(), false);
+    test::SimulateTiny(dir_->path());
   }
   static void TearDownTestSuite() { delete dir_; }
   static test::TempDir* dir_;
@@ -81,15 +79,7 @@ TEST_F(TinySequenceTest, TrainingWritesCheckpointLogsAndResumes) {
   t.batch_size = 2;
   t.epochs = 1;
   t.out_dir = out.path();
-  PoseNetOptions n = PoseNetOptions::Preset("cpu");
-  n.preset = "custom";
-  n.input_height = 64;
-  n.input_width = 192;
-  n.encoder_channels = {4, 8, 8, 16, 16, 16};
-  n.dense_channels = {16, 8};
-  n.embedding_channels = 32;
-  n.mlp_hidden = 32;
-  n.flow_head_channels = 8;
+  const PoseNetOptions n = test::TinyPoseNetOptions();
   SampleOptions s;
   s.resize_scale = 0.3;
   TorchRuntimeOptions runtime;

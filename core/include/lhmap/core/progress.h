@@ -11,8 +11,8 @@ namespace lhmap {
 class ProgressBar {
  public:
   ProgressBar(std::string label, size_t total, bool enabled = true);
-  /// Reports `done` of `total` items finished.
-  void Update(size_t done);
+  /// Reports `done` of `total` items finished; `detail` (e.g. "loss 0.42") is shown after the bar.
+  void Update(size_t done, const std::string& detail = "");
   /// Ends the bar with a summary line.
   void Finish();
 

@@ -1,0 +1,22 @@
+// Shared by the torch tests.
+#pragma once
+
+#include "lhmap/nn/pose_net.h"
+
+namespace lhmap::test {
+
+/// A small custom PoseNet for fast tests (64x192 input).
+inline nn::PoseNetOptions TinyPoseNetOptions() {
+  nn::PoseNetOptions o = nn::PoseNetOptions::Preset("cpu");
+  o.preset = "custom";
+  o.input_height = 64;
+  o.input_width = 192;
+  o.encoder_channels = {4, 8, 8, 16, 16, 16};
+  o.dense_channels = {16, 8};
+  o.embedding_channels = 32;
+  o.mlp_hidden = 32;
+  o.flow_head_channels = 8;
+  return o;
+}
+
+}  // namespace lhmap::test
