@@ -140,6 +140,30 @@ TEST(Cli, SimulateBuildMapProjectOverlay) {
   EXPECT_EQ(r.exit_code, 0) << r.out;
 }
 
+TEST(Cli, TrainWritesCheckpointAndLogs) {
+  test::TempDir dir;
+  test::SimulateTiny(dir / "data", 4);
+  test::WriteText(dir / "train.yaml",
+                  "train: {dataset: " + dir / "data" +
+                      ", train_sequences: ['00'], val_sequence: '00', val_frames: 2, "
+                      "batch_size: 2, epochs: 1, out_dir: " +
+                      dir / "out" +
+                      "}\n"
+                      "network: {preset: cpu, input_height: 64, input_width: 192, "
+                      "encoder_channels: [4, 8, 8, 16, 16, 16], dense_channels: [16, 8], "
+                      "embedding_channels: 32, mlp_hidden: 32, flow_head_channels: 8}\n"
+                      "samples: {resize_scale: 0.3}\n");
+  CliRun r = RunCli("train --config " + dir / "train.yaml" + " --max-steps 1 --quiet");
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  EXPECT_NE(r.out.find("trained 1 steps"), std::string::npos) << r.out;
+  for (const char* f : {"checkpoint.ckpt", "log.csv", "validation.csv", "loss.png", "train.yaml"}) {
+    EXPECT_TRUE(std::filesystem::exists(dir / "out" + "/" + f)) << f;
+  }
+  r = RunCli("train --config " + dir / "train.yaml" + " --set network.preset=gpu");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.out.find("network.preset must be one of {paper, cpu}"), std::string::npos) << r.out;
+}
+
 TEST(Cli, BadInputGivesOneLineAndNoPartialOutput) {
   test::TempDir dir;
   const std::string tiny = std::string(LHMAP_SOURCE_DIR) + "/configs/sim/tiny.yaml";
