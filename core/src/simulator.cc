@@ -203,14 +203,10 @@ Trajectory PlanTrajectory(const sim::World& world, const SimTrajectoryOptions& o
     }
     const Eigen::Vector2d d1 = (p - node(route[k - 1].first, route[k - 1].second)).normalized();
     const Eigen::Vector2d d2 = (node(route[k + 1].first, route[k + 1].second) - p).normalized();
-    corners.push_back(p + kLaneOffset * (right_of(d1) + right_of(d2)) /
-                              std::max(1e-9, 1.0 + d1.dot(d2)) * (d1.dot(d2) > 0.5 ? 1.0 : 1.0));
-    if (std::abs(d1.x() * d2.y() - d1.y() * d2.x()) > 0.5) {
-      // A 90-degree turn: the corner of the two shifted lines.
-      corners.back() = p + kLaneOffset * (right_of(d1) + right_of(d2));
-    } else {
-      corners.back() = p + kLaneOffset * right_of(d1);
-    }
+    // A 90-degree turn: the corner where the two shifted lines meet; straight on: the shifted
+    // point itself.
+    const bool turn = std::abs(d1.x() * d2.y() - d1.y() * d2.x()) > 0.5;
+    corners.push_back(p + kLaneOffset * (turn ? right_of(d1) + right_of(d2) : right_of(d1)));
   }
   // Dense path: straight segments, corners rounded by arcs of turn_radius_m.
   std::vector<Eigen::Vector2d> path = {corners.front()};

@@ -20,7 +20,7 @@ namespace lhmap::nn {
 namespace {
 
 // A per-sample seed from the run's seed, the step and the slot in the batch.
-uint64_t sim_seed(int64_t seed, int64_t step, int64_t slot) {
+uint64_t SampleSeed(int64_t seed, int64_t step, int64_t slot) {
   uint64_t x = static_cast<uint64_t>(seed) * 0x9E3779B97F4A7C15ull ^
                static_cast<uint64_t>(step) * 0xBF58476D1CE4E5B9ull ^
                static_cast<uint64_t>(slot + 1) * 0x94D049BB133111EBull;
@@ -231,7 +231,7 @@ TrainResult Train(const TrainOptions& o, const PoseNetOptions& network,
       pool.emplace_back([&, wkr] {
         for (int k = wkr; k < o.batch_size; k += o.workers) {
           const auto& [seq, frame] = items[order[(in_epoch * o.batch_size + k) % order.size()]];
-          std::mt19937_64 rng(sim_seed(o.seed, at_step, k));
+          std::mt19937_64 rng(SampleSeed(o.seed, at_step, k));
           if (mapping) {
             out_mapping[k] = train[seq]->BuildMapping(frame, rng);
           } else {
@@ -295,7 +295,7 @@ TrainResult Train(const TrainOptions& o, const PoseNetOptions& network,
       const size_t n = std::min<size_t>(o.val_frames, val->size());
       for (size_t k = 0; k < n; ++k) {
         const size_t frame = k * val->size() / n;
-        std::mt19937_64 rng(sim_seed(o.seed + 7919, static_cast<int64_t>(frame), 0));
+        std::mt19937_64 rng(SampleSeed(o.seed + 7919, static_cast<int64_t>(frame), 0));
         PoseNetOutput out;
         Batch b;
         if (mapping) {
