@@ -4,6 +4,7 @@ add_executable(lhmap
   cli_common.cc
   cmd_build_map.cc
   cmd_dataset_info.cc
+  cmd_make_lhmap.cc
   cmd_overlay.cc
   cmd_posegraph_demo.cc
   cmd_simulate.cc

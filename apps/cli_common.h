@@ -29,5 +29,6 @@ void RegisterSimulate(CLI::App& app);
 void RegisterOverlay(CLI::App& app);
 void RegisterBuildMap(CLI::App& app);
 void RegisterTrain(CLI::App& app);
+void RegisterMakeLHMap(CLI::App& app);
 
 }  // namespace lhmap::cli

@@ -18,6 +18,7 @@ int main(int argc, char** argv) {
   lhmap::cli::RegisterBuildMap(app);
   lhmap::cli::RegisterOverlay(app);
   lhmap::cli::RegisterTrain(app);
+  lhmap::cli::RegisterMakeLHMap(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -6,6 +6,7 @@ add_library(lhmap_core
   src/image_io.cc
   src/io.cc
   src/kitti.cc
+  src/lhmap_file.cc
   src/map_build.cc
   src/pcd.cc
   src/perturbation.cc

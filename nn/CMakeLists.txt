@@ -6,6 +6,7 @@ endif()
 add_library(lhmap_nn
   src/lhmap_net.cc
   src/losses.cc
+  src/make_lhmap.cc
   src/pose_net.cc
   src/runtime.cc
   src/train.cc

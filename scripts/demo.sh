@@ -38,9 +38,9 @@ echo "== 5/5 SLAM back-end: lhmap relocalization factors in a drifting pose grap
 
 cat <<'MISSING'
 
-Not yet in lhmap (README.md, "Status"): trained weights (`lhmap train` exists, no model is shipped
-yet), the LHMap generation network and `make-lhmap`, the 3-pass localizer (`localize`) and
-`lhmap evaluate` with the paper's table. Until they exist this job runs the simulator, map building
+Not yet in lhmap (README.md, "Status"): trained weights (`lhmap train` and `make-lhmap` exist, no
+model is shipped yet), the 3-pass localizer (`localize`) and `lhmap evaluate` with the paper's
+table. Until they exist this job runs the simulator, map building
 and projection, the solver and the SLAM-factor demo above; it grows with every step.
 MISSING
 echo "outputs in $OUT"

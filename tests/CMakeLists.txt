@@ -38,7 +38,8 @@ add_dependencies(cli_tests lhmap)
 
 if(LHMAP_WITH_TORCH)
   # One ctest entry for the whole binary: each torch process costs ~1 s to start.
-  add_executable(nn_tests nn/lhmap_net_test.cc nn/pose_net_test.cc nn/runtime_test.cc
+  add_executable(nn_tests nn/lhmap_net_test.cc nn/make_lhmap_test.cc nn/pose_net_test.cc
+                          nn/runtime_test.cc
                           nn/training_test.cc)
   target_link_libraries(nn_tests PRIVATE lhmap_test_util lhmap_nn GTest::gtest_main)
   lhmap_target_warnings(nn_tests)

@@ -10,6 +10,7 @@
 #include <string>
 
 #include "lhmap/core/kitti.h"
+#include "lhmap/core/lhmap_file.h"
 #include "lhmap/core/point_map.h"
 #include "test_util.h"
 
@@ -162,6 +163,20 @@ TEST(Cli, TrainWritesCheckpointAndLogs) {
   r = RunCli("train --config " + dir / "train.yaml" + " --set network.preset=gpu");
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_NE(r.out.find("network.preset must be one of {paper, cpu}"), std::string::npos) << r.out;
+}
+
+TEST(Cli, MakeLHMapRandomBaseline) {
+  test::TempDir dir;
+  test::SimulateTiny(dir / "data", 2);
+  CliRun r = RunCli("make-lhmap --dataset " + dir / "data" +
+                    " --select random --points-per-frame 500 --quiet --out " + dir / "s.lhmap");
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  EXPECT_NE(r.out.find("LHMap (random, 500 per frame)"), std::string::npos) << r.out;
+  EXPECT_LE(ReadLHMap(dir / "s.lhmap").points.size(), 1000u);
+  EXPECT_EQ(ReadPcd(dir / "s.lhmap.pcd").size(), ReadLHMap(dir / "s.lhmap").points.size());
+  r = RunCli("make-lhmap --dataset " + dir / "data" + " --out " + dir / "t.lhmap");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.out.find("--model is required"), std::string::npos) << r.out;
 }
 
 TEST(Cli, BadInputGivesOneLineAndNoPartialOutput) {

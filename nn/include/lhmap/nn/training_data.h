@@ -73,6 +73,7 @@ class SequenceSamples {
                   const SampleOptions& options);
   size_t size() const { return sequence_->size(); }
   const KittiSequence& sequence() const { return *sequence_; }
+  const PointMap& map() const { return *map_; }
   /// Builds the sample of `frame` with the random draws of `rng` (perturbation, augmentation).
   TrainingSample Build(size_t frame, std::mt19937_64& rng, bool augment) const;
   /// The LHMap network's sample of `frame`.

@@ -1,0 +1,36 @@
+// Building an LHMap: per frame, the N map points the LHMap network rates hottest (or N random
+// visible ones, the paper's Table IV baseline); their union is the LHMap (docs/network.md).
+#pragma once
+
+#include <string>
+
+#include "lhmap/core/lhmap_file.h"
+#include "lhmap/nn/lhmap_net.h"
+#include "lhmap/nn/training_data.h"
+
+namespace lhmap::nn {
+
+struct MakeLHMapOptions {
+  std::string select = "network";  // network | random
+  int points_per_frame = 5000;
+  int frame_step = 1;
+  int seed = 1;  // random selection
+
+  template <typename Visitor>
+  void VisitFields(Visitor& v) {
+    v("select", select);
+    v("points_per_frame", points_per_frame);
+    v("frame_step", frame_step);
+    v("seed", seed);
+  }
+  void Check() const;
+};
+
+/// Runs the selection over every frame of the sequence at the ground-truth pose (no perturbation,
+/// so the result does not depend on a random draw) and returns the union, de-duplicated by source
+/// map point. `checkpoint` is an LHMapNet checkpoint of `lhmap` + `network` (unused for random).
+LHMapFile MakeLHMap(const SequenceSamples& samples, const std::string& checkpoint,
+                    const LHMapNetOptions& lhmap, const PoseNetOptions& network,
+                    const MakeLHMapOptions& options, bool progress);
+
+}  // namespace lhmap::nn

@@ -1,0 +1,69 @@
+// make-lhmap on the tiny simulated sequence: random and network selection, the LHMap file.
+#include "lhmap/nn/make_lhmap.h"
+
+#include <gtest/gtest.h>
+
+#include "lhmap/core/io.h"
+#include "nn_test_util.h"
+#include "test_util.h"
+
+namespace lhmap::nn {
+namespace {
+
+TEST(MakeLHMap, RandomAndNetworkSelectionsAreSubsetsOfTheMapAndRoundTrip) {
+  test::TempDir dir;
+  test::SimulateTiny(dir.path(), 3);
+  SampleOptions s;
+  s.input_height = 64;
+  s.input_width = 192;
+  s.resize_scale = 0.3;
+  s.max_t_m = 0.0;
+  s.max_r_deg = 0.0;
+  const SequenceSamples samples(dir.path(), "00", "", s);
+  MakeLHMapOptions o;
+  o.select = "random";
+  o.points_per_frame = 300;
+  const LHMapFile random =
+      MakeLHMap(samples, "", LHMapNetOptions(), test::TinyPoseNetOptions(), o, false);
+  ASSERT_GT(random.points.size(), 300u);
+  EXPECT_LE(random.points.size(), 3u * 300u);
+  EXPECT_EQ(random.source_points, samples.map().size());
+  for (size_t i = 0; i < random.points.size(); ++i) {
+    ASSERT_EQ(random.points.points[i], samples.map().points[random.source_index[i]]);
+  }
+  WriteLHMap(dir / "a.lhmap", random);
+  const LHMapFile read = ReadLHMap(dir / "a.lhmap");
+  EXPECT_EQ(read.points.size(), random.points.size());
+  EXPECT_EQ(read.source_index, random.source_index);
+  EXPECT_EQ(read.selection, "random");
+  EXPECT_EQ(read.points_per_frame, 300u);
+
+  // The network selection with an (untrained) LHMap network checkpoint.
+  LHMapNetOptions l;
+  l.heat_channels = {4, 8, 8, 16};
+  l.heat_out_channels = 8;
+  l.aux_channels = 8;
+  l.top_n = 300;
+  LHMapNet net(l, test::TinyPoseNetOptions());
+  SaveModuleCheckpoint(dir / "net.ckpt", *net, LHMapNetIdentity(l, test::TinyPoseNetOptions()), 0);
+  o.select = "network";
+  const LHMapFile network =
+      MakeLHMap(samples, dir / "net.ckpt", l, test::TinyPoseNetOptions(), o, false);
+  ASSERT_GT(network.points.size(), 300u);
+  EXPECT_LE(network.points.size(), 3u * 300u);
+  // A PoseNet checkpoint is not an LHMap network's.
+  PoseNet pose(test::TinyPoseNetOptions());
+  SaveCheckpoint(dir / "pose.ckpt", pose, 0);
+  EXPECT_THROW(MakeLHMap(samples, dir / "pose.ckpt", l, test::TinyPoseNetOptions(), o, false),
+               FileError);
+  // Bad LHMap files.
+  const std::string bytes = ReadTextFile(dir / "a.lhmap");
+  test::WriteText(dir / "cut.lhmap", bytes.substr(0, bytes.size() - 7));
+  EXPECT_THROW(ReadLHMap(dir / "cut.lhmap"), FileError);
+  test::WriteText(dir / "bad.lhmap", "not an lhmap");
+  EXPECT_THROW(ReadLHMap(dir / "bad.lhmap"), FileError);
+  EXPECT_THROW(ReadLHMap(dir / "none.lhmap"), FileError);
+}
+
+}  // namespace
+}  // namespace lhmap::nn
