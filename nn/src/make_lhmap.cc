@@ -5,19 +5,9 @@
 
 #include "lhmap/core/config.h"
 #include "lhmap/core/progress.h"
+#include "lhmap/nn/tensor_image.h"
 
 namespace lhmap::nn {
-namespace {
-
-torch::Tensor Chw(const cv::Mat& m) {
-  return torch::from_blob(const_cast<float*>(m.ptr<float>()), {m.rows, m.cols, m.channels()},
-                          torch::kFloat)
-      .permute({2, 0, 1})
-      .clone()
-      .unsqueeze(0);
-}
-
-}  // namespace
 
 void MakeLHMapOptions::Check() const {
   CheckOneOf("select", select, {"network", "random"});
@@ -55,8 +45,10 @@ LHMapFile MakeLHMap(const SequenceSamples& samples, const std::string& checkpoin
       selected = visible;
     } else {
       torch::NoGradGuard no_grad;
-      const LHMapNetOutput out = net->forward(Chw(m.base.rgb), Chw(m.base.depth), Chw(m.gt_depth),
-                                              Chw(m.both_visible), Chw(m.gt_to_init));
+      const LHMapNetOutput out =
+          net->forward(ImageToChw(m.base.rgb).unsqueeze(0), ImageToChw(m.base.depth).unsqueeze(0),
+                       ImageToChw(m.gt_depth).unsqueeze(0), ImageToChw(m.both_visible).unsqueeze(0),
+                       ImageToChw(m.gt_to_init).unsqueeze(0));
       const torch::Tensor mask = out.selected_gt[0][0].contiguous();
       const cv::Mat selected_mask(static_cast<int>(mask.size(0)), static_cast<int>(mask.size(1)),
                                   CV_32F, mask.data_ptr<float>());

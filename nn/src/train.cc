@@ -15,6 +15,7 @@
 #include "lhmap/core/image_io.h"
 #include "lhmap/core/io.h"
 #include "lhmap/core/progress.h"
+#include "lhmap/nn/tensor_image.h"
 
 namespace lhmap::nn {
 namespace {
@@ -34,22 +35,14 @@ struct Batch {
   std::vector<TrainingSample> samples;
 };
 
-// cv::Mat HxWxC float -> tensor CxHxW.
-torch::Tensor ToChw(const cv::Mat& m) {
-  const int c = m.channels();
-  torch::Tensor t =
-      torch::from_blob(const_cast<float*>(m.ptr<float>()), {m.rows, m.cols, c}, torch::kFloat);
-  return t.permute({2, 0, 1}).clone();
-}
-
 Batch MakeBatch(std::vector<TrainingSample> samples, const torch::Device& device) {
   Batch b;
   std::vector<torch::Tensor> rgb, depth, flow, mask, q, t;
   for (const TrainingSample& s : samples) {
-    rgb.push_back(ToChw(s.rgb));
-    depth.push_back(ToChw(s.depth));
-    flow.push_back(ToChw(s.flow));
-    mask.push_back(ToChw(s.flow_mask));
+    rgb.push_back(ImageToChw(s.rgb));
+    depth.push_back(ImageToChw(s.depth));
+    flow.push_back(ImageToChw(s.flow));
+    mask.push_back(ImageToChw(s.flow_mask));
     const Eigen::Quaterniond& r = s.correction.rotation;
     q.push_back(torch::tensor({static_cast<float>(r.w()), static_cast<float>(r.x()),
                                static_cast<float>(r.y()), static_cast<float>(r.z())}));
@@ -72,9 +65,9 @@ Batch MakeMappingBatch(std::vector<MappingSample> mapping, const torch::Device& 
   std::vector<torch::Tensor> gt, both, to_init;
   for (const MappingSample& m : mapping) {
     base.push_back(m.base);
-    gt.push_back(ToChw(m.gt_depth));
-    both.push_back(ToChw(m.both_visible));
-    to_init.push_back(ToChw(m.gt_to_init));
+    gt.push_back(ImageToChw(m.gt_depth));
+    both.push_back(ImageToChw(m.both_visible));
+    to_init.push_back(ImageToChw(m.gt_to_init));
   }
   Batch b = MakeBatch(std::move(base), device);
   b.gt_depth = torch::stack(gt).to(device);

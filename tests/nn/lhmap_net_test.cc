@@ -5,6 +5,7 @@
 
 #include "lhmap/core/config.h"
 #include "lhmap/core/simulator.h"
+#include "lhmap/nn/tensor_image.h"
 #include "lhmap/nn/training_data.h"
 #include "nn_test_util.h"
 #include "test_util.h"
@@ -12,13 +13,7 @@
 namespace lhmap::nn {
 namespace {
 
-torch::Tensor Chw(const cv::Mat& m) {
-  return torch::from_blob(const_cast<float*>(m.ptr<float>()), {m.rows, m.cols, m.channels()},
-                          torch::kFloat)
-      .permute({2, 0, 1})
-      .clone()
-      .unsqueeze(0);
-}
+torch::Tensor Chw(const cv::Mat& m) { return ImageToChw(m).unsqueeze(0); }
 
 TEST(LHMapNet, SelectsTopNAmongPointsVisibleInBothViewsAndLearns) {
   test::TempDir dir;
@@ -44,10 +39,7 @@ TEST(LHMapNet, SelectsTopNAmongPointsVisibleInBothViewsAndLearns) {
       }
 
   torch::manual_seed(2);
-  LHMapNetOptions o;
-  o.heat_channels = {4, 8, 8, 16};
-  o.heat_out_channels = 8;
-  o.aux_channels = 8;
+  LHMapNetOptions o = test::TinyLHMapNetOptions();
   o.top_n = 100;
   LHMapNet net(o, test::TinyPoseNetOptions());
   const torch::Tensor rgb = Chw(m.base.rgb), init = Chw(m.base.depth), gt = Chw(m.gt_depth);

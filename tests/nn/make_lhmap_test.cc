@@ -39,10 +39,7 @@ TEST(MakeLHMap, RandomAndNetworkSelectionsAreSubsetsOfTheMapAndRoundTrip) {
   EXPECT_EQ(read.points_per_frame, 300u);
 
   // The network selection with an (untrained) LHMap network checkpoint.
-  LHMapNetOptions l;
-  l.heat_channels = {4, 8, 8, 16};
-  l.heat_out_channels = 8;
-  l.aux_channels = 8;
+  LHMapNetOptions l = test::TinyLHMapNetOptions();
   l.top_n = 300;
   LHMapNet net(l, test::TinyPoseNetOptions());
   SaveModuleCheckpoint(dir / "net.ckpt", *net, LHMapNetIdentity(l, test::TinyPoseNetOptions()), 0);

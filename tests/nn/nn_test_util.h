@@ -1,6 +1,7 @@
 // Shared by the torch tests.
 #pragma once
 
+#include "lhmap/nn/lhmap_net.h"
 #include "lhmap/nn/pose_net.h"
 
 namespace lhmap::test {
@@ -16,6 +17,15 @@ inline nn::PoseNetOptions TinyPoseNetOptions() {
   o.embedding_channels = 32;
   o.mlp_hidden = 32;
   o.flow_head_channels = 8;
+  return o;
+}
+
+/// A small LHMap generation network for fast tests.
+inline nn::LHMapNetOptions TinyLHMapNetOptions() {
+  nn::LHMapNetOptions o;
+  o.heat_channels = {4, 8, 8, 16};
+  o.heat_out_channels = 8;
+  o.aux_channels = 8;
   return o;
 }
 

@@ -101,10 +101,7 @@ TEST_F(TinySequenceTest, TrainingWritesCheckpointLogsAndResumes) {
   t.epochs = 1;
   t.out_dir = lhmap_out.path();
   s.noise_levels = {2.0, 10.0, 0.6, 1.0};
-  LHMapNetOptions l;
-  l.heat_channels = {4, 8, 8, 16};
-  l.heat_out_channels = 8;
-  l.aux_channels = 8;
+  LHMapNetOptions l = test::TinyLHMapNetOptions();
   l.top_n = 200;
   const TrainResult mapping = Train(t, n, l, LossOptions(), s, runtime, false);
   EXPECT_EQ(mapping.steps, 2);
