@@ -249,7 +249,8 @@ KittiSequence::KittiSequence(const std::string& root, const std::string& sequenc
 
   const std::string poses_path = (fs::path(root) / "poses" / (sequence + ".txt")).string();
   std::error_code ec;
-  if (fs::exists(poses_path, ec)) map_from_cam0_ = ReadKittiPoses(poses_path);
+  const bool poses_exist = fs::exists(poses_path, ec);
+  if (poses_exist) map_from_cam0_ = ReadKittiPoses(poses_path);
 
   if (image_paths_.empty()) throw FileError(image_dir + ": no .png images");
   auto mismatch = [&](const std::string& what, size_t n) {
@@ -260,7 +261,8 @@ KittiSequence::KittiSequence(const std::string& root, const std::string& sequenc
   };
   mismatch("scans in velodyne", scan_paths_.size());
   mismatch("timestamps in " + times_path, times_.size());
-  if (has_poses()) mismatch("poses in " + poses_path, map_from_cam0_.size());
+  // A poses file that exists must cover every frame (an empty one too: it is not "no poses").
+  if (poses_exist) mismatch("poses in " + poses_path, map_from_cam0_.size());
 
   const cv::Mat first = cv::imread(image_paths_[0], cv::IMREAD_UNCHANGED);
   if (first.empty()) throw FileError(image_paths_[0] + ": cannot decode image");

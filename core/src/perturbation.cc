@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <set>
 #include <stdexcept>
 
 #include "lhmap/core/io.h"
@@ -29,6 +31,78 @@ void ParsePerturbation(const std::string& text, double* max_t_m, double* max_r_d
   }
   *max_t_m = v[0];
   *max_r_deg = v[1];
+}
+
+namespace {
+constexpr char kPerturbationHeader[] = "frame,tx_m,ty_m,tz_m,qx,qy,qz,qw";
+}  // namespace
+
+std::vector<FramePerturbation> SamplePerturbations(const std::vector<size_t>& frames, uint64_t seed,
+                                                   double max_t_m, double max_r_deg) {
+  std::mt19937_64 rng(seed);
+  std::vector<FramePerturbation> out;
+  out.reserve(frames.size());
+  for (size_t f : frames) out.push_back({f, SamplePerturbation(rng, max_t_m, max_r_deg)});
+  return out;
+}
+
+void WritePerturbations(const std::string& path, const std::vector<FramePerturbation>& list,
+                        const std::string& comment) {
+  std::string text;
+  for (const std::string& line : SplitLines(comment)) text += "# " + line + "\n";
+  text += std::string(kPerturbationHeader) + "\n";
+  char buf[512];
+  for (const FramePerturbation& p : list) {
+    const Eigen::Quaterniond& q = p.delta.rotation;
+    const Eigen::Vector3d& t = p.delta.translation;
+    std::snprintf(buf, sizeof(buf), "%zu,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g\n", p.frame,
+                  t.x(), t.y(), t.z(), q.x(), q.y(), q.z(), q.w());
+    text += buf;
+  }
+  WriteTextFileAtomically(path, text);
+}
+
+std::vector<FramePerturbation> ReadPerturbations(const std::string& path) {
+  const std::vector<std::string> lines = SplitLines(ReadTextFile(path));
+  std::vector<FramePerturbation> out;
+  std::set<size_t> seen;
+  bool header = false;
+  for (size_t i = 0; i < lines.size(); ++i) {
+    const std::string where = path + ":" + std::to_string(i + 1) + ": ";
+    const std::string& line = lines[i];
+    if (line.empty() || line[0] == '#') continue;
+    if (!header) {
+      if (line != kPerturbationHeader) {
+        throw FileError(where + "expected the header '" + kPerturbationHeader + "', got '" +
+                        line.substr(0, 80) + "'");
+      }
+      header = true;
+      continue;
+    }
+    std::string spaced = line;
+    std::replace(spaced.begin(), spaced.end(), ',', ' ');
+    std::vector<double> v;
+    if (!ParseNumbers(spaced, &v) || v.size() != 8) {
+      throw FileError(where + "expected 8 comma-separated numbers (frame,tx,ty,tz,qx,qy,qz,qw)");
+    }
+    for (double x : v) {
+      if (!std::isfinite(x)) throw FileError(where + "a number is not finite");
+    }
+    if (v[0] < 0 || v[0] != std::floor(v[0]) || v[0] > 1e9) {
+      throw FileError(where + "the frame must be a non-negative integer");
+    }
+    const Eigen::Quaterniond q(v[7], v[4], v[5], v[6]);
+    if (std::abs(q.norm() - 1.0) > 1e-6) {
+      throw FileError(where + "the quaternion (qx,qy,qz,qw) is not of unit norm");
+    }
+    const size_t frame = static_cast<size_t>(v[0]);
+    if (!seen.insert(frame).second) {
+      throw FileError(where + "frame " + std::to_string(frame) + " appears twice");
+    }
+    out.push_back({frame, Rigid3d(q, Eigen::Vector3d(v[1], v[2], v[3]))});
+  }
+  if (!header) throw FileError(path + ": no header line '" + kPerturbationHeader + "' found");
+  return out;
 }
 
 }  // namespace lhmap

@@ -201,6 +201,8 @@ TEST(KittiSequence, MissingAndInconsistentFilesNameTheFile) {
   test::WriteKittiFixture(dir.path(), {});
   WriteText(dir / "poses/00.txt", "1 0 0 0 0 1 0 0 0 0 1 0\n");
   EXPECT_FILE_ERROR(KittiSequence(dir.path(), "00"), "but 1 poses in");
+  WriteText(dir / "poses/00.txt", "");  // an empty poses file is not "no poses"
+  EXPECT_FILE_ERROR(KittiSequence(dir.path(), "00"), "but 0 poses in");
   test::WriteKittiFixture(dir.path(), {});
   WriteText((seq / "times.txt").string(), "0\n0.1\n");
   EXPECT_FILE_ERROR(KittiSequence(dir.path(), "00"), "but 2 timestamps");

@@ -4,6 +4,7 @@
 #include <cstdint>
 #include <random>
 #include <string>
+#include <vector>
 
 #include "lhmap/core/geometry.h"
 
@@ -19,5 +20,24 @@ Rigid3d SamplePerturbation(std::mt19937_64& rng, double max_t_m, double max_r_de
 
 /// Parses "T_M,R_DEG" (e.g. "0.3,1.5"); throws std::invalid_argument naming the text.
 void ParsePerturbation(const std::string& text, double* max_t_m, double* max_r_deg);
+
+/// One frame's initial-pose perturbation: init_cam_from_map = delta * gt_cam_from_map.
+struct FramePerturbation {
+  size_t frame = 0;
+  Rigid3d delta;
+};
+
+/// Draws one perturbation per frame from one seeded stream, in the order given.
+std::vector<FramePerturbation> SamplePerturbations(const std::vector<size_t>& frames, uint64_t seed,
+                                                   double max_t_m, double max_r_deg);
+
+/// The perturbation file (docs/conventions.md, "Perturbation files"): CSV with a header line
+/// `frame,tx_m,ty_m,tz_m,qx,qy,qz,qw` after `#` comment lines, 17 significant digits so that a
+/// rerun reproduces the poses exactly. Written atomically.
+void WritePerturbations(const std::string& path, const std::vector<FramePerturbation>& list,
+                        const std::string& comment);
+/// Throws FileError naming the file and line for a missing header, a wrong field count, a
+/// non-finite number, a quaternion far from unit norm or a repeated frame.
+std::vector<FramePerturbation> ReadPerturbations(const std::string& path);
 
 }  // namespace lhmap
