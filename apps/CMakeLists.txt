@@ -1,9 +1,13 @@
-# The `lhmap` CLI: thin subcommands over the libraries.
+# The `lhmap` CLI: thin subcommands over the libraries (it needs lhmap::nn, hence LibTorch).
+if(NOT LHMAP_WITH_TORCH)
+  return()
+endif()
 add_executable(lhmap
   main.cc
   cli_common.cc
   cmd_build_map.cc
   cmd_dataset_info.cc
+  cmd_localize.cc
   cmd_make_lhmap.cc
   cmd_overlay.cc
   cmd_posegraph_demo.cc

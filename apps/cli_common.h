@@ -30,5 +30,7 @@ void RegisterOverlay(CLI::App& app);
 void RegisterBuildMap(CLI::App& app);
 void RegisterTrain(CLI::App& app);
 void RegisterMakeLHMap(CLI::App& app);
+void RegisterLocalize(CLI::App& app);
+void RegisterEvaluate(CLI::App& app);
 
 }  // namespace lhmap::cli

@@ -19,6 +19,8 @@ int main(int argc, char** argv) {
   lhmap::cli::RegisterOverlay(app);
   lhmap::cli::RegisterTrain(app);
   lhmap::cli::RegisterMakeLHMap(app);
+  lhmap::cli::RegisterLocalize(app);
+  lhmap::cli::RegisterEvaluate(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

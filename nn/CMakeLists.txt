@@ -5,6 +5,8 @@ if(NOT LHMAP_WITH_TORCH)
 endif()
 add_library(lhmap_nn
   src/lhmap_net.cc
+  src/evaluate.cc
+  src/localizer.cc
   src/losses.cc
   src/make_lhmap.cc
   src/pose_net.cc
@@ -18,7 +20,7 @@ target_include_directories(lhmap_nn PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 # pose_net.h exposes LibTorch types: consumers of lhmap::nn compile against LibTorch too.
-target_link_libraries(lhmap_nn PUBLIC lhmap_core ${TORCH_LIBRARIES})
+target_link_libraries(lhmap_nn PUBLIC lhmap_core lhmap_solver ${TORCH_LIBRARIES})
 target_include_directories(lhmap_nn SYSTEM PUBLIC ${TORCH_INCLUDE_DIRS})
 lhmap_target_warnings(lhmap_nn)
 install(TARGETS lhmap_nn EXPORT lhmapTargets

@@ -21,6 +21,7 @@ lhmap_add_test_binary(core_tests
   core/io_test.cc
   core/kitti_test.cc
   core/map_test.cc
+  core/perturbation_test.cc
   core/simulator_test.cc
 )
 target_link_libraries(core_tests PRIVATE opencv_imgproc)
@@ -31,22 +32,29 @@ lhmap_add_test_binary(solver_tests
   solver/residuals_test.cc
 )
 
-lhmap_add_test_binary(cli_tests apps/cli_test.cc)
-target_link_libraries(cli_tests PRIVATE nlohmann_json::nlohmann_json)
-target_compile_definitions(cli_tests PRIVATE LHMAP_CLI_PATH="$<TARGET_FILE:lhmap>")
-add_dependencies(cli_tests lhmap)
-
 if(LHMAP_WITH_TORCH)
+  lhmap_add_test_binary(cli_tests apps/cli_test.cc)
+  target_link_libraries(cli_tests PRIVATE nlohmann_json::nlohmann_json)
+  target_compile_definitions(cli_tests PRIVATE LHMAP_CLI_PATH="$<TARGET_FILE:lhmap>")
+  add_dependencies(cli_tests lhmap)
+
   # One ctest entry for the whole binary: each torch process costs ~1 s to start.
-  add_executable(nn_tests nn/lhmap_net_test.cc nn/make_lhmap_test.cc nn/pose_net_test.cc
-                          nn/runtime_test.cc
-                          nn/training_test.cc)
-  target_link_libraries(nn_tests PRIVATE lhmap_test_util lhmap_nn GTest::gtest_main)
+  add_executable(nn_tests nn/lhmap_net_test.cc nn/localizer_test.cc nn/make_lhmap_test.cc
+                          nn/pose_net_test.cc nn/runtime_test.cc nn/training_test.cc)
+  target_link_libraries(nn_tests PRIVATE lhmap_test_util lhmap_nn GTest::gtest_main
+                                         nlohmann_json::nlohmann_json opencv_imgproc)
   lhmap_target_warnings(nn_tests)
   add_test(NAME nn_tests COMMAND nn_tests)
   set_tests_properties(nn_tests PROPERTIES TIMEOUT 600)
 endif()
 
+if(LHMAP_FUZZ)
+  add_subdirectory(fuzz)
+endif()
+
+if(LHMAP_SANITIZE OR LHMAP_FUZZ)
+  return()  # the install check needs neither
+endif()
 add_test(NAME install_and_find_package
          COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${PROJECT_BINARY_DIR}
                  -DSOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR}/consumer

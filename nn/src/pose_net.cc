@@ -68,6 +68,7 @@ void PoseNetOptions::Check() const {
   CheckInRange("mlp_hidden", mlp_hidden, 2, 8192);
   CheckInRange("max_displacement", max_displacement, 1, 16);
   CheckInRange("flow_head_channels", flow_head_channels, 1, 1024);
+  CheckInRange("flow_scale", flow_scale, 1e-3, 1e3);
 }
 
 std::string PoseNetOptions::Fingerprint() const {
@@ -77,7 +78,7 @@ std::string PoseNetOptions::Fingerprint() const {
   os << " stem " << stem_channels << " dense";
   for (int c : dense_channels) os << " " << c;
   os << " E " << embedding_channels << " mlp " << mlp_hidden << " md " << max_displacement
-     << " flowhead " << flow_head_channels;
+     << " flowhead " << flow_head_channels << " flowscale " << flow_scale;
   return os.str();
 }
 
@@ -234,7 +235,7 @@ PoseNetOutput PoseNetImpl::forward(const torch::Tensor& rgb, const torch::Tensor
   torch::Tensor f = LRelu(flow_reduce_->forward(embedding));
   f = Resize(f, {fr[1].size(2), fr[1].size(3)});
   f = LRelu(flow_fuse_->forward(torch::cat({f, fr[1], fd[1]}, 1)));
-  out.flow_px = Resize(flow_out_->forward(f), {h, w});
+  out.flow_px = Resize(flow_out_->forward(f), {h, w}) * options_.flow_scale;
   // Added: per-pixel heat weights, the channel-mean heat logits softmax-normalised over space.
   const torch::Tensor pixel_heat = SpatialSoftmax(heat_logits.mean(1, true));
   const torch::Tensor full = Resize(pixel_heat, {h, w}).clamp_min(0.0);
@@ -314,6 +315,15 @@ void SaveCheckpoint(const std::string& path, PoseNet& net, int64_t step,
 
 int64_t LoadCheckpoint(const std::string& path, PoseNet& net, torch::optim::Optimizer* optimizer) {
   return LoadModuleCheckpoint(path, *net, PoseNetIdentity(net->options()), optimizer);
+}
+
+Rigid3d PredictedCorrection(const PoseNetOutput& out, int64_t i) {
+  const auto q = out.rotation_wxyz[i].to(torch::kCPU).to(torch::kDouble).contiguous();
+  const auto t = out.translation[i].to(torch::kCPU).to(torch::kDouble).contiguous();
+  const double* qd = q.data_ptr<double>();
+  const double* td = t.data_ptr<double>();
+  return Rigid3d(Eigen::Quaterniond(qd[0], qd[1], qd[2], qd[3]).normalized(),
+                 Eigen::Vector3d(td[0], td[1], td[2]));
 }
 
 }  // namespace lhmap::nn

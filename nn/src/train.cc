@@ -76,14 +76,6 @@ Batch MakeMappingBatch(std::vector<MappingSample> mapping, const torch::Device& 
   return b;
 }
 
-Rigid3d ToRigid(const torch::Tensor& q_wxyz, const torch::Tensor& t, int64_t i) {
-  const auto q = q_wxyz[i].to(torch::kCPU).to(torch::kDouble);
-  const auto tt = t[i].to(torch::kCPU).to(torch::kDouble);
-  return Rigid3d(Eigen::Quaterniond(q[0].item<double>(), q[1].item<double>(), q[2].item<double>(),
-                                    q[3].item<double>()),
-                 Eigen::Vector3d(tt[0].item<double>(), tt[1].item<double>(), tt[2].item<double>()));
-}
-
 double Median(std::vector<double> v) {
   if (v.empty()) return 0.0;
   std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
@@ -300,8 +292,7 @@ TrainResult Train(const TrainOptions& o, const PoseNetOptions& network,
           b = MakeBatch(std::move(one), device);
           out = net->forward(b.rgb, b.depth);
         }
-        const Rigid3d estimate =
-            ToRigid(out.rotation_wxyz, out.translation, 0) * b.samples[0].init_cam_from_map;
+        const Rigid3d estimate = PredictedCorrection(out, 0) * b.samples[0].init_cam_from_map;
         const PoseError e = ComputePoseError(estimate, b.samples[0].gt_cam_from_map);
         t_err.push_back(e.translation_m);
         r_err.push_back(e.rotation_deg);
@@ -317,6 +308,8 @@ TrainResult Train(const TrainOptions& o, const PoseNetOptions& network,
     }
     result.validation.push_back(v);
     SaveModuleCheckpoint(checkpoint, module, identity, step, &adam);
+    // The weights alone (no optimizer state): what gets shipped under models/.
+    SaveModuleCheckpoint(o.out_dir + "/model.ckpt", module, identity, step, nullptr);
     WriteLog(o.out_dir, rows, result.validation);
     ++epoch;
   }

@@ -103,13 +103,9 @@ TrainingSample SequenceSamples::Build(size_t frame, std::mt19937_64& rng, bool a
   s.correction = delta.Inverse();
 
   // Image: resized (intrinsics with it), then optionally mirrored.
-  cv::Mat image = sequence_->ReadImage(frame);
-  PinholeCamera camera = sequence_->camera2();
-  if (o.resize_scale != 1.0) {
-    const int w = static_cast<int>(std::lround(camera.width * o.resize_scale));
-    const int h = static_cast<int>(std::lround(camera.height * o.resize_scale));
-    image = ResizeImage(image, camera, w, h, false, &camera);
-  }
+  PinholeCamera camera;
+  cv::Mat image =
+      ResizeForNetwork(sequence_->ReadImage(frame), sequence_->camera2(), o.resize_scale, &camera);
   const bool flip = augment && u01(rng) < o.flip_probability;
   // The network sees the image bottom/right padded or cropped to its input size; K is unchanged.
   camera.width = o.input_width;
@@ -155,10 +151,32 @@ TrainingSample SequenceSamples::Build(size_t frame, std::mt19937_64& rng, bool a
     rgb = grey + (rgb - grey) * saturation;
     cv::min(cv::max(rgb, 0.0), 1.0, rgb);
   }
-  rgb = (rgb - cv::Scalar(0.485, 0.456, 0.406));
-  cv::divide(rgb, cv::Scalar(0.229, 0.224, 0.225), rgb);
-  s.rgb = PadOrCropBottomRight(rgb, o.input_width, o.input_height);
+  s.rgb = NormalizeForNetwork(rgb, o.input_width, o.input_height);
   return s;
+}
+
+cv::Mat ResizeForNetwork(const cv::Mat& image, const PinholeCamera& camera, double scale,
+                         PinholeCamera* scaled_camera) {
+  if (scale == 1.0) {
+    *scaled_camera = camera;
+    return image;
+  }
+  const int w = static_cast<int>(std::lround(camera.width * scale));
+  const int h = static_cast<int>(std::lround(camera.height * scale));
+  return ResizeImage(image, camera, w, h, false, scaled_camera);
+}
+
+cv::Mat NormalizeForNetwork(const cv::Mat& rgb01, int width, int height) {
+  cv::Mat rgb = rgb01 - cv::Scalar(0.485, 0.456, 0.406);
+  cv::divide(rgb, cv::Scalar(0.229, 0.224, 0.225), rgb);
+  return PadOrCropBottomRight(rgb, width, height);
+}
+
+cv::Mat BgrToNetworkInput(const cv::Mat& bgr, int width, int height) {
+  cv::Mat rgb;
+  cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
+  rgb.convertTo(rgb, CV_32FC3, 1.0 / 255.0);
+  return NormalizeForNetwork(rgb, width, height);
 }
 
 }  // namespace lhmap::nn

@@ -11,41 +11,10 @@
 #include <string>
 #include <vector>
 
+#include "lhmap/core/geometry.h"
+#include "lhmap/nn/pose_net_options.h"
+
 namespace lhmap::nn {
-
-/// Architecture preset (YAML section `network`). `paper` is the authors' 384x1280 network; `cpu`
-/// is a smaller input and widths for this project's 2-core machines (docs/network.md).
-struct PoseNetOptions {
-  std::string preset = "cpu";
-  int input_height = 192;  // multiples of 64 (six stride-2 levels)
-  int input_width = 640;
-  std::vector<int> encoder_channels = {8, 16, 32, 48, 64, 96};  // levels 1/2 .. 1/64
-  int stem_channels = 4;                                        // RGB full-resolution stem
-  std::vector<int> dense_channels = {64, 64, 48, 32, 16};       // PWC dense block
-  int embedding_channels = 128;                                 // E (and the heat H) at 1/16
-  int mlp_hidden = 128;
-  int max_displacement = 4;     // correlation md: 81 channels
-  int flow_head_channels = 32;  // the per-pixel flow head
-
-  /// The named preset's values (throws std::invalid_argument for an unknown name).
-  static PoseNetOptions Preset(const std::string& name);
-  template <typename Visitor>
-  void VisitFields(Visitor& v) {
-    v("preset", preset);
-    v("input_height", input_height);
-    v("input_width", input_width);
-    v("encoder_channels", encoder_channels);
-    v("stem_channels", stem_channels);
-    v("dense_channels", dense_channels);
-    v("embedding_channels", embedding_channels);
-    v("mlp_hidden", mlp_hidden);
-    v("max_displacement", max_displacement);
-    v("flow_head_channels", flow_head_channels);
-  }
-  void Check() const;
-  /// A text that identifies the architecture; checkpoints store it and loading compares it.
-  std::string Fingerprint() const;
-};
 
 struct PoseNetOutput {
   torch::Tensor rotation_wxyz;   // [B, 4], unit quaternion (w, x, y, z): the correction applied
@@ -56,6 +25,10 @@ struct PoseNetOutput {
   torch::Tensor embedding_heat;  // [B, C, h, w], softmax over h x w per channel (attention)
   torch::Tensor w_x, w_q;        // learned loss weights (paper Eq. LOSS_2)
 };
+
+/// Sample i's predicted correction as a Rigid3d (double, on the CPU):
+/// gt_cam_from_map ~= correction * init_cam_from_map.
+Rigid3d PredictedCorrection(const PoseNetOutput& out, int64_t i);
 
 /// Correlation cost volume from shifted products: channel (dy + md)(2 md + 1) + (dx + md) holds
 /// mean_c f1[c, y, x] * f2[c, y + dy, x + dx] (zero outside), then LeakyReLU(0.1), as the authors'

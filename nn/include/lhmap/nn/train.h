@@ -28,7 +28,7 @@ struct TrainOptions {
   double max_minutes = -1.0;
   int workers = 2;  // sample-building threads
   int seed = 1;
-  std::string out_dir = "out/train";  // checkpoint.ckpt, log.csv, loss.png
+  std::string out_dir = "out/train";  // checkpoint.ckpt, model.ckpt, log.csv, loss.png
   bool resume = false;
 
   template <typename Visitor>
@@ -68,8 +68,8 @@ struct TrainResult {
 
 /// Trains PoseNet (or, with train.model = lhmap, the LHMap generation network around a PoseNet of
 /// `network`) with Adam on samples from the training sequences, validating every epoch on the
-/// held-out sequence (the final pose), writing out_dir/{checkpoint.ckpt, log.csv, validation.csv,
-/// loss.png} (atomically) and resuming from the checkpoint when asked.
+/// held-out sequence (the final pose), writing out_dir/{checkpoint.ckpt, model.ckpt, log.csv,
+/// validation.csv, loss.png} (atomically) and resuming from the checkpoint when asked.
 TrainResult Train(const TrainOptions& train, const PoseNetOptions& network,
                   const LHMapNetOptions& lhmap, const LossOptions& loss,
                   const SampleOptions& samples, const TorchRuntimeOptions& runtime, bool progress);

@@ -1,0 +1,196 @@
+// lhmap localize / lhmap evaluate: the 3-pass localizer on KITTI-format frames
+// (docs/evaluation.md).
+#include <algorithm>
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+
+#include "cli_common.h"
+#include "lhmap/core/io.h"
+#include "lhmap/core/perturbation.h"
+#include "lhmap/nn/evaluate.h"
+
+namespace lhmap::cli {
+namespace {
+
+// The localizer's sections: localizer, crop, projection, refiner, network, torch.
+struct LocalizerConfig {
+  nn::LocalizerOptions localizer;
+  nn::PoseNetOptions network;
+  nn::TorchRuntimeOptions runtime;
+
+  void Load(Config& config) {
+    network = nn::PoseNetOptions::Preset(config.Peek<std::string>("network", "preset", "cpu"));
+    config.Load("localizer", &localizer);
+    config.Load("crop", &localizer.crop);
+    config.Load("projection", &localizer.projection);
+    config.Load("refiner", &localizer.refiner);
+    config.Load("network", &network);
+    config.Load("torch", &runtime);
+  }
+  void Store(Config& effective) const {
+    effective.Store("localizer", localizer);
+    effective.Store("crop", localizer.crop);
+    effective.Store("projection", localizer.projection);
+    effective.Store("refiner", localizer.refiner);
+    effective.Store("network", network);
+    effective.Store("torch", runtime);
+  }
+};
+
+// Fails before any work when `path`'s folder cannot be written.
+void CheckWritableFolder(const std::string& path) {
+  std::filesystem::path dir = std::filesystem::path(path).parent_path();
+  if (dir.empty()) dir = ".";
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  const std::filesystem::path probe = dir / ".lhmap_write_test";
+  FILE* f = std::fopen(probe.c_str(), "w");
+  if (!f) throw FileError(dir.string() + ": output folder is not writable");
+  std::fclose(f);
+  std::filesystem::remove(probe, ec);
+}
+
+struct LocalizeArgs {
+  ConfigArgs config;
+  std::string dataset, sequence = "00", map, out, errors, perturbations, perturb = "2,10", mode;
+  int frame = -1, first = 0, count = -1, step = 1;
+  uint64_t seed = 1;
+  bool quiet = false;
+};
+
+void RunLocalize(const LocalizeArgs& args) {
+  Config config = args.config.Load();
+  LocalizerConfig lc;
+  lc.Load(config);
+  if (!args.mode.empty()) lc.localizer.mode = args.mode;
+  config.RejectUnusedSections();
+  Config effective;
+  lc.Store(effective);
+  if (MaybePrintConfig(args.config, effective)) return;
+  lc.localizer.Check();
+  CheckWritableFolder(args.out);
+  if (!args.errors.empty()) CheckWritableFolder(args.errors);
+
+  const KittiSequence sequence(args.dataset, args.sequence);
+  std::vector<FramePerturbation> perturbations;
+  if (!args.perturbations.empty()) {
+    perturbations = ReadPerturbations(args.perturbations);
+  } else {
+    double max_t = 0, max_r = 0;
+    ParsePerturbation(args.perturb, &max_t, &max_r);
+    const std::vector<size_t> frames =
+        args.frame >= 0 ? std::vector<size_t>{static_cast<size_t>(args.frame)}
+                        : nn::SelectFrames(sequence.size(), args.first, args.count, args.step);
+    perturbations = SamplePerturbations(frames, args.seed, max_t, max_r);
+  }
+  nn::Localizer localizer(lc.localizer, lc.network, lc.runtime, nn::ReadLocalizationMap(args.map),
+                          sequence.calibration().Cam2FromVelo());
+  const std::vector<nn::FrameRun> runs =
+      nn::LocalizeFrames(localizer, sequence, perturbations, "localize", !args.quiet);
+  // Nothing could be localized because of the input (no map near any prior): an error, no output.
+  const bool input_failed = std::all_of(runs.begin(), runs.end(), [](const nn::FrameRun& r) {
+    return r.result.status == nn::LocalizationStatus::kNoMap ||
+           r.result.status == nn::LocalizationStatus::kBadPrior;
+  });
+  if (input_failed) {
+    throw std::invalid_argument(args.map + ": no frame could be localized; frame " +
+                                std::to_string(runs.front().frame) + ": " +
+                                runs.front().result.reason);
+  }
+  nn::WriteEstimatedPoses(args.out, sequence, runs);
+  if (!args.errors.empty()) nn::WriteErrorsCsv(args.errors, runs);
+  int ok = 0;
+  for (const nn::FrameRun& r : runs) ok += r.result.success ? 1 : 0;
+  const nn::PassStats init = nn::ComputePassStats(runs, 0);
+  const nn::PassStats last = nn::ComputePassStats(runs, lc.localizer.passes);
+  std::printf(
+      "localized %zu frame(s), %d flagged successful (mode %s, %d passes)\n"
+      "median error: initial %.3f m / %.3f deg -> %.3f m / %.3f deg\nwrote %s%s%s\n",
+      runs.size(), ok, lc.localizer.mode.c_str(), lc.localizer.passes, init.median_t_m,
+      init.median_r_deg, last.median_t_m, last.median_r_deg, args.out.c_str(),
+      args.errors.empty() ? "" : " and ", args.errors.c_str());
+  if (runs.size() == 1 && !runs[0].result.success) {
+    std::printf("not successful: %s\n", runs[0].result.reason.c_str());
+  }
+}
+
+struct EvaluateArgs {
+  ConfigArgs config;
+  std::string perturbations, out_dir;
+  bool quiet = false;
+};
+
+void RunEvaluate(const EvaluateArgs& args) {
+  Config config = args.config.Load();
+  nn::EvalOptions eval;
+  LocalizerConfig lc;
+  config.Load("eval", &eval);
+  lc.Load(config);
+  config.RejectUnusedSections();
+  if (!args.perturbations.empty()) eval.perturbations = args.perturbations;
+  if (!args.out_dir.empty()) eval.out_dir = args.out_dir;
+  Config effective;
+  effective.Store("eval", eval);
+  lc.Store(effective);
+  if (MaybePrintConfig(args.config, effective)) return;
+  eval.Check();
+  lc.localizer.Check();
+  CheckWritableFolder(eval.out_dir + "/report.json");
+  const nn::EvalReport report =
+      nn::Evaluate(eval, lc.localizer, lc.network, lc.runtime, !args.quiet);
+  effective.Save(eval.out_dir + "/eval.yaml");
+  std::printf("%s\n%s\nwrote %s, %s and %s\n", report.table_markdown.c_str(),
+              report.timing_markdown.c_str(), report.report_path.c_str(), report.json_path.c_str(),
+              report.perturbations_path.c_str());
+}
+
+}  // namespace
+
+void RegisterLocalize(CLI::App& app) {
+  auto args = std::make_shared<LocalizeArgs>();
+  CLI::App* sub = app.add_subcommand(
+      "localize",
+      "Localize frames of a KITTI-format sequence in an LHMap from perturbed ground-truth poses "
+      "(3 passes: network flow + heat + MLP pose, Ceres); writes KITTI poses and an error CSV");
+  args->config.Register(sub,
+                        "configs/localize.yaml keys: localizer, crop, projection, refiner, "
+                        "network, torch");
+  sub->add_option("--dataset", args->dataset, "KITTI dataset root")->required();
+  sub->add_option("--sequence,-s", args->sequence, "Sequence name")->capture_default_str();
+  sub->add_option("--map", args->map, "LHMap file (.lhmap) or map PCD")->required();
+  sub->add_option("--frame", args->frame, "One frame (default: --first/--count/--step)");
+  sub->add_option("--first", args->first, "First frame")->capture_default_str();
+  sub->add_option("--count", args->count, "Number of frames (-1: to the end)")
+      ->capture_default_str();
+  sub->add_option("--step", args->step, "Frame step")->capture_default_str();
+  sub->add_option("--perturb", args->perturb, "Initial pose: ground truth perturbed by T_M,R_DEG")
+      ->capture_default_str();
+  sub->add_option("--seed", args->seed, "Seed of the perturbations")->capture_default_str();
+  sub->add_option("--perturbations", args->perturbations,
+                  "Perturbation file (lhmap evaluate writes one) instead of --perturb");
+  sub->add_option("--mode", args->mode, "mlp | ceres | hybrid (default: localizer.mode)");
+  sub->add_option("--out", args->out, "Estimated poses to write (KITTI poses format)")->required();
+  sub->add_option("--errors", args->errors, "Per-frame, per-pass error CSV to write");
+  sub->add_flag("--quiet", args->quiet, "No progress bar");
+  sub->callback([args] { RunLocalize(*args); });
+}
+
+void RegisterEvaluate(CLI::App& app) {
+  auto args = std::make_shared<EvaluateArgs>();
+  CLI::App* sub = app.add_subcommand(
+      "evaluate",
+      "The paper's protocol on a KITTI-format sequence: seeded perturbations, 3 passes, hybrid and "
+      "MLP-only, per-iteration errors and failure rates, stage timings; Markdown/HTML report with "
+      "CDF plots and overlays, and JSON");
+  args->config.Register(sub,
+                        "configs/eval/demo.yaml keys: eval, localizer, crop, projection, "
+                        "refiner, network, torch");
+  sub->add_option("--perturbations", args->perturbations,
+                  "Reuse this perturbation file (eval.perturbations)");
+  sub->add_option("--out-dir", args->out_dir, "Output folder (eval.out_dir)");
+  sub->add_flag("--quiet", args->quiet, "No progress bar");
+  sub->callback([args] { RunEvaluate(*args); });
+}
+
+}  // namespace lhmap::cli

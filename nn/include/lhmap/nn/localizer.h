@@ -1,0 +1,118 @@
+// The online localizer (docs/localizer.md): per pass, crop and project the LHMap at the current
+// estimate, run PoseNet (MLP pose, per-pixel flow and heat), turn flow and heat into weighted
+// 3D-2D correspondences and refine them in Ceres with the MLP pose as prior. No file I/O and no
+// LibTorch types in this header.
+#pragma once
+
+#include <memory>
+#include <opencv2/core.hpp>
+#include <string>
+#include <vector>
+
+#include "lhmap/core/camera.h"
+#include "lhmap/core/geometry.h"
+#include "lhmap/core/point_map.h"
+#include "lhmap/core/projection.h"
+#include "lhmap/nn/pose_net_options.h"
+#include "lhmap/nn/runtime.h"
+#include "lhmap/solver/refine.h"
+
+namespace lhmap::nn {
+
+/// YAML section `localizer`; the crop, projection and refiner options come from the sections of
+/// those names (they must match what the network was trained with: the defaults).
+struct LocalizerOptions {
+  std::string mode = "hybrid";  // mlp: the network's pose only | ceres: flow + heat correspondences
+                                // without the MLP prior | hybrid: both
+  int passes = 3;
+  /// PoseNet checkpoints: one shared by all passes, or one per pass.
+  std::vector<std::string> models = {"models/posenet_cpu.ckpt"};
+  double resize_scale = 0.5;     // image and intrinsics before the network (the training value)
+  double prior_sigma_t_m = 0.3;  // the MLP pose as a prior: standard deviation per axis
+  double prior_sigma_r_deg = 1.0;
+  bool use_heat = true;            // weight correspondences by the network's per-pixel heat
+  double max_flow_px = 80.0;       // correspondences whose flow is longer are dropped
+  int min_projected_points = 100;  // fewer projected map points: the pass fails
+  double max_pass_step_m = 5.0;    // a pass that moves the estimate further fails (divergence)
+  double min_inlier_ratio = 0.3;   // final solve: inliers / correspondences below this -> flagged
+  CropOptions crop;
+  ProjectionOptions projection;
+  RefinerOptions refiner;
+
+  template <typename Visitor>
+  void VisitFields(Visitor& v) {
+    v("mode", mode);
+    v("passes", passes);
+    v("models", models);
+    v("resize_scale", resize_scale);
+    v("prior_sigma_t_m", prior_sigma_t_m);
+    v("prior_sigma_r_deg", prior_sigma_r_deg);
+    v("use_heat", use_heat);
+    v("max_flow_px", max_flow_px);
+    v("min_projected_points", min_projected_points);
+    v("max_pass_step_m", max_pass_step_m);
+    v("min_inlier_ratio", min_inlier_ratio);
+  }
+  void Check() const;
+};
+
+/// Seconds spent in one pass, by stage.
+struct StageTimes {
+  double preprocess_s = 0.0;  // crop + projection + network input
+  double network_s = 0.0;
+  double solver_s = 0.0;
+  double total() const { return preprocess_s + network_s + solver_s; }
+};
+
+struct PassResult {
+  Rigid3d cam_from_map;      // the estimate after this pass
+  Rigid3d mlp_cam_from_map;  // the network's pose alone (its correction applied to the input)
+  int projected_points = 0;
+  int correspondences = 0;
+  int inliers = 0;
+  bool solver_used = false;  // false in mode mlp or when the solve failed (the MLP pose is kept)
+  StageTimes times;
+};
+
+/// Why a localization is not successful. kNoMap and kBadPrior mean the input cannot be localized
+/// (no map near the prior, a non-finite prior); the others are quality flags on a result.
+enum class LocalizationStatus { kOk, kNoMap, kBadPrior, kDiverged, kSolveFailed, kLowInliers };
+
+struct LocalizationResult {
+  bool success = false;
+  LocalizationStatus status = LocalizationStatus::kOk;
+  std::string reason;  // why success is false, or "" on success
+  Rigid3d cam_from_map;
+  /// 6x6 covariance in the tangent of docs/conventions.md ([rotation rad, translation m], a left
+  /// increment); from Ceres for ceres/hybrid, the prior's for mlp.
+  Matrix6d covariance = Matrix6d::Zero();
+  std::vector<PassResult> passes;
+  StageTimes times;  // all passes
+};
+
+/// Thread-compatible (one Localize at a time per instance).
+class Localizer {
+ public:
+  /// `lhmap`: the map the localizer projects (an LHMap or a full voxel map), in the map frame.
+  /// `cam_from_velo`: the rig's extrinsics (the crop box is defined in the LiDAR frame). Loads the
+  /// checkpoints named in options.models (throws lhmap::FileError naming a bad one).
+  Localizer(const LocalizerOptions& options, const PoseNetOptions& network,
+            const TorchRuntimeOptions& runtime, PointMap lhmap, const Rigid3d& cam_from_velo);
+  ~Localizer();
+  Localizer(const Localizer&) = delete;
+  Localizer& operator=(const Localizer&) = delete;
+
+  /// `image_bgr`: CV_8UC3 of `camera`'s size (throws std::invalid_argument otherwise).
+  /// `cam_from_map_prior`: the rough pose to start from.
+  LocalizationResult Localize(const cv::Mat& image_bgr, const PinholeCamera& camera,
+                              const Rigid3d& cam_from_map_prior);
+
+  const LocalizerOptions& options() const;
+  size_t map_size() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace lhmap::nn

@@ -1,0 +1,244 @@
+#include "lhmap/nn/localizer.h"
+
+#include <chrono>
+#include <cmath>
+#include <stdexcept>
+
+#include "lhmap/core/config.h"
+#include "lhmap/nn/pose_net.h"
+#include "lhmap/nn/tensor_image.h"
+#include "lhmap/nn/training_data.h"
+
+namespace lhmap::nn {
+namespace {
+
+double SecondsSince(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+}  // namespace
+
+void LocalizerOptions::Check() const {
+  if (mode != "mlp" && mode != "ceres" && mode != "hybrid") {
+    throw std::invalid_argument("localizer.mode must be mlp, ceres or hybrid, got '" + mode + "'");
+  }
+  CheckInRange("localizer.passes", passes, 1, 10);
+  if (models.empty() || (models.size() != 1 && static_cast<int>(models.size()) != passes)) {
+    throw std::invalid_argument(
+        "localizer.models must name one checkpoint (shared by all passes) or "
+        "one per pass (" +
+        std::to_string(passes) + "), got " + std::to_string(models.size()));
+  }
+  CheckInRange("localizer.resize_scale", resize_scale, 0.05, 4.0);
+  CheckInRange("localizer.prior_sigma_t_m", prior_sigma_t_m, 1e-4, 100.0);
+  CheckInRange("localizer.prior_sigma_r_deg", prior_sigma_r_deg, 1e-3, 180.0);
+  CheckInRange("localizer.max_flow_px", max_flow_px, 0.1, 1e4);
+  CheckInRange("localizer.min_projected_points", min_projected_points, 6, 100000000);
+  CheckInRange("localizer.max_pass_step_m", max_pass_step_m, 0.01, 1e4);
+  CheckInRange("localizer.min_inlier_ratio", min_inlier_ratio, 0.0, 1.0);
+  crop.Check();
+  projection.Check();
+  refiner.Check();
+}
+
+struct Localizer::Impl {
+  LocalizerOptions options;
+  PoseNetOptions network;
+  std::string device;
+  std::vector<PoseNet> nets;  // one per checkpoint
+  PointMap map;
+  std::unique_ptr<MapIndex> index;
+  Rigid3d cam_from_velo;
+};
+
+Localizer::Localizer(const LocalizerOptions& options, const PoseNetOptions& network,
+                     const TorchRuntimeOptions& runtime, PointMap lhmap,
+                     const Rigid3d& cam_from_velo)
+    : impl_(std::make_unique<Impl>()) {
+  options.Check();
+  network.Check();
+  impl_->options = options;
+  impl_->network = network;
+  impl_->device = ConfigureTorchRuntime(runtime);
+  for (const std::string& path : options.models) {
+    PoseNet net(network);
+    LoadCheckpoint(path, net);
+    net->to(torch::Device(impl_->device));
+    net->eval();
+    impl_->nets.push_back(net);
+  }
+  impl_->map = std::move(lhmap);
+  impl_->index = std::make_unique<MapIndex>(impl_->map);
+  impl_->cam_from_velo = cam_from_velo;
+}
+
+Localizer::~Localizer() = default;
+
+const LocalizerOptions& Localizer::options() const { return impl_->options; }
+size_t Localizer::map_size() const { return impl_->map.size(); }
+
+LocalizationResult Localizer::Localize(const cv::Mat& image_bgr, const PinholeCamera& camera,
+                                       const Rigid3d& cam_from_map_prior) {
+  const LocalizerOptions& o = impl_->options;
+  const PoseNetOptions& n = impl_->network;
+  if (image_bgr.type() != CV_8UC3 || image_bgr.cols != camera.width ||
+      image_bgr.rows != camera.height) {
+    throw std::invalid_argument("Localize: the image must be 8-bit BGR of the camera's size " +
+                                std::to_string(camera.width) + "x" + std::to_string(camera.height) +
+                                ", got " + std::to_string(image_bgr.cols) + "x" +
+                                std::to_string(image_bgr.rows) + " with " +
+                                std::to_string(image_bgr.channels()) + " channels");
+  }
+  LocalizationResult result;
+  result.cam_from_map = cam_from_map_prior;
+  if (!IsFinite(cam_from_map_prior)) {
+    result.status = LocalizationStatus::kBadPrior;
+    result.reason = "the prior pose is not finite";
+    return result;
+  }
+  torch::NoGradGuard no_grad;
+  const torch::Device device(impl_->device);
+
+  // The image once: at the network's scale and input size.
+  auto t0 = std::chrono::steady_clock::now();
+  PinholeCamera net_camera;
+  const cv::Mat scaled = ResizeForNetwork(image_bgr, camera, o.resize_scale, &net_camera);
+  net_camera.width = n.input_width;
+  net_camera.height = n.input_height;
+  const torch::Tensor rgb =
+      ImageToChw(BgrToNetworkInput(scaled, n.input_width, n.input_height)).unsqueeze(0).to(device);
+  DepthProjector projector(net_camera, o.projection);
+  double image_s = SecondsSince(t0);
+
+  Rigid3d estimate = cam_from_map_prior;
+  Matrix6d covariance = Matrix6d::Zero();
+  bool last_solved = false;
+  int last_inliers = 0, last_correspondences = 0;
+  std::vector<Eigen::Vector3f> points_in_cam;
+  std::vector<uint32_t> map_ids;
+  std::vector<Correspondence> correspondences;
+  for (int pass = 0; pass < o.passes; ++pass) {
+    PassResult pr;
+    const std::string label = "pass " + std::to_string(pass + 1) + ": ";
+
+    // Pre-processing: the local map at the estimate, projected for the network.
+    t0 = std::chrono::steady_clock::now();
+    impl_->index->Crop(impl_->cam_from_velo.Inverse() * estimate, impl_->cam_from_velo, o.crop,
+                       &points_in_cam, &map_ids);
+    const DepthImage& depth = projector.Project(points_in_cam);
+    pr.projected_points = static_cast<int>(depth.occupied.size());
+    cv::Mat depth_input;
+    depth.depth_m.convertTo(depth_input, CV_32F, 1.0 / 100.0);
+    const torch::Tensor depth_tensor = ImageToChw(depth_input).unsqueeze(0).to(device);
+    pr.times.preprocess_s = SecondsSince(t0) + image_s;
+    image_s = 0.0;
+    if (pr.projected_points < o.min_projected_points) {
+      result.status = LocalizationStatus::kNoMap;
+      result.reason = label + "only " + std::to_string(pr.projected_points) +
+                      " map points project into the image at the estimate (need " +
+                      std::to_string(o.min_projected_points) + "): no map near this pose";
+      pr.cam_from_map = pr.mlp_cam_from_map = estimate;
+      result.passes.push_back(pr);
+      break;
+    }
+
+    // The network.
+    t0 = std::chrono::steady_clock::now();
+    PoseNet& net = impl_->nets[impl_->nets.size() == 1 ? 0 : pass];
+    const PoseNetOutput out = net->forward(rgb, depth_tensor);
+    pr.mlp_cam_from_map = PredictedCorrection(out, 0) * estimate;
+    const torch::Tensor flow = out.flow_px[0].to(torch::kCPU).contiguous();  // [2, H, W]
+    const torch::Tensor heat = out.heat[0][0].to(torch::kCPU).contiguous();  // [H, W]
+    pr.times.network_s = SecondsSince(t0);
+
+    // Flow + heat -> correspondences, refined with the MLP pose as prior.
+    t0 = std::chrono::steady_clock::now();
+    Rigid3d next = pr.mlp_cam_from_map;
+    last_solved = false;
+    if (o.mode != "mlp") {
+      const int64_t plane = static_cast<int64_t>(n.input_height) * n.input_width;
+      const float* fx = flow.data_ptr<float>();
+      const float* fy = fx + plane;
+      const float* h = heat.data_ptr<float>();
+      correspondences.clear();
+      for (const cv::Point& px : depth.occupied) {
+        const int64_t k = static_cast<int64_t>(px.y) * n.input_width + px.x;
+        const double dx = fx[k], dy = fy[k];
+        if (!std::isfinite(dx) || !std::isfinite(dy) || std::hypot(dx, dy) > o.max_flow_px) {
+          continue;
+        }
+        Correspondence c;
+        c.point_in_map = impl_->map.points[map_ids[depth.index.at<int32_t>(px)]].cast<double>();
+        c.target_px = Eigen::Vector2d(px.x + dx, px.y + dy);
+        c.weight = o.use_heat ? std::max(0.0f, h[k]) : 1.0;
+        correspondences.push_back(c);
+      }
+      PosePrior prior;
+      Rigid3d x = estimate;
+      if (o.mode == "hybrid") {
+        prior.cam_from_map = pr.mlp_cam_from_map;
+        const double sr = o.prior_sigma_r_deg * M_PI / 180.0;
+        Vector6d inv_sigma;
+        inv_sigma << 1 / sr, 1 / sr, 1 / sr, 1 / o.prior_sigma_t_m, 1 / o.prior_sigma_t_m,
+            1 / o.prior_sigma_t_m;
+        prior.sqrt_information = inv_sigma.asDiagonal();
+        x = pr.mlp_cam_from_map;
+      }
+      Matrix6d cov;
+      const RefinementSummary s = RefinePose(o.refiner, net_camera, correspondences, prior, &x,
+                                             o.refiner.compute_covariance ? &cov : nullptr);
+      pr.correspondences = s.num_correspondences;
+      pr.inliers = s.num_inliers;
+      if (s.success && IsFinite(x)) {
+        next = x;
+        pr.solver_used = last_solved = true;
+        last_inliers = s.num_inliers;
+        last_correspondences = s.num_correspondences;
+        if (o.refiner.compute_covariance) covariance = cov;
+      }
+    }
+    pr.times.solver_s = SecondsSince(t0);
+
+    const double step = ComputePoseError(next, estimate).translation_m;
+    pr.cam_from_map = next;
+    result.times.preprocess_s += pr.times.preprocess_s;
+    result.times.network_s += pr.times.network_s;
+    result.times.solver_s += pr.times.solver_s;
+    result.passes.push_back(pr);
+    if (!IsFinite(next) || step > o.max_pass_step_m) {
+      result.status = LocalizationStatus::kDiverged;
+      result.reason = label + "the estimate moved " + std::to_string(step) + " m (max " +
+                      std::to_string(o.max_pass_step_m) + "): diverged";
+      break;
+    }
+    estimate = next;
+  }
+  result.cam_from_map = estimate;
+  if (!result.reason.empty()) return result;
+
+  if (o.mode == "mlp" || !last_solved || !o.refiner.compute_covariance) {
+    // No solve at the end: the prior's spread is what we know.
+    const double sr = o.prior_sigma_r_deg * M_PI / 180.0;
+    Vector6d var;
+    var << sr * sr, sr * sr, sr * sr, o.prior_sigma_t_m * o.prior_sigma_t_m,
+        o.prior_sigma_t_m * o.prior_sigma_t_m, o.prior_sigma_t_m * o.prior_sigma_t_m;
+    covariance = var.asDiagonal();
+  }
+  result.covariance = covariance;
+  if (o.mode != "mlp" && !last_solved) {
+    result.status = LocalizationStatus::kSolveFailed;
+    result.reason = "the last pass's solve failed; the estimate is the network's pose alone";
+    return result;
+  }
+  if (o.mode != "mlp" && last_inliers < o.min_inlier_ratio * std::max(1, last_correspondences)) {
+    result.status = LocalizationStatus::kLowInliers;
+    result.reason = "only " + std::to_string(last_inliers) + " of " +
+                    std::to_string(last_correspondences) +
+                    " correspondences agree with the final pose (localizer.min_inlier_ratio)";
+    return result;
+  }
+  result.success = true;
+  return result;
+}
+
+}  // namespace lhmap::nn

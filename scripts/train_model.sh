@@ -1,0 +1,27 @@
+#!/usr/bin/env bash
+# Trains the shipped localization model from scratch (docs/training.md): simulates the training
+# sequences, builds each one's map and random LHMap, trains the cpu preset and copies the final
+# weights (no optimizer state) to models/. Resumable: rerun it and training continues from its
+# checkpoint. About 10 min of data preparation and 80 min of training on 2 cores.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+BUILD_DIR=${BUILD_DIR:-build}
+DATA=${DATA:-data/sim_train}
+POINTS_PER_FRAME=${POINTS_PER_FRAME:-1500}
+bash scripts/build.sh
+LHMAP="$BUILD_DIR/apps/lhmap"
+if [[ ! -f "$DATA/poses/04.txt" ]]; then
+  "$LHMAP" simulate --config configs/sim/train.yaml --out "$DATA"
+fi
+mkdir -p "$DATA/maps"
+for seq in 03 05 06 07 04; do
+  if [[ ! -f "$DATA/maps/$seq.lhmap.pcd" ]]; then
+    "$LHMAP" build-map --dataset "$DATA" --sequence "$seq" --out "$DATA/maps/$seq.pcd"
+    "$LHMAP" make-lhmap --dataset "$DATA" --sequence "$seq" --map "$DATA/maps/$seq.pcd" \
+      --select random --points-per-frame "$POINTS_PER_FRAME" --out "$DATA/maps/$seq.lhmap"
+  fi
+done
+resume=()
+[[ -f out/train/cpu/checkpoint.ckpt ]] && resume=(--set train.resume=true)
+"$LHMAP" train --config configs/train/cpu.yaml "${resume[@]}"
+mkdir -p models && cp out/train/cpu/model.ckpt models/posenet_cpu.ckpt

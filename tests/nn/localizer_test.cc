@@ -1,0 +1,265 @@
+// The localizer and the evaluation protocol on the tiny simulated sequence: mechanics with a small
+// untrained network, accuracy with the shipped model, reproducibility from a perturbation file,
+// and the report files.
+#include "lhmap/nn/localizer.h"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "lhmap/core/io.h"
+#include "lhmap/core/kitti.h"
+#include "lhmap/core/perturbation.h"
+#include "lhmap/core/point_map.h"
+#include "lhmap/nn/evaluate.h"
+#include "lhmap/nn/make_lhmap.h"
+#include "nn_test_util.h"
+#include "test_util.h"
+
+namespace lhmap::nn {
+namespace {
+
+const std::string kShippedModel = std::string(LHMAP_SOURCE_DIR) + "/models/posenet_cpu.ckpt";
+
+// One tiny sequence and its map for the whole suite (the simulation takes a few seconds).
+class LocalizerTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = new test::TempDir();
+    test::SimulateTiny(dir_->path(), 4);
+    sequence_ = new KittiSequence(dir_->path(), "00");
+    map_ = new PointMap(BuildMap(*sequence_, MapBuildOptions(), false));
+    WritePcd(*dir_ / "map.pcd", *map_);
+  }
+  static void TearDownTestSuite() {
+    delete map_;
+    delete sequence_;
+    delete dir_;
+  }
+
+  // A localizer with an untrained tiny network (its outputs are arbitrary but deterministic).
+  static std::unique_ptr<Localizer> UntrainedLocalizer(const std::string& mode) {
+    const std::string ckpt = *dir_ / "tiny.ckpt";
+    if (!std::filesystem::exists(ckpt)) {
+      torch::manual_seed(3);
+      PoseNet net(test::TinyPoseNetOptions());
+      SaveCheckpoint(ckpt, net, 0);
+    }
+    LocalizerOptions o;
+    o.mode = mode;
+    o.models = {ckpt};
+    o.resize_scale = 0.3;
+    return std::make_unique<Localizer>(o, test::TinyPoseNetOptions(), TorchRuntimeOptions(), *map_,
+                                       sequence_->calibration().Cam2FromVelo());
+  }
+
+  static LocalizerOptions ShippedOptions(const std::string& mode) {
+    LocalizerOptions o;
+    o.mode = mode;
+    o.models = {kShippedModel};
+    o.resize_scale = 1.0;  // the tiny sequence's images are already at the network's scale
+    return o;
+  }
+
+  static test::TempDir* dir_;
+  static KittiSequence* sequence_;
+  static PointMap* map_;
+};
+
+test::TempDir* LocalizerTest::dir_ = nullptr;
+KittiSequence* LocalizerTest::sequence_ = nullptr;
+PointMap* LocalizerTest::map_ = nullptr;
+
+TEST_F(LocalizerTest, OptionsAreChecked) {
+  LocalizerOptions o;
+  o.mode = "magic";
+  EXPECT_THROW(o.Check(), std::invalid_argument);
+  o = LocalizerOptions();
+  o.models = {"a", "b"};  // neither one nor one per pass
+  EXPECT_THROW(o.Check(), std::invalid_argument);
+  o.models = {"a", "b", "c"};
+  EXPECT_NO_THROW(o.Check());
+  o.passes = 0;
+  EXPECT_THROW(o.Check(), std::invalid_argument);
+  o = LocalizerOptions();
+  o.models = {*dir_ / "missing.ckpt"};
+  EXPECT_THROW(Localizer(o, test::TinyPoseNetOptions(), TorchRuntimeOptions(), *map_, Rigid3d()),
+               FileError);
+}
+
+TEST_F(LocalizerTest, RunsEveryPassWithTimingsAndIsDeterministic) {
+  for (const std::string mode : {"mlp", "ceres", "hybrid"}) {
+    SCOPED_TRACE(mode);
+    auto loc = UntrainedLocalizer(mode);
+    const Rigid3d gt = sequence_->Cam2FromMap(1);
+    const cv::Mat image = sequence_->ReadImage(1);
+    const LocalizationResult a = loc->Localize(image, sequence_->camera2(), gt);
+    const LocalizationResult b = loc->Localize(image, sequence_->camera2(), gt);
+    ASSERT_FALSE(a.passes.empty());
+    EXPECT_TRUE(IsFinite(a.cam_from_map));
+    EXPECT_TRUE(a.covariance.allFinite());
+    EXPECT_GT(a.passes[0].projected_points, 100);
+    EXPECT_GT(a.times.network_s, 0.0);
+    EXPECT_GT(a.times.preprocess_s, 0.0);
+    EXPECT_EQ(a.success, a.reason.empty());  // an untrained network may well diverge
+    if (a.reason.empty()) {
+      EXPECT_EQ(a.passes.size(), 3u);
+    }
+    EXPECT_EQ(a.cam_from_map.translation, b.cam_from_map.translation);
+    EXPECT_EQ(a.cam_from_map.rotation.coeffs(), b.cam_from_map.rotation.coeffs());
+    if (mode == "mlp") {
+      EXPECT_FALSE(a.passes[0].solver_used);
+      // mlp: the estimate is the network's pose of each pass.
+      EXPECT_EQ(a.passes[0].cam_from_map.translation, a.passes[0].mlp_cam_from_map.translation);
+    } else {
+      EXPECT_GT(a.passes[0].correspondences, 0);
+    }
+  }
+}
+
+TEST_F(LocalizerTest, BadInputsGiveErrorsOrReasons) {
+  auto loc = UntrainedLocalizer("hybrid");
+  const cv::Mat image = sequence_->ReadImage(0);
+  cv::Mat small;
+  cv::resize(image, small, cv::Size(100, 50));
+  EXPECT_THROW(loc->Localize(small, sequence_->camera2(), sequence_->Cam2FromMap(0)),
+               std::invalid_argument);
+  // Far from the map: no point projects; a reason, not a crash.
+  const Rigid3d far = Rigid3d(Eigen::Quaterniond::Identity(), Eigen::Vector3d(0, 5000, 0)) *
+                      sequence_->Cam2FromMap(0);
+  const LocalizationResult r = loc->Localize(image, sequence_->camera2(), far);
+  EXPECT_FALSE(r.success);
+  EXPECT_NE(r.reason.find("no map near this pose"), std::string::npos) << r.reason;
+  EXPECT_EQ(r.status, LocalizationStatus::kNoMap);
+  // A NaN prior.
+  Rigid3d nan = sequence_->Cam2FromMap(0);
+  nan.translation.x() = std::nan("");
+  const LocalizationResult n = loc->Localize(image, sequence_->camera2(), nan);
+  EXPECT_FALSE(n.success);
+  EXPECT_NE(n.reason.find("not finite"), std::string::npos);
+  EXPECT_EQ(n.status, LocalizationStatus::kBadPrior);
+}
+
+// The must-show of the shipped model on a sequence it never saw: errors shrink, covariance finite.
+TEST_F(LocalizerTest, ShippedModelShrinksTheErrorOnTheTinySequence) {
+  ASSERT_TRUE(std::filesystem::exists(kShippedModel)) << kShippedModel;
+  Localizer loc(ShippedOptions("hybrid"), PoseNetOptions::Preset("cpu"), TorchRuntimeOptions(),
+                *map_, sequence_->calibration().Cam2FromVelo());
+  const std::vector<FramePerturbation> perturbations =
+      SamplePerturbations({0, 1, 2, 3}, 7, /*max_t_m=*/1.0, /*max_r_deg=*/2.0);
+  const std::vector<FrameRun> runs = LocalizeFrames(loc, *sequence_, perturbations, "", false);
+  const PassStats initial = ComputePassStats(runs, 0);
+  const PassStats final_pass = ComputePassStats(runs, 3);
+  constexpr double kShrink = 0.5;  // the median translation error at least halves
+  EXPECT_LT(final_pass.median_t_m, kShrink * initial.median_t_m)
+      << initial.median_t_m << " -> " << final_pass.median_t_m;
+  EXPECT_LT(final_pass.median_r_deg, initial.median_r_deg);
+  for (const FrameRun& r : runs) {
+    EXPECT_TRUE(r.result.covariance.allFinite());
+    EXPECT_GT(r.result.covariance.diagonal().minCoeff(), 0.0);
+  }
+}
+
+TEST_F(LocalizerTest, EvaluateWritesParsableReportsAndAPerturbationFileReproducesIt) {
+  EvalOptions e;
+  e.dataset = dir_->path();
+  e.map = *dir_ / "map.pcd";
+  e.modes = {"hybrid", "mlp"};
+  e.max_t_m = 1.0;
+  e.max_r_deg = 2.0;
+  e.overlays = 2;
+  e.out_dir = *dir_ / "eval1";
+  LocalizerOptions o = ShippedOptions("hybrid");
+  o.passes = 2;
+  const EvalReport first =
+      Evaluate(e, o, PoseNetOptions::Preset("cpu"), TorchRuntimeOptions(), false);
+  ASSERT_EQ(first.runs.size(), 2u);
+  EXPECT_EQ(first.runs[0].passes.size(), 3u);  // initial + 2 passes
+  for (const char* f :
+       {"report.md", "report.json", "perturbations.csv", "cdf_translation.png", "cdf_rotation.png",
+        "hybrid_errors.csv", "hybrid_poses.txt", "mlp_errors.csv"}) {
+    EXPECT_TRUE(std::filesystem::exists(e.out_dir + "/" + f)) << f;
+  }
+  const nlohmann::json j = nlohmann::json::parse(ReadTextFile(first.json_path));
+  ASSERT_EQ(j["runs"].size(), 2u);
+  EXPECT_EQ(j["runs"][0]["iterations"].size(), 3u);
+  EXPECT_EQ(j["runs"][0]["frames"], 4);
+  EXPECT_GE(j["runs"][0]["time_ms"]["total"]["p95"].get<double>(),
+            j["runs"][0]["time_ms"]["total"]["median"].get<double>());
+  EXPECT_EQ(ReadKittiPoses(e.out_dir + "/hybrid_poses.txt").size(), 4u);
+  EXPECT_EQ(ReadPerturbations(first.perturbations_path).size(), 4u);
+
+  // The same perturbation file in another folder: the same errors, to the last digit.
+  EvalOptions again = e;
+  again.perturbations = first.perturbations_path;
+  again.seed = 999;  // ignored with a file
+  again.out_dir = *dir_ / "eval2";
+  again.report = "html";
+  again.overlays = 0;
+  const EvalReport second =
+      Evaluate(again, o, PoseNetOptions::Preset("cpu"), TorchRuntimeOptions(), false);
+  EXPECT_EQ(ReadTextFile(e.out_dir + "/hybrid_errors.csv"),
+            ReadTextFile(again.out_dir + "/hybrid_errors.csv"));
+  EXPECT_EQ(ReadTextFile(e.out_dir + "/mlp_poses.txt"),
+            ReadTextFile(again.out_dir + "/mlp_poses.txt"));
+  EXPECT_TRUE(std::filesystem::exists(again.out_dir + "/report.html"));
+  EXPECT_EQ(first.table_markdown, second.table_markdown);
+}
+
+// Determinism on CPU: the same seeds give the same simulation, map, LHMap and evaluation numbers.
+TEST(Determinism, SameSeedSameSimulationMapLHMapAndEvaluation) {
+  ASSERT_TRUE(std::filesystem::exists(kShippedModel)) << kShippedModel;
+  struct Products {
+    std::string image, scan, errors, poses;
+    PointMap map;
+    std::vector<uint32_t> lhmap_ids;
+  };
+  test::TempDir dir;
+  auto produce = [&](const std::string& name) {
+    Products p;
+    const std::string root = dir / name;
+    test::SimulateTiny(root, 3);
+    const KittiSequence seq(root, "00");
+    p.image = ReadTextFile(seq.image_path(2));
+    p.scan = ReadTextFile(seq.scan_path(2));
+    SampleOptions s;
+    s.resize_scale = 1.0;
+    s.max_t_m = s.max_r_deg = 0.0;
+    const SequenceSamples samples(root, "00", "", s);
+    p.map = samples.map();
+    MakeLHMapOptions m;
+    m.select = "random";
+    m.points_per_frame = 500;
+    const LHMapFile lhmap =
+        MakeLHMap(samples, "", LHMapNetOptions(), PoseNetOptions::Preset("cpu"), m, false);
+    p.lhmap_ids = lhmap.source_index;
+    WriteLHMap(root + "/s.lhmap", lhmap);
+    EvalOptions e;
+    e.dataset = root;
+    e.map = root + "/s.lhmap";
+    e.modes = {"hybrid"};
+    e.overlays = 0;
+    e.out_dir = root + "/eval";
+    LocalizerOptions o;
+    o.models = {kShippedModel};
+    o.resize_scale = 1.0;
+    Evaluate(e, o, PoseNetOptions::Preset("cpu"), TorchRuntimeOptions(), false);
+    p.errors = ReadTextFile(e.out_dir + "/hybrid_errors.csv");
+    p.poses = ReadTextFile(e.out_dir + "/hybrid_poses.txt");
+    return p;
+  };
+  const Products a = produce("a"), b = produce("b");
+  EXPECT_EQ(a.image, b.image);
+  EXPECT_EQ(a.scan, b.scan);
+  ASSERT_EQ(a.map.size(), b.map.size());
+  EXPECT_TRUE(a.map.points == b.map.points);
+  EXPECT_EQ(a.lhmap_ids, b.lhmap_ids);
+  EXPECT_FALSE(a.lhmap_ids.empty());
+  EXPECT_EQ(a.errors, b.errors);
+  EXPECT_EQ(a.poses, b.poses);
+}
+
+}  // namespace
+}  // namespace lhmap::nn
