@@ -15,4 +15,8 @@ if(LHMAP_WITH_TORCH)
   add_executable(network_benchmark network_benchmark.cc)
   target_link_libraries(network_benchmark PRIVATE lhmap_nn benchmark::benchmark)
   lhmap_target_warnings(network_benchmark)
+
+  add_executable(localizer_long_run localizer_long_run.cc)
+  target_link_libraries(localizer_long_run PRIVATE lhmap_nn CLI11::CLI11)
+  lhmap_target_warnings(localizer_long_run)
 endif()

@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
+#include <algorithm>
 #include <array>
 #include <cstdio>
 #include <filesystem>
@@ -9,6 +10,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <string>
 
+#include "lhmap/core/io.h"
 #include "lhmap/core/kitti.h"
 #include "lhmap/core/lhmap_file.h"
 #include "lhmap/core/point_map.h"
@@ -205,6 +207,231 @@ TEST(Cli, BadInputGivesOneLineAndNoPartialOutput) {
   r = RunCli("simulate --config " + tiny + " --set sim.lidar.beams=1 --out " + dir / "x");
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_NE(r.out.find("sim.lidar.beams must be in [2, 256], got 1"), std::string::npos) << r.out;
+}
+
+TEST(Cli, LocalizeAndEvaluateWithTheShippedModel) {
+  test::TempDir dir;
+  test::SimulateTiny(dir / "data", 3);
+  ASSERT_EQ(
+      RunCli("build-map --dataset " + dir / "data" + " --quiet --out " + dir / "map.pcd").exit_code,
+      0);
+  // The tiny sequence's images are already at the network's half scale.
+  const std::string common = "--dataset " + dir / "data" + " --map " + dir / "map.pcd" +
+                             " --set localizer.resize_scale=1 --set localizer.models=[" +
+                             std::string(LHMAP_SOURCE_DIR) + "/models/posenet_cpu.ckpt] --quiet";
+  CliRun r = RunCli("localize " + common + " --frame 1 --perturb 0.5,2 --seed 3 --out " +
+                    dir / "poses.txt --errors " + dir / "errors.csv");
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  EXPECT_NE(r.out.find("localized 1 frame(s)"), std::string::npos) << r.out;
+  EXPECT_EQ(ReadKittiPoses(dir / "poses.txt").size(), 1u);
+  const std::string errors = ReadTextFile(dir / "errors.csv");
+  EXPECT_EQ(errors.rfind("frame,pass,translation_error_m,rotation_error_deg,success,reason\n", 0),
+            0u);
+  EXPECT_EQ(std::count(errors.begin(), errors.end(), '\n'), 5);  // header, initial, 3 passes
+
+  // evaluate on two frames, MLP only, then the same perturbations again.
+  const std::string eval = "evaluate --set eval.dataset=" + dir / "data" +
+                           " --set eval.map=" + dir / "map.pcd" +
+                           " --set eval.frame_count=2 --set eval.modes=[mlp] --set eval.overlays=1"
+                           " --set localizer.resize_scale=1 --set localizer.models=[" +
+                           std::string(LHMAP_SOURCE_DIR) + "/models/posenet_cpu.ckpt] --quiet";
+  r = RunCli(eval + " --out-dir " + dir / "e1");
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  EXPECT_NE(r.out.find("| mlp | 3 |"), std::string::npos) << r.out;
+  for (const char* f : {"report.md", "report.json", "perturbations.csv", "mlp_errors.csv",
+                        "cdf_translation.png", "eval.yaml"}) {
+    EXPECT_TRUE(std::filesystem::exists(dir / "e1" + "/" + f)) << f;
+  }
+  EXPECT_NO_THROW(nlohmann::json::parse(ReadTextFile(dir / "e1/report.json")));
+  r = RunCli(eval + " --perturbations " + dir / "e1/perturbations.csv --out-dir " + dir / "e2");
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  EXPECT_EQ(ReadTextFile(dir / "e1/mlp_errors.csv"), ReadTextFile(dir / "e2/mlp_errors.csv"));
+
+  // Bad inputs: one line naming the file, line or key; no output written.
+  test::WriteText(dir / "bad.csv", "frame,tx_m,ty_m,tz_m,qx,qy,qz,qw\n1,0,0,0,0,0,0\n");
+  r = RunCli("localize " + common + " --perturbations " + dir / "bad.csv" + " --out " +
+             dir / "p2.txt");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.out.find("bad.csv:2: expected 8 comma-separated numbers"), std::string::npos)
+      << r.out;
+  EXPECT_FALSE(std::filesystem::exists(dir / "p2.txt"));
+  r = RunCli("localize " + common + " --set localizer.mode=magic --out " + dir / "p2.txt");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.out.find("localizer.mode must be mlp, ceres or hybrid"), std::string::npos) << r.out;
+  r = RunCli("localize " + common + " --out " + dir / "errors.csv/p.txt");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.out.find("not writable"), std::string::npos) << r.out;
+  r = RunCli("localize --dataset " + dir / "data" + " --map " + dir / "missing.lhmap" +
+             " --frame 0 --out " + dir / "p2.txt");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.out.find("missing.lhmap"), std::string::npos) << r.out;
+  EXPECT_FALSE(std::filesystem::exists(dir / "p2.txt"));
+}
+
+// The bad-input matrix: every kind of input file missing, empty, truncated and garbage, wrong image
+// sizes, NaN poses, a map with no points near the pose, out-of-range config values and an output
+// folder that cannot be written. Each gives exit code 1, one line naming the file or key, and no
+// output file.
+TEST(Cli, BadInputMatrix) {
+  test::TempDir dir;
+  test::SimulateTiny(dir / "good", 2);
+  ASSERT_EQ(
+      RunCli("build-map --dataset " + dir / "good" + " --quiet --out " + dir / "map.pcd").exit_code,
+      0);
+  const std::string model = std::string(LHMAP_SOURCE_DIR) + "/models/posenet_cpu.ckpt";
+  const std::string seq = "/sequences/00/";
+  // A fresh copy of the good dataset, for one corruption.
+  auto copy = [&](const std::string& name) {
+    std::filesystem::copy(dir / "good", dir / name, std::filesystem::copy_options::recursive);
+    return dir / name;
+  };
+  auto truncate = [](const std::string& path) {
+    const std::string bytes = ReadTextFile(path);
+    test::WriteText(path, bytes.substr(0, bytes.size() / 2 + 1));
+  };
+  const std::string map_bytes = ReadTextFile(dir / "map.pcd");
+  test::WriteText(dir / "empty", "");
+  test::WriteText(dir / "garbage", "\x7f\x01 this is not any lhmap file \xff\xfe\n,,,\n");
+  test::WriteText(dir / "truncated.pcd", map_bytes.substr(0, map_bytes.size() / 2 + 3));
+  ASSERT_EQ(RunCli("make-lhmap --dataset " + dir / "good" + " --map " + dir / "map.pcd" +
+                   " --select random --points-per-frame 200 --quiet --out " + dir / "good.lhmap")
+                .exit_code,
+            0);
+  const std::string lhmap_bytes = ReadTextFile(dir / "good.lhmap");
+  test::WriteText(dir / "truncated.lhmap", lhmap_bytes.substr(0, lhmap_bytes.size() - 9));
+  const std::string model_bytes = ReadTextFile(model);
+  test::WriteText(dir / "truncated.ckpt", model_bytes.substr(0, model_bytes.size() / 3));
+  test::WriteText(dir / "truncated.csv", "frame,tx_m,ty_m,tz_m,qx,qy,qz,qw\n0,0.1,0.2");
+
+  struct Case {
+    std::string what, args, expected, output;
+  };
+  const std::string out = dir / "o/poses.txt";
+  auto localize = [&](const std::string& dataset, const std::string& extra, int frame = 0) {
+    return "localize --dataset " + dataset + " --frame " + std::to_string(frame) +
+           " --perturb 0.2,1 --quiet --set localizer.resize_scale=1 --set localizer.models=[" +
+           model + "] " + extra + " --out " + out;
+  };
+
+  const std::string good_map = " --map " + dir / "map.pcd";
+  std::vector<Case> cases;
+  // calib.txt, poses, images and scans of the sequence.
+  for (const std::string kind : {"missing", "empty", "truncated", "garbage"}) {
+    const std::string d = copy("calib_" + kind);
+    if (kind == "missing") std::filesystem::remove(d + seq + "calib.txt");
+    if (kind == "empty") test::WriteText(d + seq + "calib.txt", "");
+    if (kind == "truncated") truncate(d + seq + "calib.txt");
+    if (kind == "garbage") test::WriteText(d + seq + "calib.txt", "P0: 1 2 x\n");
+    cases.push_back({"calib " + kind, localize(d, good_map), "calib.txt", out});
+  }
+  for (const std::string kind : {"empty", "truncated", "garbage", "nan"}) {
+    const std::string d = copy("poses_" + kind);
+    const std::string poses = d + "/poses/00.txt";
+    if (kind == "empty") test::WriteText(poses, "");
+    if (kind == "truncated") truncate(poses);
+    if (kind == "garbage") test::WriteText(poses, "hello\nworld\n");
+    if (kind == "nan")
+      test::WriteText(poses, "nan 0 0 0 0 1 0 0 0 0 1 0\n1 0 0 0 0 1 0 0 0 0 1 0\n");
+    cases.push_back({"poses " + kind, localize(d, good_map), "00.txt", out});
+  }
+  {
+    const std::string d = copy("poses_missing");
+    std::filesystem::remove(d + "/poses/00.txt");
+    cases.push_back({"poses missing", localize(d, good_map), "no ground-truth poses", out});
+  }
+  {
+    const std::string d = copy("image_size");
+    cv::imwrite(d + seq + "image_2/000001.png", cv::Mat(20, 30, CV_8UC3, cv::Scalar(1, 2, 3)));
+    cases.push_back({"image of another size", localize(d, good_map, 1), "000001.png", out});
+    const std::string g = copy("image_garbage");
+    test::WriteText(g + seq + "image_2/000000.png", "not a png");
+    cases.push_back({"garbage image", localize(g, good_map), "000000.png", out});
+  }
+  for (const std::string kind : {"truncated", "garbage"}) {
+    const std::string d = copy("scan_" + kind);
+    const std::string scan = d + seq + "velodyne/000001.bin";
+    if (kind == "truncated") truncate(scan);
+    if (kind == "garbage") test::WriteText(scan, std::string(32, '\xff'));  // NaN floats
+    cases.push_back({"scan " + kind,
+                     "build-map --dataset " + d + " --quiet --out " + dir / "o/map.pcd",
+                     "000001.bin", dir / "o/map.pcd"});
+  }
+  // Maps, LHMaps, checkpoints and perturbation files.
+  const std::string good = dir / "good";
+  for (const auto& [name, path] :
+       std::vector<std::pair<std::string, std::string>>{{"missing", dir / "nothing.pcd"},
+                                                        {"empty", dir / "empty"},
+                                                        {"truncated", dir / "truncated.pcd"},
+                                                        {"garbage", dir / "garbage"}}) {
+    cases.push_back({"map " + name, localize(good, " --map " + path), path, out});
+  }
+  for (const auto& [name, path] : std::vector<std::pair<std::string, std::string>>{
+           {"missing", dir / "nothing.lhmap"}, {"truncated", dir / "truncated.lhmap"}}) {
+    cases.push_back({"lhmap " + name, localize(good, " --map " + path), path, out});
+  }
+  test::WriteText(dir / "garbage.lhmap", "LHMAP\0v1 garbage");
+  test::WriteText(dir / "empty.lhmap", "");
+  cases.push_back(
+      {"lhmap garbage", localize(good, " --map " + dir / "garbage.lhmap"), "garbage.lhmap", out});
+  cases.push_back(
+      {"lhmap empty", localize(good, " --map " + dir / "empty.lhmap"), "empty.lhmap", out});
+  for (const auto& [name, path] :
+       std::vector<std::pair<std::string, std::string>>{{"missing", dir / "nothing.ckpt"},
+                                                        {"empty", dir / "empty"},
+                                                        {"truncated", dir / "truncated.ckpt"},
+                                                        {"garbage", dir / "garbage"}}) {
+    cases.push_back({"checkpoint " + name,
+                     localize(good, good_map + " --set localizer.models=[" + path + "]"), path,
+                     out});
+  }
+  for (const auto& [name, path] :
+       std::vector<std::pair<std::string, std::string>>{{"missing", dir / "nothing.csv"},
+                                                        {"empty", dir / "empty"},
+                                                        {"truncated", dir / "truncated.csv"},
+                                                        {"garbage", dir / "garbage"}}) {
+    cases.push_back({"perturbations " + name, localize(good, good_map + " --perturbations " + path),
+                     path, out});
+  }
+  // Configs.
+  test::WriteText(dir / "garbage.yaml", "localizer: [unclosed\n");
+  test::WriteText(dir / "unknown.yaml", "localizer:\n  passes: 3\n  pases: 2\n");
+  cases.push_back({"config missing", localize(good, good_map + " --config " + dir / "no.yaml"),
+                   "no.yaml", out});
+  cases.push_back({"config garbage", localize(good, good_map + " --config " + dir / "garbage.yaml"),
+                   "garbage.yaml", out});
+  cases.push_back({"config unknown key",
+                   localize(good, good_map + " --config " + dir / "unknown.yaml"),
+                   "localizer.pases", out});
+  cases.push_back({"config out of range", localize(good, good_map + " --set localizer.passes=0"),
+                   "localizer.passes", out});
+  cases.push_back({"config out of range (refiner)",
+                   localize(good, good_map + " --set refiner.loss_scale_px=-1"),
+                   "refiner.loss_scale_px", out});
+  cases.push_back({"evaluate without a map",
+                   "evaluate --set eval.dataset=" + good + " --out-dir " + dir / "o/eval",
+                   "eval.map", dir / "o/eval/report.json"});
+  // A map with no points near the pose, and an output folder that cannot be written.
+  PointMap far;
+  far.points = {Eigen::Vector3f(1e5f, 1e5f, 0.0f), Eigen::Vector3f(1e5f, 1e5f, 1.0f)};
+  far.intensity = {0.0f, 0.0f};
+  WritePcd(dir / "far.pcd", far);
+  cases.push_back({"no map near the pose", localize(good, " --map " + dir / "far.pcd"),
+                   "no map near this pose", out});
+  test::WriteText(dir / "a_file", "x");
+  cases.push_back(
+      {"output folder not writable",
+       "localize --dataset " + good + good_map + " --frame 0 --out " + dir / "a_file/poses.txt",
+       "not writable", dir / "a_file/poses.txt"});
+
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.what + ": lhmap " + c.args);
+    const CliRun r = RunCli(c.args);
+    EXPECT_EQ(r.exit_code, 1) << r.out;
+    EXPECT_NE(r.out.find(c.expected), std::string::npos) << r.out;
+    EXPECT_EQ(std::count(r.out.begin(), r.out.end(), '\n'), 1) << r.out;  // one line
+    EXPECT_EQ(r.out.rfind("lhmap: error: ", 0), 0u) << r.out;
+    EXPECT_FALSE(std::filesystem::exists(c.output)) << c.output;
+  }
 }
 
 }  // namespace

@@ -1,0 +1,3 @@
+crop: {x_min_m: -5, x_max_m: 50}
+projection:
+  occlusion_filter: false

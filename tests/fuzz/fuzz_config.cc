@@ -1,0 +1,28 @@
+// libFuzzer target: YAML configs, parsed and loaded into the options of every core and solver
+// section (tests/fuzz/README.md).
+#include "fuzz_util.h"
+#include "lhmap/core/point_map.h"
+#include "lhmap/core/projection.h"
+#include "lhmap/core/sim_options.h"
+#include "lhmap/solver/posegraph_demo.h"
+#include "lhmap/solver/refine.h"
+
+extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
+  return lhmap::fuzz::ReadAsFile(data, size, "config.yaml", [](const std::string& p) {
+    lhmap::Config config = lhmap::Config::FromFile(p);
+    lhmap::RefinerOptions refiner;
+    lhmap::PoseGraphDemoOptions posegraph;
+    lhmap::SimOptions sim;
+    lhmap::MapBuildOptions map;
+    lhmap::CropOptions crop;
+    lhmap::ProjectionOptions projection;
+    config.Load("refiner", &refiner);
+    config.Load("posegraph", &posegraph);
+    config.Load("sim", &sim);
+    config.Load("map", &map);
+    config.Load("crop", &crop);
+    config.Load("projection", &projection);
+    config.RejectUnusedSections();
+    config.ToYaml();
+  });
+}

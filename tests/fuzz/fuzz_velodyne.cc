@@ -1,0 +1,8 @@
+// libFuzzer target: ReadVelodyneBin (tests/fuzz/README.md).
+#include "fuzz_util.h"
+#include "lhmap/core/kitti.h"
+
+extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
+  return lhmap::fuzz::ReadAsFile(data, size, "velodyne.bin",
+                                 [](const std::string& p) { lhmap::ReadVelodyneBin(p); });
+}
