@@ -3,8 +3,8 @@
 train:
   model: lhmap
   dataset: data/sim_train
-  train_sequences: ["03", "05", "06", "07", "08", "09"]
-  val_sequence: "00"
+  train_sequences: ["03", "05", "06", "07"]
+  val_sequence: "04"
   batch_size: 8
   learning_rate: 1.0e-4
   epochs: 10

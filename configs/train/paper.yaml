@@ -2,8 +2,8 @@
 # on a 2-core CPU; for a CUDA build of LibTorch (torch.device: cuda).
 train:
   dataset: data/sim_train
-  train_sequences: ["03", "05", "06", "07", "08", "09"]
-  val_sequence: "00"
+  train_sequences: ["03", "05", "06", "07"]
+  val_sequence: "04"
   batch_size: 12
   learning_rate: 1.0e-4
   epochs: 150
