@@ -19,6 +19,7 @@ PACKAGES=(
   libcli11-dev
   nlohmann-json3-dev
   libtbb-dev
+  clang libclang-rt-14-dev
 )
 
 missing=()
