@@ -25,6 +25,9 @@ findings="$BUILD_DIR/fuzz-findings"
 mkdir -p "$findings"
 for target in "$BUILD_DIR"/tests/fuzz/fuzz_*; do
   name=$(basename "$target")
+  # The checkpoint reader's corpus is replayed by ctest, but it is not fuzzed here: LibTorch 1.13's
+  # unpickler itself crashes on some damaged archives (tests/fuzz/known_crashes, docs/development.md).
+  [[ "$name" == fuzz_checkpoint ]] && continue
   scratch=$(mktemp -d)
   if ! "$target" -max_total_time="$FUZZ_SECONDS" -timeout=10 -rss_limit_mb=2048 -print_final_stats=1 \
       -artifact_prefix="$findings/$name-" "$scratch" "tests/fuzz/corpus/${name#fuzz_}" \

@@ -265,8 +265,13 @@ void SaveModuleCheckpoint(const std::string& path, torch::nn::Module& module,
   WriteFileAtomically(path, [&](const std::string& tmp) { archive.save_to(tmp); });
 }
 
-int64_t LoadModuleCheckpoint(const std::string& path, torch::nn::Module& module,
-                             const CheckpointIdentity& id, torch::optim::Optimizer* optimizer) {
+namespace {
+
+std::string FirstLine(const std::string& text) { return text.substr(0, text.find('\n')); }
+
+int64_t LoadModuleCheckpointOrThrow(const std::string& path, torch::nn::Module& module,
+                                    const CheckpointIdentity& id,
+                                    torch::optim::Optimizer* optimizer) {
   torch::serialize::InputArchive archive;
   try {
     archive.load_from(path);
@@ -298,10 +303,29 @@ int64_t LoadModuleCheckpoint(const std::string& path, torch::nn::Module& module,
       if (archive.try_read("optimizer", state)) optimizer->load(state);
     }
   } catch (const c10::Error& e) {
-    throw FileError(path + ": checkpoint is damaged (" + std::string(e.what_without_backtrace()) +
+    throw FileError(path + ": checkpoint is damaged (" + FirstLine(e.what_without_backtrace()) +
                     ")");
   }
   return step.toInt();
+}
+
+}  // namespace
+
+int64_t LoadModuleCheckpoint(const std::string& path, torch::nn::Module& module,
+                             const CheckpointIdentity& id, torch::optim::Optimizer* optimizer) {
+  // LibTorch's archive reader throws c10::Error, torch::jit::ErrorReport and others on damaged
+  // files (found by tests/fuzz/fuzz_checkpoint): every one becomes a FileError naming the file.
+  try {
+    return LoadModuleCheckpointOrThrow(path, module, id, optimizer);
+  } catch (const FileError&) {
+    throw;
+  } catch (const c10::Error& e) {
+    throw FileError(path + ": not a readable lhmap checkpoint (" +
+                    FirstLine(e.what_without_backtrace()) + ")");
+  } catch (const std::exception&) {
+    throw FileError(path +
+                    ": not a readable lhmap checkpoint (missing, truncated or another format)");
+  }
 }
 
 CheckpointIdentity PoseNetIdentity(const PoseNetOptions& options) {

@@ -10,3 +10,18 @@ foreach(name IN LISTS LHMAP_FUZZ_TARGETS)
   add_test(NAME fuzz_${name}_corpus
            COMMAND fuzz_${name} -runs=0 ${CMAKE_CURRENT_SOURCE_DIR}/corpus/${name})
 endforeach()
+
+# The checkpoint reader needs LibTorch: its own target, built from nn's checkpoint code when
+# LibTorch is found (the sanitizer tree builds lhmap without lhmap::nn).
+find_package(Torch QUIET)
+if(Torch_FOUND)
+  add_executable(fuzz_checkpoint fuzz_checkpoint.cc ${PROJECT_SOURCE_DIR}/nn/src/pose_net.cc)
+  target_include_directories(fuzz_checkpoint PRIVATE ${PROJECT_SOURCE_DIR}/nn/include)
+  target_include_directories(fuzz_checkpoint SYSTEM PRIVATE ${TORCH_INCLUDE_DIRS})
+  target_link_libraries(fuzz_checkpoint PRIVATE lhmap_core ${TORCH_LIBRARIES})
+  target_link_options(fuzz_checkpoint PRIVATE -fsanitize=fuzzer)
+  add_test(NAME fuzz_checkpoint_corpus
+           COMMAND fuzz_checkpoint -runs=0 ${CMAKE_CURRENT_SOURCE_DIR}/corpus/checkpoint)
+  # LibTorch keeps allocations alive at exit: no leak checking for this target.
+  set_tests_properties(fuzz_checkpoint_corpus PROPERTIES ENVIRONMENT "ASAN_OPTIONS=detect_leaks=0")
+endif()
