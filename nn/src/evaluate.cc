@@ -329,30 +329,38 @@ EvalReport Evaluate(const EvalOptions& eval, const LocalizerOptions& localizer,
   }
 
   const Rigid3d cam_from_velo = sequence.calibration().Cam2FromVelo();
+  // Statistics of a run from its frames: errors per pass, stage-time quantiles, success rate.
+  auto summarize = [&](EvalRun* run) {
+    run->passes.clear();
+    for (int pass = 0; pass <= localizer.passes; ++pass) {
+      run->passes.push_back(ComputePassStats(run->frames, pass));
+    }
+    run->preprocess_ms = TimeQuantiles(run->frames, &StageTimes::preprocess_s);
+    run->network_ms = TimeQuantiles(run->frames, &StageTimes::network_s);
+    run->solver_ms = TimeQuantiles(run->frames, &StageTimes::solver_s);
+    run->total_ms = TimeQuantiles(run->frames, nullptr);
+    run->success_rate = std::count_if(run->frames.begin(), run->frames.end(),
+                                      [](const FrameRun& f) { return f.result.success; }) /
+                        static_cast<double>(run->frames.size());
+  };
+  // Each map is read once; every run's Localizer gets its own copy.
+  const PointMap map = ReadLocalizationMap(eval.map);
   auto run_mode = [&](const std::string& name, const std::string& mode, const std::string& map_path,
-                      const std::vector<FramePerturbation>& list) {
+                      const PointMap& points, const std::vector<FramePerturbation>& list) {
     EvalRun run;
     run.name = name;
     run.mode = mode;
     run.map_path = map_path;
     LocalizerOptions o = localizer;
     o.mode = mode;
-    Localizer loc(o, network, runtime, ReadLocalizationMap(map_path), cam_from_velo);
+    Localizer loc(o, network, runtime, points, cam_from_velo);
     run.map_points = loc.map_size();
     run.frames = LocalizeFrames(loc, sequence, list, name, progress);
-    for (int pass = 0; pass <= o.passes; ++pass)
-      run.passes.push_back(ComputePassStats(run.frames, pass));
-    run.preprocess_ms = TimeQuantiles(run.frames, &StageTimes::preprocess_s);
-    run.network_ms = TimeQuantiles(run.frames, &StageTimes::network_s);
-    run.solver_ms = TimeQuantiles(run.frames, &StageTimes::solver_s);
-    run.total_ms = TimeQuantiles(run.frames, nullptr);
-    run.success_rate = std::count_if(run.frames.begin(), run.frames.end(),
-                                     [](const FrameRun& f) { return f.result.success; }) /
-                       static_cast<double>(run.frames.size());
+    summarize(&run);
     return run;
   };
   for (const std::string& mode : eval.modes) {
-    report.runs.push_back(run_mode(mode, mode, eval.map, perturbations));
+    report.runs.push_back(run_mode(mode, mode, eval.map, map, perturbations));
   }
   if (!eval.full_map.empty()) {
     std::vector<FramePerturbation> subset;
@@ -360,22 +368,19 @@ EvalReport Evaluate(const EvalOptions& eval, const LocalizerOptions& localizer,
       subset.push_back(perturbations[i]);
     }
     // The comparison on the same frames: the LHMap's hybrid run restricted to them.
-    report.runs.push_back(run_mode("hybrid (full map)", "hybrid", eval.full_map, subset));
-    EvalRun same = report.runs.front();
-    same.name = same.mode + " (LHMap, same frames)";
-    same.frames.clear();
-    for (size_t i = 0; i < report.runs.front().frames.size(); i += eval.full_map_frame_step) {
-      same.frames.push_back(report.runs.front().frames[i]);
+    report.runs.push_back(run_mode("hybrid (full map)", "hybrid", eval.full_map,
+                                   ReadLocalizationMap(eval.full_map), subset));
+    const EvalRun& first = report.runs.front();
+    EvalRun same;
+    same.name = first.mode + " (LHMap, same frames)";
+    same.mode = first.mode;
+    same.map_path = first.map_path;
+    same.map_points = first.map_points;
+    for (size_t i = 0; i < first.frames.size(); i += eval.full_map_frame_step) {
+      same.frames.push_back(first.frames[i]);
     }
-    same.preprocess_ms = TimeQuantiles(same.frames, &StageTimes::preprocess_s);
-    same.network_ms = TimeQuantiles(same.frames, &StageTimes::network_s);
-    same.solver_ms = TimeQuantiles(same.frames, &StageTimes::solver_s);
-    same.total_ms = TimeQuantiles(same.frames, nullptr);
-    same.passes.clear();
-    for (int pass = 0; pass <= localizer.passes; ++pass) {
-      same.passes.push_back(ComputePassStats(same.frames, pass));
-    }
-    report.runs.push_back(same);
+    summarize(&same);
+    report.runs.push_back(std::move(same));
   }
 
   // Per-run files.
@@ -411,7 +416,6 @@ EvalReport Evaluate(const EvalOptions& eval, const LocalizerOptions& localizer,
   // Overlays of the first run on evenly spread frames.
   std::vector<std::string> overlay_files;
   {
-    const PointMap map = ReadLocalizationMap(eval.map);
     const MapIndex index(map);
     const EvalRun& run = report.runs.front();
     const int n = std::min<int>(eval.overlays, static_cast<int>(run.frames.size()));

@@ -12,6 +12,12 @@
 namespace lhmap::nn {
 namespace {
 
+// The MLP prior's standard deviations in the tangent order [rotation (rad), translation (m)].
+Vector6d PriorSigmas(const LocalizerOptions& o) {
+  const double r = o.prior_sigma_r_deg * M_PI / 180.0, t = o.prior_sigma_t_m;
+  return (Vector6d() << r, r, r, t, t, t).finished();
+}
+
 double SecondsSince(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
@@ -177,11 +183,7 @@ LocalizationResult Localizer::Localize(const cv::Mat& image_bgr, const PinholeCa
       Rigid3d x = estimate;
       if (o.mode == "hybrid") {
         prior.cam_from_map = pr.mlp_cam_from_map;
-        const double sr = o.prior_sigma_r_deg * M_PI / 180.0;
-        Vector6d inv_sigma;
-        inv_sigma << 1 / sr, 1 / sr, 1 / sr, 1 / o.prior_sigma_t_m, 1 / o.prior_sigma_t_m,
-            1 / o.prior_sigma_t_m;
-        prior.sqrt_information = inv_sigma.asDiagonal();
+        prior.sqrt_information = PriorSigmas(o).cwiseInverse().asDiagonal();
         x = pr.mlp_cam_from_map;
       }
       Matrix6d cov;
@@ -218,11 +220,7 @@ LocalizationResult Localizer::Localize(const cv::Mat& image_bgr, const PinholeCa
 
   if (o.mode == "mlp" || !last_solved || !o.refiner.compute_covariance) {
     // No solve at the end: the prior's spread is what we know.
-    const double sr = o.prior_sigma_r_deg * M_PI / 180.0;
-    Vector6d var;
-    var << sr * sr, sr * sr, sr * sr, o.prior_sigma_t_m * o.prior_sigma_t_m,
-        o.prior_sigma_t_m * o.prior_sigma_t_m, o.prior_sigma_t_m * o.prior_sigma_t_m;
-    covariance = var.asDiagonal();
+    covariance = PriorSigmas(o).cwiseAbs2().asDiagonal();
   }
   result.covariance = covariance;
   if (o.mode != "mlp" && !last_solved) {
