@@ -1,6 +1,7 @@
 # lhmap::core — geometry, camera, KITTI datasets, configuration, file helpers, the simulator.
 add_library(lhmap_core
   src/camera.cc
+  src/checkpoint_file.cc
   src/config.cc
   src/geometry.cc
   src/image_io.cc

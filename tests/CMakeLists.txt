@@ -16,6 +16,7 @@ endfunction()
 
 lhmap_add_test_binary(core_tests
   core/camera_test.cc
+  core/checkpoint_file_test.cc
   core/config_test.cc
   core/geometry_test.cc
   core/io_test.cc

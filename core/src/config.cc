@@ -19,6 +19,16 @@ std::string Location(const std::string& file, const YAML::Node& node) {
   return file + ":" + std::to_string(mark.line + 1) + ": ";
 }
 
+std::string KeyName(const std::string& file, const YAML::Node& key) {
+  if (!key.IsScalar()) {
+    throw ConfigError(Location(file, key) + "expected a plain key name, got " +
+                      (key.IsSequence() ? "a list"
+                       : key.IsMap()    ? "a map"
+                                        : "an empty key"));
+  }
+  return key.Scalar();
+}
+
 std::string FormatDouble(double value) {
   char buf[64];
   for (int precision = 15; precision <= 17; ++precision) {
@@ -30,7 +40,7 @@ std::string FormatDouble(double value) {
 
 void FieldReader::RejectUnknownKeys() const {
   for (const auto& item : section_) {
-    const std::string key = item.first.as<std::string>();
+    const std::string key = KeyName(file_, item.first);
     if (known_.count(key) || item.second.IsMap()) continue;
     std::string known;
     for (const auto& k : known_) known += (known.empty() ? "" : ", ") + k;
@@ -152,7 +162,7 @@ void Config::RejectUnusedSections() const {
                                                                          const std::string& path) {
     const auto section = used_sections_.find(path);
     for (const auto& item : map) {
-      const std::string name = item.first.as<std::string>();
+      const std::string name = config_internal::KeyName(name_, item.first);
       if (section != used_sections_.end() && section->second.count(name)) continue;
       const std::string key = path.empty() ? name : path + "." + name;
       if (!used_prefixes.count(key)) {

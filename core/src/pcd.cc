@@ -1,5 +1,6 @@
 // PCD files (the Point Cloud Library's format), read and written without PCL: PCL's own reader
 // crashes on malformed files, and ours must name the problem instead.
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <filesystem>
@@ -12,12 +13,16 @@
 namespace lhmap {
 namespace {
 
+// Largest SIZE/COUNT value accepted in a header, and LZF's largest expansion factor.
+constexpr long kMaxFieldCount = 1 << 16;
+constexpr size_t kMaxLzfRatio = 88;
+
 struct Field {
   std::string name;
   int size = 4;
   char type = 'F';
   int count = 1;
-  int offset = 0;
+  size_t offset = 0;
 };
 
 double ReadValue(const char* p, const Field& f) {
@@ -138,7 +143,9 @@ PointMap ReadPcd(const std::string& path) {
       for (const auto& v : values) {
         char* end = nullptr;
         const long n = std::strtol(v.c_str(), &end, 10);
-        if (*end != '\0' || n < 0 || n > (1l << 40)) fail(what + " must be non-negative integers");
+        if (*end != '\0' || n < 0 || n > kMaxFieldCount) {
+          fail(what + " must be integers from 0 to " + std::to_string(kMaxFieldCount));
+        }
         out.push_back(static_cast<int>(n));
       }
       if (out.size() != fields.size()) fail(what + " needs one value per field");
@@ -180,12 +187,13 @@ PointMap ReadPcd(const std::string& path) {
     }
   }
   if (!have_points) points = width * height;
-  int point_size = 0, ix = -1, iy = -1, iz = -1, ii = -1;
+  size_t point_size = 0;
+  int ix = -1, iy = -1, iz = -1, ii = -1;
   for (size_t k = 0; k < fields.size(); ++k) {
     Field& f = fields[k];
     if (f.type == 'F' && f.size != 4 && f.size != 8) fail("float fields must have SIZE 4 or 8");
     f.offset = point_size;
-    point_size += f.size * f.count;
+    point_size += static_cast<size_t>(f.size) * static_cast<size_t>(f.count);
     if (f.name == "x") ix = static_cast<int>(k);
     if (f.name == "y") iy = static_cast<int>(k);
     if (f.name == "z") iz = static_cast<int>(k);
@@ -193,9 +201,13 @@ PointMap ReadPcd(const std::string& path) {
   }
   if (ix < 0 || iy < 0 || iz < 0) throw FileError(path + ": PCD has no x y z fields");
 
+  // Reserve no more than the data can hold: a header may claim any number of points (an ASCII
+  // point takes at least two characters per field, a binary one point_size bytes).
+  const size_t data_bytes = bytes.size() - pos;
+  const size_t min_point_bytes = data_kind == "ascii" ? 2 * fields.size() : point_size;
   PointMap map;
-  map.points.reserve(points);
-  map.intensity.reserve(points);
+  map.points.reserve(std::min(points, data_bytes / std::max<size_t>(1, min_point_bytes)));
+  map.intensity.reserve(map.points.capacity());
   auto add = [&](const Eigen::Vector3d& p, double intensity) {
     if (!p.allFinite()) {
       throw FileError(path + ": point " + std::to_string(map.points.size()) +
@@ -246,6 +258,12 @@ PointMap ReadPcd(const std::string& path) {
       std::memcpy(&usize, bytes.data() + pos + 4, 4);
       if (bytes.size() < pos + 8 + csize || usize != points * point_size) {
         throw FileError(path + ": compressed data sizes do not match the header");
+      }
+      // LZF expands at most 264 bytes from a 3-byte back reference; refuse larger claims before
+      // allocating them.
+      if (usize > kMaxLzfRatio * static_cast<size_t>(csize)) {
+        throw FileError(path + ": compressed data claims " + std::to_string(usize) +
+                        " bytes from " + std::to_string(csize) + ", more than LZF can expand to");
       }
       raw.resize(usize);
       if (usize > 0 && !LzfDecompress(reinterpret_cast<const uint8_t*>(bytes.data() + pos + 8),

@@ -3,6 +3,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "lhmap/core/checkpoint_file.h"
 #include "lhmap/core/config.h"
 #include "lhmap/core/io.h"
 
@@ -250,10 +251,6 @@ void SaveModuleCheckpoint(const std::string& path, torch::nn::Module& module,
                           const CheckpointIdentity& id, int64_t step,
                           torch::optim::Optimizer* optimizer) {
   torch::serialize::OutputArchive archive;
-  archive.write("lhmap.format", c10::IValue(id.format));
-  archive.write("lhmap.preset", c10::IValue(id.preset));
-  archive.write("lhmap.architecture", c10::IValue(id.architecture));
-  archive.write("lhmap.step", c10::IValue(step));
   torch::serialize::OutputArchive model;
   module.save(model);
   archive.write("model", model);
@@ -262,39 +259,37 @@ void SaveModuleCheckpoint(const std::string& path, torch::nn::Module& module,
     optimizer->save(state);
     archive.write("optimizer", state);
   }
-  WriteFileAtomically(path, [&](const std::string& tmp) { archive.save_to(tmp); });
+  std::ostringstream payload;
+  archive.save_to(payload);
+  WriteCheckpointFile(path, {id.format, id.preset, id.architecture, step}, payload.str());
 }
 
 namespace {
 
 std::string FirstLine(const std::string& text) { return text.substr(0, text.find('\n')); }
 
-int64_t LoadModuleCheckpointOrThrow(const std::string& path, torch::nn::Module& module,
-                                    const CheckpointIdentity& id,
-                                    torch::optim::Optimizer* optimizer) {
-  torch::serialize::InputArchive archive;
-  try {
-    archive.load_from(path);
-  } catch (const c10::Error&) {
-    throw FileError(path +
-                    ": not a readable lhmap checkpoint (missing, truncated or another format)");
-  }
-  c10::IValue format, preset, architecture, step;
-  if (!archive.try_read("lhmap.format", format) || !format.isString() ||
-      format.toStringRef() != id.format) {
+}  // namespace
+
+int64_t LoadModuleCheckpoint(const std::string& path, torch::nn::Module& module,
+                             const CheckpointIdentity& id, torch::optim::Optimizer* optimizer) {
+  // The header and its checksum are checked before LibTorch sees a byte: LibTorch 1.13's archive
+  // reader crashes on some damaged archives (tests/fuzz/corpus/checkpoint).
+  std::string payload;
+  const CheckpointHeader header = ReadCheckpointFile(path, &payload);
+  if (header.format != id.format) {
     throw FileError(path + ": not a checkpoint of this network (expected format " + id.format +
-                    (format.isString() ? ", file has " + format.toStringRef() : std::string()) +
-                    ")");
+                    ", file has " + header.format + ")");
   }
-  archive.read("lhmap.preset", preset);
-  archive.read("lhmap.architecture", architecture);
-  archive.read("lhmap.step", step);
-  if (architecture.toStringRef() != id.architecture) {
-    throw FileError(path + ": checkpoint is preset '" + preset.toStringRef() + "' (" +
-                    architecture.toStringRef() + "), the network is preset '" + id.preset + "' (" +
+  if (header.architecture != id.architecture) {
+    throw FileError(path + ": checkpoint is preset '" + header.preset + "' (" +
+                    header.architecture + "), the network is preset '" + id.preset + "' (" +
                     id.architecture + ")");
   }
+  // LibTorch throws c10::Error, torch::jit::ErrorReport and others on archives it cannot read
+  // (found by tests/fuzz/fuzz_checkpoint): every one becomes a FileError naming the file.
   try {
+    torch::serialize::InputArchive archive;
+    archive.load_from(payload.data(), payload.size());
     torch::serialize::InputArchive model;
     archive.read("model", model);
     module.load(model);
@@ -305,27 +300,10 @@ int64_t LoadModuleCheckpointOrThrow(const std::string& path, torch::nn::Module& 
   } catch (const c10::Error& e) {
     throw FileError(path + ": checkpoint is damaged (" + FirstLine(e.what_without_backtrace()) +
                     ")");
+  } catch (const std::exception& e) {
+    throw FileError(path + ": checkpoint is damaged (" + FirstLine(e.what()) + ")");
   }
-  return step.toInt();
-}
-
-}  // namespace
-
-int64_t LoadModuleCheckpoint(const std::string& path, torch::nn::Module& module,
-                             const CheckpointIdentity& id, torch::optim::Optimizer* optimizer) {
-  // LibTorch's archive reader throws c10::Error, torch::jit::ErrorReport and others on damaged
-  // files (found by tests/fuzz/fuzz_checkpoint): every one becomes a FileError naming the file.
-  try {
-    return LoadModuleCheckpointOrThrow(path, module, id, optimizer);
-  } catch (const FileError&) {
-    throw;
-  } catch (const c10::Error& e) {
-    throw FileError(path + ": not a readable lhmap checkpoint (" +
-                    FirstLine(e.what_without_backtrace()) + ")");
-  } catch (const std::exception&) {
-    throw FileError(path +
-                    ": not a readable lhmap checkpoint (missing, truncated or another format)");
-  }
+  return header.step;
 }
 
 CheckpointIdentity PoseNetIdentity(const PoseNetOptions& options) {

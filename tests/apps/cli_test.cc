@@ -301,6 +301,9 @@ TEST(Cli, BadInputMatrix) {
   test::WriteText(dir / "truncated.lhmap", lhmap_bytes.substr(0, lhmap_bytes.size() - 9));
   const std::string model_bytes = ReadTextFile(model);
   test::WriteText(dir / "truncated.ckpt", model_bytes.substr(0, model_bytes.size() / 3));
+  std::string damaged_model = model_bytes;
+  damaged_model[damaged_model.size() / 2] ^= 0x20;  // one flipped bit inside the weights
+  test::WriteText(dir / "damaged.ckpt", damaged_model);
   test::WriteText(dir / "truncated.csv", "frame,tx_m,ty_m,tz_m,qx,qy,qz,qw\n0,0.1,0.2");
 
   struct Case {
@@ -379,6 +382,7 @@ TEST(Cli, BadInputMatrix) {
        std::vector<std::pair<std::string, std::string>>{{"missing", dir / "nothing.ckpt"},
                                                         {"empty", dir / "empty"},
                                                         {"truncated", dir / "truncated.ckpt"},
+                                                        {"damaged", dir / "damaged.ckpt"},
                                                         {"garbage", dir / "garbage"}}) {
     cases.push_back({"checkpoint " + name,
                      localize(good, good_map + " --set localizer.models=[" + path + "]"), path,

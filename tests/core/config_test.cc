@@ -66,6 +66,19 @@ TEST(Config, UnknownSectionIsAnError) {
   EXPECT_NE(e.find("b.yaml:2: unknown section 'demos'"), std::string::npos) << e;
 }
 
+TEST(Config, AListOrMapAsAKeyIsAnError) {
+  // Found by fuzz_config: YAML allows complex keys ("? [a, b]"), which used to escape as a
+  // yaml-cpp exception.
+  Config sections = Config::FromString("demo: {}\n? [a, b]\n: 1\n", "c.yaml");
+  DemoOptions o;
+  sections.Load("demo", &o);
+  std::string e = ErrorOf([&] { sections.RejectUnusedSections(); });
+  EXPECT_NE(e.find("c.yaml:2: expected a plain key name, got a list"), std::string::npos) << e;
+  Config keys = Config::FromString("demo:\n  ? {x: 1}\n  : 2\n", "d.yaml");
+  e = ErrorOf([&] { keys.Load("demo", &o); });
+  EXPECT_NE(e.find("d.yaml:2: expected a plain key name, got a map"), std::string::npos) << e;
+}
+
 TEST(Config, WrongTypeAndOutOfRangeNameTheKey) {
   DemoOptions o;
   std::string e = ErrorOf(

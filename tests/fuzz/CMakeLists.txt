@@ -1,7 +1,7 @@
 # libFuzzer targets, one per parser (configure with clang and -DLHMAP_FUZZ=ON; scripts/sanitize.sh
 # builds and runs them). Each also becomes a ctest entry that replays its seed corpus and the
 # regression inputs once.
-set(LHMAP_FUZZ_TARGETS calib poses velodyne config pcd lhmap perturbations)
+set(LHMAP_FUZZ_TARGETS calib poses velodyne config pcd lhmap perturbations checkpoint_header)
 foreach(name IN LISTS LHMAP_FUZZ_TARGETS)
   add_executable(fuzz_${name} fuzz_${name}.cc)
   target_link_libraries(fuzz_${name} PRIVATE lhmap_core lhmap_solver)

@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <fstream>
 
+#include "lhmap/core/checkpoint_file.h"
 #include "lhmap/core/io.h"
 #include "lhmap/nn/losses.h"
 #include "lhmap/nn/runtime.h"
@@ -188,6 +189,35 @@ TEST_F(NnTest, WrongPresetAndTruncatedCheckpointsGiveClearErrors) {
   test::WriteText(dir / "text.ckpt", "not a checkpoint");
   EXPECT_THROW(LoadCheckpoint(dir / "text.ckpt", net), FileError);
   EXPECT_THROW(LoadCheckpoint(dir / "missing.ckpt", net), FileError);
+  // Damage inside the weights is caught by the header's checksum before LibTorch reads them.
+  std::string damaged = bytes;
+  damaged[bytes.size() - 1000] ^= 0x01;
+  test::WriteText(dir / "damaged.ckpt", damaged);
+  auto error_of = [&](const std::string& path) {
+    try {
+      LoadCheckpoint(path, net);
+    } catch (const FileError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_NE(error_of(dir / "damaged.ckpt").find("checksum mismatch"), std::string::npos);
+  // A bare LibTorch archive (what lhmap wrote before checkpoints had a header) is named as such.
+  test::WriteText(dir / "bare.ckpt", bytes.substr(bytes.find("\nPK") + 1));
+  EXPECT_NE(error_of(dir / "bare.ckpt").find("bare LibTorch archive"), std::string::npos);
+}
+
+TEST_F(NnTest, CheckpointHeaderIsReadableText) {
+  test::TempDir dir;
+  PoseNet net(TestOptions());
+  SaveCheckpoint(dir / "a.ckpt", net, 42);
+  std::string payload;
+  const CheckpointHeader h = ReadCheckpointFile(dir / "a.ckpt", &payload);
+  EXPECT_EQ(h.format, "lhmap-posenet-v1");
+  EXPECT_EQ(h.preset, net->options().preset);
+  EXPECT_EQ(h.architecture, net->options().Fingerprint());
+  EXPECT_EQ(h.step, 42);
+  EXPECT_EQ(payload.compare(0, 2, "PK"), 0);  // the payload is LibTorch's zip archive
 }
 
 }  // namespace

@@ -88,6 +88,8 @@ std::string Describe(const YAML::Node& node) {
 }
 
 std::string Location(const std::string& file, const YAML::Node& node);
+/// A mapping key's text; throws ConfigError at the key's line for a list, map or empty key.
+std::string KeyName(const std::string& file, const YAML::Node& key);
 
 /// Reads the fields of one section and records which keys were used.
 class FieldReader {
