@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -93,11 +94,22 @@ void DepthProjector::OcclusionFilter(const std::vector<Eigen::Vector3f>& points)
   const float threshold = static_cast<float>(options_.occlusion_threshold);
   const auto* index = image_.index.ptr<int32_t>();
   auto* range = range_m_.ptr<float>();
+  // Visit the pixels row by row (a counting sort of the touched pixels by row): the windows of
+  // consecutive points then share cached rows of the range and position images.
+  row_start_.assign(h + 1, 0);
+  for (int id : touched_) ++row_start_[id / w + 1];
+  for (int y = 0; y < h; ++y) row_start_[y + 1] += row_start_[y];
+  by_row_.resize(touched_.size());
   for (int id : touched_) {
+    const int y = id / w;
+    by_row_[row_start_[y]++] = {id - y * w, y};
+  }
+  for (const auto& [x, y] : by_row_) {
+    const int id = y * w + x;
     const Eigen::Vector3f& p = points[index[id]];
     xyz_[id] = p;
     range[id] = p.norm();
-    bits_[(id / w) * words_per_row_ + (id % w) / 64] |= 1ull << ((id % w) % 64);
+    bits_[y * words_per_row_ + x / 64] |= 1ull << (x % 64);
   }
   const double f_min = std::min(image_.camera.fx, image_.camera.fy);
   const float nearer_factor =
@@ -105,58 +117,160 @@ void DepthProjector::OcclusionFilter(const std::vector<Eigen::Vector3f>& points)
   const bool bound_decides = threshold >= 3.0f;
   // A quadrant's scan stops once its maximum is within 1e-6 of 1, the largest a dot can be.
   constexpr float kNearlyOne = 1.0f - 1e-6f;
+  // The bits of word `word` of a row that lie in columns [x0, x1].
+  auto word_mask = [](int word, int x0, int x1) {
+    uint64_t m = ~0ull;
+    if (word == x0 / 64) m &= ~0ull << (x0 % 64);
+    if (word == x1 / 64 && x1 % 64 != 63) m &= (1ull << (x1 % 64 + 1)) - 1;
+    return m;
+  };
+  const uint64_t* bits = bits_.data();
   // Whether row y has an occupied pixel in [x0, x1].
   auto row_has = [&](int y, int x0, int x1) {
-    const uint64_t* row = bits_.data() + static_cast<size_t>(y) * words_per_row_;
+    const uint64_t* row = bits + static_cast<size_t>(y) * words_per_row_;
     for (int word = x0 / 64; word <= x1 / 64; ++word) {
-      uint64_t m = row[word];
-      if (word == x0 / 64) m &= ~0ull << (x0 % 64);
-      if (word == x1 / 64 && x1 % 64 != 63) m &= (1ull << (x1 % 64 + 1)) - 1;
-      if (m) return true;
+      if (row[word] & word_mask(word, x0, x1)) return true;
     }
     return false;
   };
-  hidden_.clear();
-  for (int id : touched_) {
-    const int x = id % w, y = id / w;
-    const Eigen::Vector3f& v = xyz_[id];
-    const float v_range = range[id];
-    const float nearer = v_range * nearer_factor;
-    const Eigen::Vector3f to_camera = -v / v_range;
-    float sum = 0.0f;
-    int quadrant = 0;
-    for (const auto& [sx, sy] : {std::pair{1, 1}, {1, -1}, {-1, 1}, {-1, -1}}) {
-      const int xa = sx > 0 ? x : std::max(0, x - r), xb = sx > 0 ? std::min(w - 1, x + r) : x;
-      // With a threshold >= 3 only positive dots matter (best = 0: none found); otherwise every
-      // neighbour counts and an empty quadrant gives -1.
-      float best = bound_decides ? 0.0f : -1.0f;
-      const float enough = quadrant == 3 ? threshold - sum : kNearlyOne;
-      for (int dy = 0; dy <= r && best < enough; ++dy) {
-        const int yy = y + sy * dy;
-        if (yy < 0 || yy >= h) break;
-        if (!row_has(yy, xa, xb)) continue;
-        const float* range_row = range + yy * w;
-        for (int xx = xa; xx <= xb && best < enough; ++xx) {
-          const float rc = range_row[xx];
-          if (rc <= 0.0f || (xx == x && yy == y)) continue;
-          if (bound_decides && rc >= nearer) continue;  // its dot is <= 0
-          const Eigen::Vector3f d = xyz_[yy * w + xx] - v;
-          const float dot = d.dot(to_camera), n2 = d.squaredNorm();
-          if (n2 <= 0.0f) continue;
-          if (bound_decides) {
-            // dot / |d| > best, without a square root unless it improves.
-            if (dot > 0.0f && dot * dot > best * best * n2) best = dot / std::sqrt(n2);
-          } else {
-            best = std::max(best, dot / std::sqrt(n2));
-          }
+  // Calls visit(pixel id) for every occupied pixel of the quadrant window of (x, y) with signs
+  // (sx, sy), row by row from (x, y) outwards, while keep_going().
+  auto for_each_in_quadrant = [&](int x, int y, int sx, int sy, auto&& keep_going, auto&& visit) {
+    const int x0 = sx > 0 ? x : std::max(0, x - r), x1 = sx > 0 ? std::min(w - 1, x + r) : x;
+    for (int dy = 0; dy <= r && keep_going(); ++dy) {
+      const int yy = y + sy * dy;
+      if (yy < 0 || yy >= h) break;
+      const uint64_t* row = bits + static_cast<size_t>(yy) * words_per_row_;
+      for (int word = x0 / 64; word <= x1 / 64; ++word) {
+        for (uint64_t m = row[word] & word_mask(word, x0, x1); m != 0 && keep_going(); m &= m - 1) {
+          visit(yy * w + word * 64 + __builtin_ctzll(m));
         }
       }
-      if (bound_decides && best <= 0.0f) break;  // this quadrant's maximum is <= 0: visible
-      sum += best;
-      ++quadrant;
-      if (sum + (4 - quadrant) < threshold) break;  // cannot reach the threshold any more
     }
-    if (quadrant == 4 && sum >= threshold) hidden_.push_back(id);
+  };
+  hidden_.clear();
+  if (bound_decides) {
+    // A neighbour's normalised dot when it is positive, else 0 (empty, farther or beside).
+    auto positive_dot = [&](int c, const Eigen::Vector3f& v, const Eigen::Vector3f& to_camera,
+                            float nearer) {
+      const float rc = range[c];
+      if (rc <= 0.0f || rc >= nearer) return 0.0f;
+      const Eigen::Vector3f d = xyz_[c] - v;
+      const float dot = d.dot(to_camera), n2 = d.squaredNorm();
+      return dot > 0.0f && n2 > 0.0f ? dot / std::sqrt(n2) : 0.0f;
+    };
+    // Quadrant k has the signs sx = 1 - 2 (k / 2), sy = 1 - 2 (k % 2): (+,+), (+,-), (-,+), (-,-).
+    for (const auto& [x, y] : by_row_) {
+      const int id = y * w + x;
+      const Eigen::Vector3f& v = xyz_[id];
+      const float v_range = range[id];
+      const float nearer = v_range * nearer_factor;
+      const Eigen::Vector3f to_camera = -v / v_range;
+      // Lower bounds of the four maxima from the 8 neighbours (each neighbour on an axis lies in
+      // two quadrants). Points behind a surface are usually decided here.
+      float lower[4] = {0.0f, 0.0f, 0.0f, 0.0f};
+      const bool up = y > 0, down = y + 1 < h, left = x > 0, right = x + 1 < w;
+      const int x0 = left ? x - 1 : x, x1 = right ? x + 1 : x;
+      if ((up && row_has(y - 1, x0, x1)) || row_has(y, x0, x1) ||
+          (down && row_has(y + 1, x0, x1))) {
+        auto at = [&](int dx, int dy) {
+          return positive_dot(id + dy * w + dx, v, to_camera, nearer);
+        };
+        if (right) {
+          const float e = at(1, 0);
+          lower[0] = std::max(lower[0], e);
+          lower[1] = std::max(lower[1], e);
+          if (down) lower[0] = std::max(lower[0], at(1, 1));
+          if (up) lower[1] = std::max(lower[1], at(1, -1));
+        }
+        if (left) {
+          const float e = at(-1, 0);
+          lower[2] = std::max(lower[2], e);
+          lower[3] = std::max(lower[3], e);
+          if (down) lower[2] = std::max(lower[2], at(-1, 1));
+          if (up) lower[3] = std::max(lower[3], at(-1, -1));
+        }
+        if (down) {
+          const float e = at(0, 1);
+          lower[0] = std::max(lower[0], e);
+          lower[2] = std::max(lower[2], e);
+        }
+        if (up) {
+          const float e = at(0, -1);
+          lower[1] = std::max(lower[1], e);
+          lower[3] = std::max(lower[3], e);
+        }
+      }
+      // Quadrants with the smallest bound first: one whose maximum is <= 0 proves visibility.
+      int order[4] = {0, 1, 2, 3};
+      for (int i = 1; i < 4; ++i) {  // insertion sort
+        for (int j = i; j > 0 && lower[order[j]] < lower[order[j - 1]]; --j) {
+          std::swap(order[j], order[j - 1]);
+        }
+      }
+      float rest = lower[0] + lower[1] + lower[2] + lower[3];  // bounds of quadrants not scanned
+      float sum = 0.0f;  // maxima (or bounds that decided) of scanned quadrants
+      bool hidden = false;
+      for (int n = 0; n < 4; ++n) {
+        const int k = order[n];
+        rest -= lower[k];
+        // The rest are sorted: all positive if the next one is.
+        const bool rest_positive = n == 3 || lower[order[n + 1]] > 0.0f;
+        float best = lower[k];
+        // Enough for "hidden" given the bounds of the quadrants still to come.
+        const float target = threshold - sum - rest;
+        // (At least the smallest positive float: a quadrant is scanned until a positive dot.)
+        const float enough = rest_positive
+                                 ? std::clamp(target, std::numeric_limits<float>::min(), kNearlyOne)
+                                 : kNearlyOne;
+        if (best <= 0.0f || best < enough) {
+          for_each_in_quadrant(
+              x, y, k < 2 ? 1 : -1, k % 2 == 0 ? 1 : -1, [&] { return best < enough; },
+              [&](int c) {
+                if (c == id || range[c] >= nearer) return;  // its dot is <= 0
+                const Eigen::Vector3f d = xyz_[c] - v;
+                const float dot = d.dot(to_camera), n2 = d.squaredNorm();
+                // dot / |d| > best, without a square root unless it improves.
+                if (dot > 0.0f && n2 > 0.0f && dot * dot > best * best * n2) {
+                  best = dot / std::sqrt(n2);
+                }
+              });
+        }
+        if (best <= 0.0f) break;  // this quadrant's maximum is <= 0: visible
+        sum += best;
+        if (rest_positive && sum + rest >= threshold) {
+          hidden = true;  // every maximum is at least its (positive) bound
+          break;
+        }
+        if (sum + (3 - n) < threshold) break;  // cannot reach the threshold any more
+      }
+      if (hidden) hidden_.push_back(id);
+    }
+  } else {
+    for (const auto& [x, y] : by_row_) {
+      const int id = y * w + x;
+      const Eigen::Vector3f& v = xyz_[id];
+      const Eigen::Vector3f to_camera = -v / range[id];
+      float sum = 0.0f;
+      int quadrant = 0;
+      for (const auto& [sx, sy] : {std::pair{1, 1}, {1, -1}, {-1, 1}, {-1, -1}}) {
+        // Every neighbour counts; an empty quadrant gives -1.
+        float best = -1.0f;
+        const float enough = quadrant == 3 ? threshold - sum : kNearlyOne;
+        for_each_in_quadrant(
+            x, y, sx, sy, [&] { return best < enough; },
+            [&](int c) {
+              if (c == id) return;
+              const Eigen::Vector3f d = xyz_[c] - v;
+              const float n2 = d.squaredNorm();
+              if (n2 > 0.0f) best = std::max(best, d.dot(to_camera) / std::sqrt(n2));
+            });
+        sum += best;
+        ++quadrant;
+        if (sum + (4 - quadrant) < threshold) break;  // cannot reach the threshold any more
+      }
+      if (quadrant == 4 && sum >= threshold) hidden_.push_back(id);
+    }
   }
   auto* depth = image_.depth_m.ptr<float>();
   auto* index_w = image_.index.ptr<int32_t>();

@@ -3,6 +3,8 @@
 
 #include <filesystem>
 #include <opencv2/imgcodecs.hpp>
+#include <random>
+#include <set>
 #include <unordered_set>
 
 #include "lhmap/core/config.h"
@@ -16,6 +18,8 @@ namespace {
 
 constexpr double kMinMapScoreRatio = 1.1;  // map projection: GT over perturbed alignment score
 constexpr int kPerturbations = 8;
+// A point whose four maxima sum to within this of the threshold may go either way (float sums).
+constexpr double kOcclusionTieTolerance = 1e-4;
 
 const PinholeCamera kCamera(100.0, 100.0, 50.0, 40.0, 100, 80);
 
@@ -69,6 +73,83 @@ TEST(Projection, OcclusionFilterHidesAPointBehindAWallAndKeepsOneInFront) {
   EXPECT_EQ(with.index.at<int32_t>(41, 51), -1);
   EXPECT_FLOAT_EQ(with.depth_m.at<float>(37, 47), 5.0f);   // in front: kept
   EXPECT_FLOAT_EQ(with.depth_m.at<float>(40, 50), 10.0f);  // the wall itself: kept
+}
+
+// CMRNet's occlusion test written out literally (docs/conventions.md): the filter's shortcuts must
+// not change which points it hides.
+std::set<int> ReferenceHidden(const DepthImage& zbuffer, const std::vector<Eigen::Vector3f>& pts,
+                              int r, double threshold, std::set<int>* ties) {
+  const int w = zbuffer.depth_m.cols, h = zbuffer.depth_m.rows;
+  std::set<int> hidden;
+  for (const cv::Point& p : zbuffer.occupied) {
+    const Eigen::Vector3d v = pts[zbuffer.index.at<int32_t>(p)].cast<double>();
+    double sum = 0.0;
+    for (const auto& [sx, sy] : {std::pair{1, 1}, {1, -1}, {-1, 1}, {-1, -1}}) {
+      double best = -1.0;
+      for (int dy = 0; dy <= r; ++dy) {
+        for (int dx = 0; dx <= r; ++dx) {
+          const int x = p.x + sx * dx, y = p.y + sy * dy;
+          if ((dx == 0 && dy == 0) || x < 0 || y < 0 || x >= w || y >= h) continue;
+          const int i = zbuffer.index.at<int32_t>(y, x);
+          if (i < 0) continue;
+          const Eigen::Vector3d d = pts[i].cast<double>() - v;
+          if (d.norm() > 0.0) best = std::max(best, d.normalized().dot(-v.normalized()));
+        }
+      }
+      sum += best;
+    }
+    const int id = p.y * w + p.x;
+    if (sum >= threshold) hidden.insert(id);
+    if (std::abs(sum - threshold) < kOcclusionTieTolerance) ties->insert(id);
+  }
+  return hidden;
+}
+
+TEST(Projection, OcclusionFilterMatchesTheLiteralDefinition) {
+  // Seeded scenes: tilted planes at several depths (partly sparse) and loose points, so that
+  // every case occurs: hidden behind a surface, seen through gaps, on a grazing road, alone.
+  for (int seed = 0; seed < 6; ++seed) {
+    std::mt19937 rng(seed);
+    std::uniform_real_distribution<double> unit(0.0, 1.0);
+    std::vector<Eigen::Vector3f> pts;
+    for (int plane = 0; plane < 4; ++plane) {
+      const double depth = 4.0 + 30.0 * unit(rng), tilt = unit(rng) - 0.5, keep = unit(rng);
+      const int u0 = static_cast<int>(90 * unit(rng)), v0 = static_cast<int>(70 * unit(rng));
+      for (int v = v0; v < std::min(80, v0 + 40); ++v) {
+        for (int u = u0; u < std::min(100, u0 + 50); ++u) {
+          if (unit(rng) > keep) continue;
+          pts.push_back(
+              kCamera
+                  .BackProject({u + 0.3 * unit(rng), v + 0.3 * unit(rng)}, depth + tilt * (v - v0))
+                  .cast<float>());
+        }
+      }
+    }
+    for (int k = 0; k < 1500; ++k) {
+      pts.push_back(kCamera.BackProject({100 * unit(rng), 80 * unit(rng)}, 2.0 + 60.0 * unit(rng))
+                        .cast<float>());
+    }
+    const DepthImage zbuffer = ProjectPoints(pts, kCamera, NoOcclusion());
+    for (const auto& [radius, threshold] : {std::pair{5, 3.0}, {5, 3.5}, {2, 3.0}, {5, 2.0}}) {
+      ProjectionOptions o;
+      o.occlusion_radius_px = radius;
+      o.occlusion_threshold = threshold;
+      const DepthImage filtered = ProjectPoints(pts, kCamera, o);
+      std::set<int> ties;
+      const std::set<int> expected = ReferenceHidden(zbuffer, pts, radius, threshold, &ties);
+      int mismatches = 0;
+      for (const cv::Point& p : zbuffer.occupied) {
+        const int id = p.y * kCamera.width + p.x;
+        const bool hidden = filtered.index.at<int32_t>(p) < 0;
+        if (hidden != (expected.count(id) > 0) && !ties.count(id)) ++mismatches;
+      }
+      EXPECT_EQ(mismatches, 0) << "seed " << seed << " radius " << radius << " threshold "
+                               << threshold << " (" << expected.size() << " of "
+                               << zbuffer.occupied.size() << " hidden)";
+      EXPECT_GT(expected.size(), 0u);
+      EXPECT_LT(expected.size(), zbuffer.occupied.size());
+    }
+  }
 }
 
 TEST(Projection, EmptyInputAndNothingVisibleGiveAnEmptyValidImage) {

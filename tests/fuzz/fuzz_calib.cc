@@ -1,4 +1,4 @@
-// libFuzzer target: ReadKittiCalibration (tests/fuzz/README.md).
+// libFuzzer target: ReadKittiCalibration (docs/development.md, "Sanitizers and fuzzing").
 #include "fuzz_util.h"
 #include "lhmap/core/kitti.h"
 

@@ -1,5 +1,5 @@
 // libFuzzer target: YAML configs, parsed and loaded into the options of every core and solver
-// section (tests/fuzz/README.md).
+// section (docs/development.md, "Sanitizers and fuzzing").
 #include "fuzz_util.h"
 #include "lhmap/core/point_map.h"
 #include "lhmap/core/projection.h"

@@ -1,4 +1,4 @@
-// libFuzzer target: ReadLHMap (tests/fuzz/README.md).
+// libFuzzer target: ReadLHMap (docs/development.md, "Sanitizers and fuzzing").
 #include "fuzz_util.h"
 #include "lhmap/core/lhmap_file.h"
 

@@ -1,4 +1,4 @@
-// libFuzzer target: ReadPcd (tests/fuzz/README.md).
+// libFuzzer target: ReadPcd (docs/development.md, "Sanitizers and fuzzing").
 #include "fuzz_util.h"
 #include "lhmap/core/point_map.h"
 

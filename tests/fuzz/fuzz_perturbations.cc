@@ -1,4 +1,4 @@
-// libFuzzer target: ReadPerturbations (tests/fuzz/README.md).
+// libFuzzer target: ReadPerturbations (docs/development.md, "Sanitizers and fuzzing").
 #include "fuzz_util.h"
 #include "lhmap/core/perturbation.h"
 

@@ -1,4 +1,4 @@
-// libFuzzer target: ReadKittiPoses (tests/fuzz/README.md).
+// libFuzzer target: ReadKittiPoses (docs/development.md, "Sanitizers and fuzzing").
 #include "fuzz_util.h"
 #include "lhmap/core/kitti.h"
 

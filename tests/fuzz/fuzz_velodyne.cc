@@ -1,4 +1,4 @@
-// libFuzzer target: ReadVelodyneBin (tests/fuzz/README.md).
+// libFuzzer target: ReadVelodyneBin (docs/development.md, "Sanitizers and fuzzing").
 #include "fuzz_util.h"
 #include "lhmap/core/kitti.h"
 

@@ -59,6 +59,8 @@ class DepthProjector {
   DepthImage image_;
   std::vector<int> touched_;  // pixel ids written by the last call
   std::vector<int> hidden_;
+  std::vector<int> row_start_;
+  std::vector<std::pair<int, int>> by_row_;  // the touched pixels (x, y) sorted by row
   // For the occlusion filter: per-pixel range |p| (0 = empty) and position, and a bit per pixel
   // so that empty parts of windows are skipped a word at a time.
   cv::Mat range_m_;
