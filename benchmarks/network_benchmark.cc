@@ -1,4 +1,5 @@
-// Google Benchmark: PoseNet forward at batch 1 for both presets and a training step at batch 8
+// Google Benchmark: PoseNet forward at batch 1 for both presets (and for the cpu preset with the
+// image's pyramid reused, as in the localizer's later passes) and a training step at batch 8
 // (cpu preset), with 2 LibTorch threads, after a warm-up (Google Benchmark's own).
 #include <benchmark/benchmark.h>
 
@@ -29,6 +30,23 @@ void Forward(benchmark::State& state, const std::string& preset) {
 
 void BM_ForwardCpuPreset(benchmark::State& state) { Forward(state, "cpu"); }
 BENCHMARK(BM_ForwardCpuPreset)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// What the localizer's second and third passes cost: the image's pyramid is reused.
+void BM_ForwardEncodedCpuPreset(benchmark::State& state) {
+  SetThreads();
+  PoseNet net(PoseNetOptions::Preset("cpu"));
+  net->eval();
+  const auto& o = net->options();
+  const torch::Tensor rgb = torch::randn({1, 3, o.input_height, o.input_width});
+  const torch::Tensor depth = torch::rand({1, 1, o.input_height, o.input_width});
+  torch::NoGradGuard no_grad;
+  const std::vector<torch::Tensor> features = net->EncodeImage(rgb);
+  for (int i = 0; i < 3; ++i) net->ForwardEncoded(features, depth);  // warm-up
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(net->ForwardEncoded(features, depth).translation.data_ptr());
+  }
+}
+BENCHMARK(BM_ForwardEncodedCpuPreset)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 void BM_ForwardPaperPreset(benchmark::State& state) { Forward(state, "paper"); }
 BENCHMARK(BM_ForwardPaperPreset)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(2.0);

@@ -123,6 +123,7 @@ LocalizationResult Localizer::Localize(const cv::Mat& image_bgr, const PinholeCa
   std::vector<Eigen::Vector3f> points_in_cam;
   std::vector<uint32_t> map_ids;
   std::vector<Correspondence> correspondences;
+  std::vector<torch::Tensor> image_features;
   for (int pass = 0; pass < o.passes; ++pass) {
     PassResult pr;
     const std::string label = "pass " + std::to_string(pass + 1) + ": ";
@@ -151,7 +152,10 @@ LocalizationResult Localizer::Localize(const cv::Mat& image_bgr, const PinholeCa
     // The network.
     t0 = std::chrono::steady_clock::now();
     PoseNet& net = impl_->nets[impl_->nets.size() == 1 ? 0 : pass];
-    const PoseNetOutput out = net->forward(rgb, depth_tensor);
+    // The image's pyramid depends on the weights and the image only: computed once when the
+    // passes share one network (counted in the first pass's network time).
+    if (image_features.empty() || impl_->nets.size() > 1) image_features = net->EncodeImage(rgb);
+    const PoseNetOutput out = net->ForwardEncoded(image_features, depth_tensor);
     pr.mlp_cam_from_map = PredictedCorrection(out, 0) * estimate;
     const torch::Tensor flow = out.flow_px[0].to(torch::kCPU).contiguous();  // [2, H, W]
     const torch::Tensor heat = out.heat[0][0].to(torch::kCPU).contiguous();  // [H, W]
@@ -186,9 +190,11 @@ LocalizationResult Localizer::Localize(const cv::Mat& image_bgr, const PinholeCa
         prior.sqrt_information = PriorSigmas(o).cwiseInverse().asDiagonal();
         x = pr.mlp_cam_from_map;
       }
+      // Only the last pass's covariance is reported: the others skip computing it.
+      const bool want_covariance = o.refiner.compute_covariance && pass + 1 == o.passes;
       Matrix6d cov;
       const RefinementSummary s = RefinePose(o.refiner, net_camera, correspondences, prior, &x,
-                                             o.refiner.compute_covariance ? &cov : nullptr);
+                                             want_covariance ? &cov : nullptr);
       pr.correspondences = s.num_correspondences;
       pr.inliers = s.num_inliers;
       if (s.success && IsFinite(x)) {
@@ -196,7 +202,7 @@ LocalizationResult Localizer::Localize(const cv::Mat& image_bgr, const PinholeCa
         pr.solver_used = last_solved = true;
         last_inliers = s.num_inliers;
         last_correspondences = s.num_correspondences;
-        if (o.refiner.compute_covariance) covariance = cov;
+        if (want_covariance) covariance = cov;
       }
     }
     pr.times.solver_s = SecondsSince(t0);

@@ -84,12 +84,23 @@ std::string PoseNetOptions::Fingerprint() const {
 }
 
 torch::Tensor Correlation(const torch::Tensor& f1, const torch::Tensor& f2, int md) {
-  const int64_t h = f1.size(2), w = f1.size(3);
+  const int64_t b = f1.size(0), c = f1.size(1), h = f1.size(2), w = f1.size(3);
+  const int64_t k = 2 * md + 1;
+  // Small volumes (the pyramid's coarse levels) in one batched product: LibTorch's per-op cost
+  // dominates a loop of (2 md + 1)^2 small products there. Larger ones shift by shift, to keep
+  // the memory of the unfolded [B, C, k^2, H, W] tensor bounded. Both give the same numbers up to
+  // float summation order.
+  constexpr int64_t kMaxUnfoldedElements = int64_t{1} << 22;
+  if (b * c * k * k * h * w <= kMaxUnfoldedElements) {
+    const torch::Tensor shifted =
+        F::unfold(f2, F::UnfoldFuncOptions({k, k}).padding(md)).view({b, c, k * k, h, w});
+    return LRelu((f1.unsqueeze(2) * shifted).mean(1));
+  }
   const torch::Tensor padded = torch::constant_pad_nd(f2, {md, md, md, md}, 0.0);
   std::vector<torch::Tensor> planes;
-  planes.reserve((2 * md + 1) * (2 * md + 1));
-  for (int dy = 0; dy <= 2 * md; ++dy) {
-    for (int dx = 0; dx <= 2 * md; ++dx) {
+  planes.reserve(k * k);
+  for (int dy = 0; dy < k; ++dy) {
+    for (int dx = 0; dx < k; ++dx) {
       planes.push_back((f1 * padded.slice(2, dy, dy + h).slice(3, dx, dx + w)).mean(1));
     }
   }
@@ -187,19 +198,39 @@ PoseNetImpl::PoseNetImpl(const PoseNetOptions& options) : options_(options) {
 
 PoseNetOutput PoseNetImpl::forward(const torch::Tensor& rgb, const torch::Tensor& depth) {
   const int64_t h = rgb.size(2), w = rgb.size(3);
-  if (h != options_.input_height || w != options_.input_width || depth.size(2) != h ||
-      depth.size(3) != w) {
+  if (h != options_.input_height || w != options_.input_width) {
     throw std::invalid_argument("PoseNet expects " + std::to_string(options_.input_height) + "x" +
                                 std::to_string(options_.input_width) + " inputs, got rgb " +
                                 std::to_string(h) + "x" + std::to_string(w));
   }
-  // Feature pyramids (levels 1/2 .. 1/64), 3x3 convs with LeakyReLU(0.1), no batch norm.
-  std::vector<torch::Tensor> fr, fd;
-  torch::Tensor x = LRelu(rgb_stem_->forward(rgb)), y = depth;
+  return ForwardEncoded(EncodeImage(rgb), depth);
+}
+
+std::vector<torch::Tensor> PoseNetImpl::EncodeImage(const torch::Tensor& rgb) {
+  // Feature pyramid (levels 1/2 .. 1/64), 3x3 convs with LeakyReLU(0.1), no batch norm.
+  std::vector<torch::Tensor> fr;
+  torch::Tensor x = LRelu(rgb_stem_->forward(rgb));
   for (int l = 0; l < 6; ++l) {
     x = rgb_levels_[l]->forward(x);
-    y = depth_levels_[l]->forward(y);
     fr.push_back(x);
+  }
+  return fr;
+}
+
+PoseNetOutput PoseNetImpl::ForwardEncoded(const std::vector<torch::Tensor>& fr,
+                                          const torch::Tensor& depth) {
+  const int64_t h = depth.size(2), w = depth.size(3);
+  if (h != options_.input_height || w != options_.input_width || fr.size() != 6 ||
+      fr[0].size(2) != (h + 1) / 2 || fr[0].size(0) != depth.size(0)) {
+    throw std::invalid_argument("PoseNet expects " + std::to_string(options_.input_height) + "x" +
+                                std::to_string(options_.input_width) +
+                                " inputs and the image's 6-level pyramid, got depth " +
+                                std::to_string(h) + "x" + std::to_string(w));
+  }
+  std::vector<torch::Tensor> fd;
+  torch::Tensor y = depth;
+  for (int l = 0; l < 6; ++l) {
+    y = depth_levels_[l]->forward(y);
     fd.push_back(y);
   }
   const int md = options_.max_displacement;

@@ -6,6 +6,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <random>
 
 #include "lhmap/core/checkpoint_file.h"
 #include "lhmap/core/io.h"
@@ -61,6 +62,28 @@ TEST_F(NnTest, OutputShapesForBothPresetsAndACustomNetwork) {
   EXPECT_THROW(PoseNet{bad}, std::invalid_argument);
 }
 
+TEST_F(NnTest, EncodedImageGivesTheSameOutputsAsForward) {
+  // The localizer encodes the image once per frame and reuses the pyramid in every pass.
+  PoseNet net(TestOptions());
+  net->eval();
+  const auto& o = net->options();
+  torch::manual_seed(3);
+  const torch::Tensor rgb = torch::randn({1, 3, o.input_height, o.input_width});
+  const torch::Tensor depth = torch::rand({1, 1, o.input_height, o.input_width});
+  const torch::Tensor other_depth = torch::rand({1, 1, o.input_height, o.input_width});
+  torch::NoGradGuard no_grad;
+  const std::vector<torch::Tensor> features = net->EncodeImage(rgb);
+  for (const torch::Tensor& d : {depth, other_depth}) {
+    const PoseNetOutput a = net->forward(rgb, d), b = net->ForwardEncoded(features, d);
+    EXPECT_TRUE(a.translation.equal(b.translation));
+    EXPECT_TRUE(a.rotation_wxyz.equal(b.rotation_wxyz));
+    EXPECT_TRUE(a.flow_px.equal(b.flow_px));
+    EXPECT_TRUE(a.heat.equal(b.heat));
+  }
+  EXPECT_THROW(net->ForwardEncoded({}, depth), std::invalid_argument);
+  EXPECT_THROW(net->ForwardEncoded(features, torch::zeros({1, 1, 64, 128})), std::invalid_argument);
+}
+
 TEST_F(NnTest, CorrelationMatchesANaiveLoop) {
   const int md = 2;
   const torch::Tensor f1 = torch::randn({2, 3, 5, 6}), f2 = torch::randn({2, 3, 5, 6});
@@ -81,6 +104,24 @@ TEST_F(NnTest, CorrelationMatchesANaiveLoop) {
             const double expected = mean > 0 ? mean : 0.1 * mean;  // LeakyReLU(0.1)
             ASSERT_NEAR(ac[b][(dy + md) * (2 * md + 1) + (dx + md)][y][x], expected, kTol);
           }
+  // A volume too large for the batched product goes shift by shift: spot checks.
+  const int big_md = 4, k = 2 * big_md + 1, ch = 16, h = 64, w = 64;
+  const torch::Tensor g1 = torch::randn({1, ch, h, w}), g2 = torch::randn({1, ch, h, w});
+  const torch::Tensor big = Correlation(g1, g2, big_md);
+  ASSERT_EQ(big.sizes(), (std::vector<int64_t>{1, k * k, h, w}));
+  auto b1 = g1.accessor<float, 4>(), b2 = g2.accessor<float, 4>();
+  auto bc = big.accessor<float, 4>();
+  std::mt19937 rng(2);
+  for (int n = 0; n < 200; ++n) {
+    const int dy = static_cast<int>(rng() % k) - big_md, dx = static_cast<int>(rng() % k) - big_md;
+    const int y = static_cast<int>(rng() % h), x = static_cast<int>(rng() % w);
+    double sum = 0.0;
+    if (y + dy >= 0 && y + dy < h && x + dx >= 0 && x + dx < w) {
+      for (int c = 0; c < ch; ++c) sum += b1[0][c][y][x] * b2[0][c][y + dy][x + dx];
+    }
+    const double mean = sum / ch;
+    ASSERT_NEAR(bc[0][(dy + big_md) * k + (dx + big_md)][y][x], mean > 0 ? mean : 0.1 * mean, kTol);
+  }
 }
 
 TEST_F(NnTest, SpatialSoftmaxSumsToOnePerChannel) {

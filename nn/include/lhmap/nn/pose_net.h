@@ -46,6 +46,12 @@ class PoseNetImpl : public torch::nn::Module {
   /// rgb [B, 3, H, W] (ImageNet-normalised), depth [B, 1, H, W] (metres / 100, 0 = empty), with
   /// H, W the preset's input size.
   PoseNetOutput forward(const torch::Tensor& rgb, const torch::Tensor& depth);
+  /// The image's feature pyramid alone (levels 1/2 .. 1/64), which does not depend on the depth:
+  /// the localizer computes it once per frame and reuses it in every pass.
+  std::vector<torch::Tensor> EncodeImage(const torch::Tensor& rgb);
+  /// forward() with the image's pyramid from EncodeImage(); gives the same outputs.
+  PoseNetOutput ForwardEncoded(const std::vector<torch::Tensor>& image_features,
+                               const torch::Tensor& depth);
   const PoseNetOptions& options() const { return options_; }
 
  private:
