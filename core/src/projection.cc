@@ -29,8 +29,7 @@ DepthProjector::DepthProjector(const PinholeCamera& camera, const ProjectionOpti
   image_.depth_m = cv::Mat::zeros(camera.height, camera.width, CV_32F);
   image_.index = cv::Mat(camera.height, camera.width, CV_32S, cv::Scalar(-1));
   if (options_.occlusion_filter) {
-    range_m_ = cv::Mat::zeros(camera.height, camera.width, CV_32F);
-    xyz_.resize(static_cast<size_t>(camera.width) * camera.height);
+    pixels_.assign(static_cast<size_t>(camera.width) * camera.height, PixelPoint{});
     words_per_row_ = (camera.width + 63) / 64;
     bits_.assign(static_cast<size_t>(words_per_row_) * camera.height, 0);
   }
@@ -45,9 +44,8 @@ const DepthImage& DepthProjector::Project(const std::vector<Eigen::Vector3f>& po
     index[id] = -1;
   }
   if (options_.occlusion_filter) {
-    auto* range = range_m_.ptr<float>();
     for (int id : touched_) {
-      range[id] = 0.0f;
+      pixels_[id].range = 0.0f;
       bits_[(id / w) * words_per_row_ + (id % w) / 64] = 0;
     }
   }
@@ -93,7 +91,6 @@ void DepthProjector::OcclusionFilter(const std::vector<Eigen::Vector3f>& points)
   const int w = image_.camera.width, h = image_.camera.height, r = options_.occlusion_radius_px;
   const float threshold = static_cast<float>(options_.occlusion_threshold);
   const auto* index = image_.index.ptr<int32_t>();
-  auto* range = range_m_.ptr<float>();
   // Visit the pixels row by row (a counting sort of the touched pixels by row): the windows of
   // consecutive points then share cached rows of the range and position images.
   row_start_.assign(h + 1, 0);
@@ -107,8 +104,7 @@ void DepthProjector::OcclusionFilter(const std::vector<Eigen::Vector3f>& points)
   for (const auto& [x, y] : by_row_) {
     const int id = y * w + x;
     const Eigen::Vector3f& p = points[index[id]];
-    xyz_[id] = p;
-    range[id] = p.norm();
+    pixels_[id] = {p, p.norm()};
     bits_[y * words_per_row_ + x / 64] |= 1ull << (x % 64);
   }
   const double f_min = std::min(image_.camera.fx, image_.camera.fy);
@@ -153,17 +149,17 @@ void DepthProjector::OcclusionFilter(const std::vector<Eigen::Vector3f>& points)
     // A neighbour's normalised dot when it is positive, else 0 (empty, farther or beside).
     auto positive_dot = [&](int c, const Eigen::Vector3f& v, const Eigen::Vector3f& to_camera,
                             float nearer) {
-      const float rc = range[c];
-      if (rc <= 0.0f || rc >= nearer) return 0.0f;
-      const Eigen::Vector3f d = xyz_[c] - v;
+      const PixelPoint& q = pixels_[c];
+      if (q.range <= 0.0f || q.range >= nearer) return 0.0f;
+      const Eigen::Vector3f d = q.xyz - v;
       const float dot = d.dot(to_camera), n2 = d.squaredNorm();
       return dot > 0.0f && n2 > 0.0f ? dot / std::sqrt(n2) : 0.0f;
     };
     // Quadrant k has the signs sx = 1 - 2 (k / 2), sy = 1 - 2 (k % 2): (+,+), (+,-), (-,+), (-,-).
     for (const auto& [x, y] : by_row_) {
       const int id = y * w + x;
-      const Eigen::Vector3f& v = xyz_[id];
-      const float v_range = range[id];
+      const Eigen::Vector3f& v = pixels_[id].xyz;
+      const float v_range = pixels_[id].range;
       const float nearer = v_range * nearer_factor;
       const Eigen::Vector3f to_camera = -v / v_range;
       // Lower bounds of the four maxima from the 8 neighbours (each neighbour on an axis lies in
@@ -227,8 +223,9 @@ void DepthProjector::OcclusionFilter(const std::vector<Eigen::Vector3f>& points)
           for_each_in_quadrant(
               x, y, k < 2 ? 1 : -1, k % 2 == 0 ? 1 : -1, [&] { return best < enough; },
               [&](int c) {
-                if (c == id || range[c] >= nearer) return;  // its dot is <= 0
-                const Eigen::Vector3f d = xyz_[c] - v;
+                const PixelPoint& q = pixels_[c];
+                if (c == id || q.range >= nearer) return;  // its dot is <= 0
+                const Eigen::Vector3f d = q.xyz - v;
                 const float dot = d.dot(to_camera), n2 = d.squaredNorm();
                 // dot / |d| > best, without a square root unless it improves.
                 if (dot > 0.0f && n2 > 0.0f && dot * dot > best * best * n2) {
@@ -249,8 +246,8 @@ void DepthProjector::OcclusionFilter(const std::vector<Eigen::Vector3f>& points)
   } else {
     for (const auto& [x, y] : by_row_) {
       const int id = y * w + x;
-      const Eigen::Vector3f& v = xyz_[id];
-      const Eigen::Vector3f to_camera = -v / range[id];
+      const Eigen::Vector3f& v = pixels_[id].xyz;
+      const Eigen::Vector3f to_camera = -v / pixels_[id].range;
       float sum = 0.0f;
       int quadrant = 0;
       for (const auto& [sx, sy] : {std::pair{1, 1}, {1, -1}, {-1, 1}, {-1, -1}}) {
@@ -261,7 +258,7 @@ void DepthProjector::OcclusionFilter(const std::vector<Eigen::Vector3f>& points)
             x, y, sx, sy, [&] { return best < enough; },
             [&](int c) {
               if (c == id) return;
-              const Eigen::Vector3f d = xyz_[c] - v;
+              const Eigen::Vector3f d = pixels_[c].xyz - v;
               const float n2 = d.squaredNorm();
               if (n2 > 0.0f) best = std::max(best, d.dot(to_camera) / std::sqrt(n2));
             });

@@ -63,8 +63,13 @@ class DepthProjector {
   std::vector<std::pair<int, int>> by_row_;  // the touched pixels (x, y) sorted by row
   // For the occlusion filter: per-pixel range |p| (0 = empty) and position, and a bit per pixel
   // so that empty parts of windows are skipped a word at a time.
-  cv::Mat range_m_;
-  std::vector<Eigen::Vector3f> xyz_;
+  // Per pixel for the occlusion filter: the kept point and its range (0 = empty), in one cache
+  // line.
+  struct PixelPoint {
+    Eigen::Vector3f xyz = Eigen::Vector3f::Zero();
+    float range = 0.0f;
+  };
+  std::vector<PixelPoint> pixels_;
   std::vector<uint64_t> bits_;
   int words_per_row_ = 0;
 };
