@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <fstream>
 #include <stdexcept>
+#include <utility>
 
 #include "lhmap/core/io.h"
 
@@ -89,7 +90,7 @@ CheckpointHeader ReadCheckpointFile(const std::string& path, std::string* payloa
   if (!std::filesystem::is_regular_file(path, ec)) {
     throw FileError(path + ": checkpoint file not found");
   }
-  const std::string bytes = ReadTextFile(path);
+  std::string bytes = ReadTextFile(path);
   size_t pos = 0;
   int line_no = 0;
   auto fail = [&](const std::string& what) {
@@ -162,7 +163,10 @@ CheckpointHeader ReadCheckpointFile(const std::string& path, std::string* payloa
                   actual);
     throw FileError(path + what + ": the file is damaged");
   }
-  if (payload != nullptr) payload->assign(bytes, pos, std::string::npos);
+  if (payload != nullptr) {  // the file's bytes become the payload, without a copy
+    bytes.erase(0, pos);
+    *payload = std::move(bytes);
+  }
   return h;
 }
 

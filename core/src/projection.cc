@@ -92,7 +92,7 @@ void DepthProjector::OcclusionFilter(const std::vector<Eigen::Vector3f>& points)
   const float threshold = static_cast<float>(options_.occlusion_threshold);
   const auto* index = image_.index.ptr<int32_t>();
   // Visit the pixels row by row (a counting sort of the touched pixels by row): the windows of
-  // consecutive points then share cached rows of the range and position images.
+  // consecutive points then share cached rows of the per-pixel records.
   row_start_.assign(h + 1, 0);
   for (int id : touched_) ++row_start_[id / w + 1];
   for (int y = 0; y < h; ++y) row_start_[y + 1] += row_start_[y];
