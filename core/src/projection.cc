@@ -87,7 +87,10 @@ void DepthProjector::OcclusionFilter(const std::vector<Eigen::Vector3f>& points)
   // rays are within theta = atan(r sqrt(2) / f) of v's, so a neighbour can only have a positive
   // dot if |c| < |v| / cos(theta); when a quadrant has no such neighbour its maximum is <= 0, and
   // with a threshold >= 3 the sum cannot reach it (each maximum is <= 1). A quadrant's scan stops
-  // once its maximum is within 1e-6 of 1, and the last one once the sum reaches the threshold.
+  // once its maximum is within 1e-6 of 1. With a threshold >= 3 the 8 nearest neighbours first
+  // give lower bounds of the four maxima, the quadrants are searched smallest bound first, and a
+  // search stops once the bounds decide; otherwise the last quadrant's search stops once the sum
+  // reaches the threshold (docs/maps.md, "Projection").
   const int w = image_.camera.width, h = image_.camera.height, r = options_.occlusion_radius_px;
   const float threshold = static_cast<float>(options_.occlusion_threshold);
   const auto* index = image_.index.ptr<int32_t>();
