@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -11,6 +12,27 @@
 #include "lhmap/core/io.h"
 
 namespace lhmap {
+namespace {
+
+// Four floats, and four lane masks (all bits set = true), as GCC and Clang vector extensions: SSE2
+// on x86-64, NEON on ARM, plain code elsewhere.
+constexpr int kLanes = 4;
+using Floats = float __attribute__((vector_size(16)));
+using Mask = int32_t __attribute__((vector_size(16)));
+
+Floats Load(const float* p) {
+  Floats v;
+  std::memcpy(&v, p, sizeof(v));
+  return v;
+}
+Floats Splat(float x) { return Floats{x, x, x, x}; }
+Floats Select(Mask m, Floats a, Floats b) {
+  return reinterpret_cast<Floats>((m & reinterpret_cast<Mask>(a)) |
+                                  (~m & reinterpret_cast<Mask>(b)));
+}
+float HorizontalMax(Floats v) { return std::max(std::max(v[0], v[1]), std::max(v[2], v[3])); }
+
+}  // namespace
 
 void ProjectionOptions::Check() const {
   CheckInRange("min_depth_m", min_depth_m, 1e-6, 1e6);
@@ -29,9 +51,9 @@ DepthProjector::DepthProjector(const PinholeCamera& camera, const ProjectionOpti
   image_.depth_m = cv::Mat::zeros(camera.height, camera.width, CV_32F);
   image_.index = cv::Mat(camera.height, camera.width, CV_32S, cv::Scalar(-1));
   if (options_.occlusion_filter) {
-    pixels_.assign(static_cast<size_t>(camera.width) * camera.height, PixelPoint{});
+    records_.assign(4 * (static_cast<size_t>(camera.width) * camera.height + 2 * kLanes), 0.0f);
     words_per_row_ = (camera.width + 63) / 64;
-    bits_.assign(static_cast<size_t>(words_per_row_) * camera.height, 0);
+    bits_.assign(static_cast<size_t>(words_per_row_) * camera.height + 1, 0);
   }
 }
 
@@ -45,7 +67,7 @@ const DepthImage& DepthProjector::Project(const std::vector<Eigen::Vector3f>& po
   }
   if (options_.occlusion_filter) {
     for (int id : touched_) {
-      pixels_[id].range = 0.0f;
+      records_[4 * (kLanes + id) + 3] = 0.0f;
       bits_[(id / w) * words_per_row_ + (id % w) / 64] = 0;
     }
   }
@@ -87,10 +109,12 @@ void DepthProjector::OcclusionFilter(const std::vector<Eigen::Vector3f>& points)
   // rays are within theta = atan(r sqrt(2) / f) of v's, so a neighbour can only have a positive
   // dot if |c| < |v| / cos(theta); when a quadrant has no such neighbour its maximum is <= 0, and
   // with a threshold >= 3 the sum cannot reach it (each maximum is <= 1). A quadrant's scan stops
-  // once its maximum is within 1e-6 of 1. With a threshold >= 3 the 8 nearest neighbours first
-  // give lower bounds of the four maxima, the quadrants are searched smallest bound first, and a
-  // search stops once the bounds decide; otherwise the last quadrant's search stops once the sum
-  // reaches the threshold (docs/maps.md, "Projection").
+  // once its maximum is within 1e-6 of 1. With a threshold >= 3: a point alone in its 3x3 is
+  // first tested for an empty quadrant (ORs of r + 1 bitmap rows, one word test per quadrant),
+  // the 8 nearest neighbours give lower bounds of the four maxima, the quadrants are searched
+  // smallest bound first, four pixels of a window row at a time, and a search stops once the
+  // bounds decide; otherwise the last quadrant's search stops once the sum reaches the threshold
+  // (docs/maps.md, "Projection").
   const int w = image_.camera.width, h = image_.camera.height, r = options_.occlusion_radius_px;
   const float threshold = static_cast<float>(options_.occlusion_threshold);
   const auto* index = image_.index.ptr<int32_t>();
@@ -104,10 +128,17 @@ void DepthProjector::OcclusionFilter(const std::vector<Eigen::Vector3f>& points)
     const int y = id / w;
     by_row_[row_start_[y]++] = {id - y * w, y};
   }
+  float* records = records_.data() + 4 * kLanes;
+  auto point_at = [&](int c) { return Eigen::Map<const Eigen::Vector3f>(records + 4 * c); };
+  auto range_at = [&](int c) { return records[4 * c + 3]; };
   for (const auto& [x, y] : by_row_) {
     const int id = y * w + x;
     const Eigen::Vector3f& p = points[index[id]];
-    pixels_[id] = {p, p.norm()};
+    float* record = records + 4 * id;
+    record[0] = p.x();
+    record[1] = p.y();
+    record[2] = p.z();
+    record[3] = p.norm();
     bits_[y * words_per_row_ + x / 64] |= 1ull << (x % 64);
   }
   const double f_min = std::min(image_.camera.fx, image_.camera.fy);
@@ -124,13 +155,18 @@ void DepthProjector::OcclusionFilter(const std::vector<Eigen::Vector3f>& points)
     return m;
   };
   const uint64_t* bits = bits_.data();
+  // Bit j of the result is column x0 + j of a row's bitmap `row` (x1 - x0 < 64; the word after
+  // the row's last may be read, its bits are dropped).
+  auto columns_of = [](const uint64_t* row, int x0, int x1) {
+    const uint64_t* word = row + x0 / 64;
+    const int shift = x0 % 64;
+    uint64_t out = word[0] >> shift;
+    if (shift != 0) out |= word[1] << (64 - shift);
+    return out & (x1 - x0 == 63 ? ~0ull : (1ull << (x1 - x0 + 1)) - 1);
+  };
   // Whether row y has an occupied pixel in [x0, x1].
   auto row_has = [&](int y, int x0, int x1) {
-    const uint64_t* row = bits + static_cast<size_t>(y) * words_per_row_;
-    for (int word = x0 / 64; word <= x1 / 64; ++word) {
-      if (row[word] & word_mask(word, x0, x1)) return true;
-    }
-    return false;
+    return columns_of(bits + static_cast<size_t>(y) * words_per_row_, x0, x1) != 0;
   };
   // Calls visit(pixel id) for every occupied pixel of the quadrant window of (x, y) with signs
   // (sx, sy), row by row from (x, y) outwards, while keep_going().
@@ -147,24 +183,125 @@ void DepthProjector::OcclusionFilter(const std::vector<Eigen::Vector3f>& points)
       }
     }
   };
+  // v's position, its direction to the camera, and the range below which a neighbour can have
+  // a positive dot, as 4-lane vectors.
+  struct Target {
+    Eigen::Vector3f v, to_camera;
+    float nearer;
+    Floats vx, vy, vz, ux, uy, uz, nearer4;
+  };
+  const Floats zero = Splat(0.0f), one = Splat(1.0f);
+  // For the 4 pixels from pixel c: the squared dot (dot^2 / |d|^2) of neighbours with a positive
+  // dot, 0 for the others (empty, farther, beside, v itself, or a lane not in `lanes`).
+  auto squared_dots = [&](const Target& t, size_t c, Mask lanes) {
+    // Four (x, y, z, range) records, transposed to one vector per coordinate.
+    const float* first = records + 4 * c;
+    const Floats r0 = Load(first), r1 = Load(first + 4), r2 = Load(first + 8),
+                 r3 = Load(first + 12);
+    const Floats xy01 = __builtin_shufflevector(r0, r1, 0, 4, 1, 5);
+    const Floats xy23 = __builtin_shufflevector(r2, r3, 0, 4, 1, 5);
+    const Floats zr01 = __builtin_shufflevector(r0, r1, 2, 6, 3, 7);
+    const Floats zr23 = __builtin_shufflevector(r2, r3, 2, 6, 3, 7);
+    const Floats dx = __builtin_shufflevector(xy01, xy23, 0, 1, 4, 5) - t.vx;
+    const Floats dy = __builtin_shufflevector(xy01, xy23, 2, 3, 6, 7) - t.vy;
+    const Floats dz = __builtin_shufflevector(zr01, zr23, 0, 1, 4, 5) - t.vz;
+    const Floats range = __builtin_shufflevector(zr01, zr23, 2, 3, 6, 7);
+    const Floats dot = dx * t.ux + dy * t.uy + dz * t.uz;
+    const Floats n2 = dx * dx + dy * dy + dz * dz;
+    const Mask valid = lanes & (range > zero) & (range < t.nearer4) & (dot > zero) & (n2 > zero);
+    return Select(valid, dot * dot / Select(valid, n2, one), zero);
+  };
+  // The same for the one pixel c.
+  auto squared_dot = [&](const Target& t, int c) {
+    const float range = range_at(c);
+    if (range <= 0.0f || range >= t.nearer) return 0.0f;
+    const Eigen::Vector3f d = point_at(c) - t.v;
+    const float dot = d.dot(t.to_camera), n2 = d.squaredNorm();
+    return dot > 0.0f && n2 > 0.0f ? dot * dot / n2 : 0.0f;
+  };
+  const Mask lane_index = {0, 1, 2, 3};
+  // The largest positive dot over the quadrant window of (x, y) with signs (sx, sy), or `best` if
+  // none is larger, four pixels of a window row at a time; stops after a row once it reaches
+  // `enough`. Squared dots are compared, one root at the end.
+  auto quadrant_max = [&](int x, int y, int sx, int sy, const Target& t, float best, float enough) {
+    const int x0 = sx > 0 ? x : std::max(0, x - r), x1 = sx > 0 ? std::min(w - 1, x + r) : x;
+    const int columns = x1 - x0 + 1;
+    const float best2_in = best > 0.0f ? best * best : 0.0f;
+    const float enough2 = enough * enough;
+    Floats best2 = Splat(best2_in);
+    float row_best2 = best2_in, single_best2 = 0.0f;
+    for (int dy = 0; dy <= r; ++dy) {
+      const int yy = y + sy * dy;
+      if (yy < 0 || yy >= h) break;
+      // Occupancy of the window row: bit j for column x0 + j (a window is at most 51 wide).
+      const uint64_t occupied = columns_of(bits + static_cast<size_t>(yy) * words_per_row_, x0, x1);
+      if (occupied == 0) continue;
+      const size_t start = static_cast<size_t>(yy) * w + x0;
+      if ((occupied & (occupied - 1)) == 0) {  // one pixel: no vector work
+        single_best2 = std::max(single_best2, squared_dot(t, start + __builtin_ctzll(occupied)));
+        row_best2 = std::max(row_best2, single_best2);
+        if (row_best2 > 0.0f && row_best2 >= enough2) break;
+        continue;
+      }
+      for (int g = 0; g < columns; g += kLanes) {
+        if (((occupied >> g) & 0xF) == 0) continue;
+        const Floats q = squared_dots(t, start + g, lane_index < Mask{0, 0, 0, 0} + (columns - g));
+        best2 = Select(q > best2, q, best2);
+      }
+      row_best2 = std::max(HorizontalMax(best2), single_best2);
+      if (row_best2 > 0.0f && row_best2 >= enough2) break;
+    }
+    return row_best2 > best2_in ? std::sqrt(row_best2) : best;
+  };
   hidden_.clear();
   if (bound_decides) {
-    // A neighbour's normalised dot when it is positive, else 0 (empty, farther or beside).
-    auto positive_dot = [&](int c, const Eigen::Vector3f& v, const Eigen::Vector3f& to_camera,
-                            float nearer) {
-      const PixelPoint& q = pixels_[c];
-      if (q.range <= 0.0f || q.range >= nearer) return 0.0f;
-      const Eigen::Vector3f d = q.xyz - v;
-      const float dot = d.dot(to_camera), n2 = d.squaredNorm();
-      return dot > 0.0f && n2 > 0.0f ? dot / std::sqrt(n2) : 0.0f;
+    // Row y + r of `span` (y in [-r, h)) is the OR of the bitmap's rows y to y + r (those in the
+    // image): one test of it tells whether a quadrant window is empty.
+    span_.assign(static_cast<size_t>(h + r) * words_per_row_ + 1, 0);
+    for (int y = -r; y < h; ++y) {
+      uint64_t* out = span_.data() + static_cast<size_t>(y + r) * words_per_row_;
+      for (int yy = std::max(0, y); yy <= std::min(h - 1, y + r); ++yy) {
+        const uint64_t* in = bits + static_cast<size_t>(yy) * words_per_row_;
+        for (int word = 0; word < words_per_row_; ++word) out[word] |= in[word];
+      }
+    }
+    // Whether the quadrant window (sx, sy) of (x, y) holds no pixel but (x, y): then its maximum
+    // is -1 and v is visible. (Column x is tested over one row more than the window: a test
+    // that may say "not empty" wrongly, never "empty".)
+    auto span_row = [&](int y0) {
+      return span_.data() + static_cast<size_t>(y0 + r) * words_per_row_;
     };
+    auto quadrant_empty = [&](int x, int y, int sx, int sy) {
+      const int x0 = sx > 0 ? x + 1 : std::max(0, x - r),
+                x1 = sx > 0 ? std::min(w - 1, x + r) : x - 1;
+      const int top = sy > 0 ? y : y - r;  // first row of the window
+      if (x0 <= x1 && columns_of(span_row(top), x0, x1) != 0) return false;
+      const int next = y + sy;  // column x, rows after y
+      if (next < 0 || next >= h) return true;
+      return columns_of(span_row(sy > 0 ? next : next - r), x, x) == 0;
+    };
+
     // Quadrant k has the signs sx = 1 - 2 (k / 2), sy = 1 - 2 (k % 2): (+,+), (+,-), (-,+), (-,-).
     for (const auto& [x, y] : by_row_) {
+      if (quadrant_empty(x, y, 1, 1) || quadrant_empty(x, y, 1, -1) ||
+          quadrant_empty(x, y, -1, 1) || quadrant_empty(x, y, -1, -1)) {
+        continue;
+      }
       const int id = y * w + x;
-      const Eigen::Vector3f& v = pixels_[id].xyz;
-      const float v_range = pixels_[id].range;
+      const Eigen::Vector3f v = point_at(id);
+      const float v_range = range_at(id);
       const float nearer = v_range * nearer_factor;
       const Eigen::Vector3f to_camera = -v / v_range;
+      const Target t{v,
+                     to_camera,
+                     nearer,
+                     Splat(v.x()),
+                     Splat(v.y()),
+                     Splat(v.z()),
+                     Splat(to_camera.x()),
+                     Splat(to_camera.y()),
+                     Splat(to_camera.z()),
+                     Splat(nearer)};
       // Lower bounds of the four maxima from the 8 neighbours (each neighbour on an axis lies in
       // two quadrants). Points behind a surface are usually decided here.
       float lower[4] = {0.0f, 0.0f, 0.0f, 0.0f};
@@ -172,33 +309,15 @@ void DepthProjector::OcclusionFilter(const std::vector<Eigen::Vector3f>& points)
       const int x0 = left ? x - 1 : x, x1 = right ? x + 1 : x;
       if ((up && row_has(y - 1, x0, x1)) || row_has(y, x0, x1) ||
           (down && row_has(y + 1, x0, x1))) {
-        auto at = [&](int dx, int dy) {
-          return positive_dot(id + dy * w + dx, v, to_camera, nearer);
-        };
-        if (right) {
-          const float e = at(1, 0);
-          lower[0] = std::max(lower[0], e);
-          lower[1] = std::max(lower[1], e);
-          if (down) lower[0] = std::max(lower[0], at(1, 1));
-          if (up) lower[1] = std::max(lower[1], at(1, -1));
-        }
-        if (left) {
-          const float e = at(-1, 0);
-          lower[2] = std::max(lower[2], e);
-          lower[3] = std::max(lower[3], e);
-          if (down) lower[2] = std::max(lower[2], at(-1, 1));
-          if (up) lower[3] = std::max(lower[3], at(-1, -1));
-        }
-        if (down) {
-          const float e = at(0, 1);
-          lower[0] = std::max(lower[0], e);
-          lower[2] = std::max(lower[2], e);
-        }
-        if (up) {
-          const float e = at(0, -1);
-          lower[1] = std::max(lower[1], e);
-          lower[3] = std::max(lower[3], e);
-        }
+        // Lanes 0, 1, 2: columns x - 1, x, x + 1 of rows y - 1, y, y + 1.
+        const Mask lanes = {left ? -1 : 0, -1, right ? -1 : 0, 0};
+        const Floats q_up = up ? squared_dots(t, id - w - 1, lanes) : zero;
+        const Floats q_mid = squared_dots(t, id - 1, lanes);
+        const Floats q_down = down ? squared_dots(t, id + w - 1, lanes) : zero;
+        const float lower2[4] = {
+            std::max({q_mid[2], q_down[2], q_down[1]}), std::max({q_mid[2], q_up[2], q_up[1]}),
+            std::max({q_mid[0], q_down[0], q_down[1]}), std::max({q_mid[0], q_up[0], q_up[1]})};
+        for (int k = 0; k < 4; ++k) lower[k] = lower2[k] > 0.0f ? std::sqrt(lower2[k]) : 0.0f;
       }
       // Quadrants with the smallest bound first: one whose maximum is <= 0 proves visibility.
       int order[4] = {0, 1, 2, 3};
@@ -223,18 +342,7 @@ void DepthProjector::OcclusionFilter(const std::vector<Eigen::Vector3f>& points)
                                  ? std::clamp(target, std::numeric_limits<float>::min(), kNearlyOne)
                                  : kNearlyOne;
         if (best <= 0.0f || best < enough) {
-          for_each_in_quadrant(
-              x, y, k < 2 ? 1 : -1, k % 2 == 0 ? 1 : -1, [&] { return best < enough; },
-              [&](int c) {
-                const PixelPoint& q = pixels_[c];
-                if (c == id || q.range >= nearer) return;  // its dot is <= 0
-                const Eigen::Vector3f d = q.xyz - v;
-                const float dot = d.dot(to_camera), n2 = d.squaredNorm();
-                // dot / |d| > best, without a square root unless it improves.
-                if (dot > 0.0f && n2 > 0.0f && dot * dot > best * best * n2) {
-                  best = dot / std::sqrt(n2);
-                }
-              });
+          best = quadrant_max(x, y, k < 2 ? 1 : -1, k % 2 == 0 ? 1 : -1, t, best, enough);
         }
         if (best <= 0.0f) break;  // this quadrant's maximum is <= 0: visible
         sum += best;
@@ -249,8 +357,8 @@ void DepthProjector::OcclusionFilter(const std::vector<Eigen::Vector3f>& points)
   } else {
     for (const auto& [x, y] : by_row_) {
       const int id = y * w + x;
-      const Eigen::Vector3f& v = pixels_[id].xyz;
-      const Eigen::Vector3f to_camera = -v / pixels_[id].range;
+      const Eigen::Vector3f v = point_at(id);
+      const Eigen::Vector3f to_camera = -v / range_at(id);
       float sum = 0.0f;
       int quadrant = 0;
       for (const auto& [sx, sy] : {std::pair{1, 1}, {1, -1}, {-1, 1}, {-1, -1}}) {
@@ -261,7 +369,7 @@ void DepthProjector::OcclusionFilter(const std::vector<Eigen::Vector3f>& points)
             x, y, sx, sy, [&] { return best < enough; },
             [&](int c) {
               if (c == id) return;
-              const Eigen::Vector3f d = pixels_[c].xyz - v;
+              const Eigen::Vector3f d = point_at(c) - v;
               const float n2 = d.squaredNorm();
               if (n2 > 0.0f) best = std::max(best, d.dot(to_camera) / std::sqrt(n2));
             });

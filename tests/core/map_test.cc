@@ -75,6 +75,35 @@ TEST(Projection, OcclusionFilterHidesAPointBehindAWallAndKeepsOneInFront) {
   EXPECT_FLOAT_EQ(with.depth_m.at<float>(40, 50), 10.0f);  // the wall itself: kept
 }
 
+TEST(Projection, OcclusionWindowsEndAtTheirRadius) {
+  // v at 20 m; near points (5 m) on every pixel of its (2r+1)^2 window but one quadrant's, which
+  // holds farther points (40 m), and on the column and row just outside that quadrant: v is
+  // visible (that quadrant's maximum is <= 0). One near point inside that quadrant hides it.
+  const cv::Point v_px(50, 40);
+  for (const int r : {2, 5, 6}) {
+    for (const auto& [sx, sy] : {std::pair{1, 1}, {1, -1}, {-1, 1}, {-1, -1}}) {
+      auto at = [&](int dx, int dy, double depth) -> Eigen::Vector3f {
+        return kCamera.BackProject({v_px.x + dx + 0.0, v_px.y + dy + 0.0}, depth).cast<float>();
+      };
+      std::vector<Eigen::Vector3f> pts = {at(0, 0, 20.0)};
+      for (int dy = -r - 1; dy <= r + 1; ++dy) {
+        for (int dx = -r - 1; dx <= r + 1; ++dx) {
+          const bool in_open =
+              sx * dx >= 0 && sy * dy >= 0 && std::abs(dx) <= r && std::abs(dy) <= r;
+          if (!(dx == 0 && dy == 0)) pts.push_back(at(dx, dy, in_open ? 40.0 : 5.0));
+        }
+      }
+      ProjectionOptions o;
+      o.occlusion_radius_px = r;
+      const DepthImage kept = ProjectPoints(pts, kCamera, o);
+      EXPECT_EQ(kept.index.at<int32_t>(v_px), 0) << "r " << r << " quadrant " << sx << sy;
+      pts.push_back(at(sx * r, sy * r, 5.0));  // a near point at the open quadrant's corner
+      const DepthImage hidden = ProjectPoints(pts, kCamera, o);
+      EXPECT_EQ(hidden.index.at<int32_t>(v_px), -1) << "r " << r << " quadrant " << sx << sy;
+    }
+  }
+}
+
 // CMRNet's occlusion test written out literally (docs/conventions.md): the filter's shortcuts must
 // not change which points it hides.
 std::set<int> ReferenceHidden(const DepthImage& zbuffer, const std::vector<Eigen::Vector3f>& pts,
@@ -105,6 +134,33 @@ std::set<int> ReferenceHidden(const DepthImage& zbuffer, const std::vector<Eigen
   return hidden;
 }
 
+// Points hidden by the filter but not by the definition, or the other way round (ties aside),
+// for each (radius, threshold).
+void ExpectTheLiteralDefinition(const std::vector<Eigen::Vector3f>& pts,
+                                const PinholeCamera& camera,
+                                const std::vector<std::pair<int, double>>& settings,
+                                const std::string& scene) {
+  const DepthImage zbuffer = ProjectPoints(pts, camera, NoOcclusion());
+  for (const auto& [radius, threshold] : settings) {
+    ProjectionOptions o;
+    o.occlusion_radius_px = radius;
+    o.occlusion_threshold = threshold;
+    const DepthImage filtered = ProjectPoints(pts, camera, o);
+    std::set<int> ties;
+    const std::set<int> expected = ReferenceHidden(zbuffer, pts, radius, threshold, &ties);
+    int mismatches = 0;
+    for (const cv::Point& p : zbuffer.occupied) {
+      const int id = p.y * camera.width + p.x;
+      const bool hidden = filtered.index.at<int32_t>(p) < 0;
+      if (hidden != (expected.count(id) > 0) && !ties.count(id)) ++mismatches;
+    }
+    EXPECT_EQ(mismatches, 0) << scene << " radius " << radius << " threshold " << threshold << " ("
+                             << expected.size() << " of " << zbuffer.occupied.size() << " hidden)";
+    EXPECT_GT(expected.size(), 0u) << scene;
+    EXPECT_LT(expected.size(), zbuffer.occupied.size()) << scene;
+  }
+}
+
 TEST(Projection, OcclusionFilterMatchesTheLiteralDefinition) {
   // Seeded scenes: tilted planes at several depths (partly sparse) and loose points, so that
   // every case occurs: hidden behind a surface, seen through gaps, on a grazing road, alone.
@@ -129,26 +185,33 @@ TEST(Projection, OcclusionFilterMatchesTheLiteralDefinition) {
       pts.push_back(kCamera.BackProject({100 * unit(rng), 80 * unit(rng)}, 2.0 + 60.0 * unit(rng))
                         .cast<float>());
     }
-    const DepthImage zbuffer = ProjectPoints(pts, kCamera, NoOcclusion());
-    for (const auto& [radius, threshold] : {std::pair{5, 3.0}, {5, 3.5}, {2, 3.0}, {5, 2.0}}) {
-      ProjectionOptions o;
-      o.occlusion_radius_px = radius;
-      o.occlusion_threshold = threshold;
-      const DepthImage filtered = ProjectPoints(pts, kCamera, o);
-      std::set<int> ties;
-      const std::set<int> expected = ReferenceHidden(zbuffer, pts, radius, threshold, &ties);
-      int mismatches = 0;
-      for (const cv::Point& p : zbuffer.occupied) {
-        const int id = p.y * kCamera.width + p.x;
-        const bool hidden = filtered.index.at<int32_t>(p) < 0;
-        if (hidden != (expected.count(id) > 0) && !ties.count(id)) ++mismatches;
-      }
-      EXPECT_EQ(mismatches, 0) << "seed " << seed << " radius " << radius << " threshold "
-                               << threshold << " (" << expected.size() << " of "
-                               << zbuffer.occupied.size() << " hidden)";
-      EXPECT_GT(expected.size(), 0u);
-      EXPECT_LT(expected.size(), zbuffer.occupied.size());
+    ExpectTheLiteralDefinition(pts, kCamera, {{5, 3.0}, {5, 3.5}, {2, 3.0}, {5, 2.0}, {12, 3.0}},
+                               "seed " + std::to_string(seed));
+  }
+}
+
+TEST(Projection, OcclusionFilterMatchesTheLiteralDefinitionOnASparseWideImage) {
+  // An LHMap-like input: a few percent of the pixels of a wide image (several bitmap words per
+  // row, windows across word boundaries and image edges), most windows with empty quadrants, a
+  // sparse wall in front of farther points.
+  const PinholeCamera camera(150.0, 150.0, 150.0, 30.0, 300, 60);
+  for (int seed = 0; seed < 4; ++seed) {
+    std::mt19937 rng(100 + seed);
+    std::uniform_real_distribution<double> unit(0.0, 1.0);
+    std::vector<Eigen::Vector3f> pts;
+    for (int k = 0; k < 300; ++k) {
+      const double u = 300 * unit(rng), v = 60 * unit(rng);
+      const bool wall = u > 100 && u < 220;
+      pts.push_back(camera.BackProject({u, v}, wall ? 8.0 + 0.01 * u : 10.0 + 50.0 * unit(rng))
+                        .cast<float>());
     }
+    for (int k = 0; k < 200; ++k) {  // farther points behind the wall
+      pts.push_back(
+          camera.BackProject({100 + 120 * unit(rng), 60 * unit(rng)}, 30.0 + 10.0 * unit(rng))
+              .cast<float>());
+    }
+    ExpectTheLiteralDefinition(pts, camera, {{5, 3.0}, {2, 3.0}, {20, 3.0}, {40, 3.5}},
+                               "sparse seed " + std::to_string(seed));
   }
 }
 

@@ -61,16 +61,12 @@ class DepthProjector {
   std::vector<int> hidden_;
   std::vector<int> row_start_;
   std::vector<std::pair<int, int>> by_row_;  // the touched pixels (x, y) sorted by row
-  // For the occlusion filter: per-pixel range |p| (0 = empty) and position, and a bit per pixel
-  // so that empty parts of windows are skipped a word at a time.
-  // Per pixel for the occlusion filter: the kept point and its range (0 = empty), in one cache
-  // line.
-  struct PixelPoint {
-    Eigen::Vector3f xyz = Eigen::Vector3f::Zero();
-    float range = 0.0f;
-  };
-  std::vector<PixelPoint> pixels_;
+  // For the occlusion filter, per pixel: the kept point's x, y, z and range |p| (0 = empty), four
+  // floats (with 4 empty records before and after, so that 4-wide loads at the image's edges stay
+  // inside), and a bit per pixel so that empty parts of windows are skipped a word at a time.
+  std::vector<float> records_;
   std::vector<uint64_t> bits_;
+  std::vector<uint64_t> span_;  // ORs of r + 1 consecutive rows of bits_
   int words_per_row_ = 0;
 };
 
