@@ -3,6 +3,11 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#elif defined(__aarch64__)
+#include <arm_neon.h>
+#endif
 #include <limits>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -29,6 +34,18 @@ Floats Splat(float x) { return Floats{x, x, x, x}; }
 Floats Select(Mask m, Floats a, Floats b) {
   return reinterpret_cast<Floats>((m & reinterpret_cast<Mask>(a)) |
                                   (~m & reinterpret_cast<Mask>(b)));
+}
+Floats Max(Floats a, Floats b) { return Select(a > b, a, b); }
+// Square roots of non-negative values.
+Floats Sqrt(Floats v) {
+#if defined(__SSE2__)
+  return _mm_sqrt_ps(v);
+#elif defined(__aarch64__)
+  return vsqrtq_f32(v);
+#else
+  for (int i = 0; i < kLanes; ++i) v[i] = std::sqrt(v[i]);
+  return v;
+#endif
 }
 float HorizontalMax(Floats v) { return std::max(std::max(v[0], v[1]), std::max(v[2], v[3])); }
 
@@ -228,6 +245,9 @@ void DepthProjector::OcclusionFilter(const std::vector<Eigen::Vector3f>& points)
     const int columns = x1 - x0 + 1;
     const float best2_in = best > 0.0f ? best * best : 0.0f;
     const float enough2 = enough * enough;
+    // Below kNearlyOne the search may stop early; at it, only on a dot within 1e-6 of 1, which
+    // is not worth a test per row.
+    const bool may_stop = enough < kNearlyOne;
     Floats best2 = Splat(best2_in);
     float row_best2 = best2_in, single_best2 = 0.0f;
     for (int dy = 0; dy <= r; ++dy) {
@@ -239,8 +259,7 @@ void DepthProjector::OcclusionFilter(const std::vector<Eigen::Vector3f>& points)
       const size_t start = static_cast<size_t>(yy) * w + x0;
       if ((occupied & (occupied - 1)) == 0) {  // one pixel: no vector work
         single_best2 = std::max(single_best2, squared_dot(t, start + __builtin_ctzll(occupied)));
-        row_best2 = std::max(row_best2, single_best2);
-        if (row_best2 > 0.0f && row_best2 >= enough2) break;
+        if (may_stop && single_best2 > 0.0f && single_best2 >= enough2) break;
         continue;
       }
       for (int g = 0; g < columns; g += kLanes) {
@@ -248,9 +267,12 @@ void DepthProjector::OcclusionFilter(const std::vector<Eigen::Vector3f>& points)
         const Floats q = squared_dots(t, start + g, lane_index < Mask{0, 0, 0, 0} + (columns - g));
         best2 = Select(q > best2, q, best2);
       }
-      row_best2 = std::max(HorizontalMax(best2), single_best2);
-      if (row_best2 > 0.0f && row_best2 >= enough2) break;
+      if (may_stop) {
+        row_best2 = std::max(HorizontalMax(best2), single_best2);
+        if (row_best2 > 0.0f && row_best2 >= enough2) break;
+      }
     }
+    row_best2 = std::max(HorizontalMax(best2), single_best2);
     return row_best2 > best2_in ? std::sqrt(row_best2) : best;
   };
   hidden_.clear();
@@ -305,6 +327,8 @@ void DepthProjector::OcclusionFilter(const std::vector<Eigen::Vector3f>& points)
       // Lower bounds of the four maxima from the 8 neighbours (each neighbour on an axis lies in
       // two quadrants). Points behind a surface are usually decided here.
       float lower[4] = {0.0f, 0.0f, 0.0f, 0.0f};
+      // Quadrants with the smallest bound first: one whose maximum is <= 0 proves visibility.
+      int order[4] = {0, 1, 2, 3};
       const bool up = y > 0, down = y + 1 < h, left = x > 0, right = x + 1 < w;
       const int x0 = left ? x - 1 : x, x1 = right ? x + 1 : x;
       if ((up && row_has(y - 1, x0, x1)) || row_has(y, x0, x1) ||
@@ -314,13 +338,14 @@ void DepthProjector::OcclusionFilter(const std::vector<Eigen::Vector3f>& points)
         const Floats q_up = up ? squared_dots(t, id - w - 1, lanes) : zero;
         const Floats q_mid = squared_dots(t, id - 1, lanes);
         const Floats q_down = down ? squared_dots(t, id + w - 1, lanes) : zero;
-        const float lower2[4] = {
-            std::max({q_mid[2], q_down[2], q_down[1]}), std::max({q_mid[2], q_up[2], q_up[1]}),
-            std::max({q_mid[0], q_down[0], q_down[1]}), std::max({q_mid[0], q_up[0], q_up[1]})};
-        for (int k = 0; k < 4; ++k) lower[k] = lower2[k] > 0.0f ? std::sqrt(lower2[k]) : 0.0f;
+        // Quadrant k's neighbours: (+,+) right, down-right, down; (+,-) right, up-right, up;
+        // (-,+) left, down-left, down; (-,-) left, up-left, up.
+        const Floats beside = __builtin_shufflevector(q_mid, q_mid, 2, 2, 0, 0);
+        const Floats diagonal = __builtin_shufflevector(q_down, q_up, 2, 6, 0, 4);
+        const Floats vertical = __builtin_shufflevector(q_down, q_up, 1, 5, 1, 5);
+        const Floats bounds = Sqrt(Max(beside, Max(diagonal, vertical)));
+        for (int k = 0; k < 4; ++k) lower[k] = bounds[k];
       }
-      // Quadrants with the smallest bound first: one whose maximum is <= 0 proves visibility.
-      int order[4] = {0, 1, 2, 3};
       for (int i = 1; i < 4; ++i) {  // insertion sort
         for (int j = i; j > 0 && lower[order[j]] < lower[order[j - 1]]; --j) {
           std::swap(order[j], order[j - 1]);
