@@ -167,22 +167,13 @@ LocalizationResult Localizer::Localize(const cv::Mat& image_bgr, const PinholeCa
     last_solved = false;
     if (o.mode != "mlp") {
       const int64_t plane = static_cast<int64_t>(n.input_height) * n.input_width;
-      const float* fx = flow.data_ptr<float>();
-      const float* fy = fx + plane;
-      const float* h = heat.data_ptr<float>();
-      correspondences.clear();
-      for (const cv::Point& px : depth.occupied) {
-        const int64_t k = static_cast<int64_t>(px.y) * n.input_width + px.x;
-        const double dx = fx[k], dy = fy[k];
-        if (!std::isfinite(dx) || !std::isfinite(dy) || std::hypot(dx, dy) > o.max_flow_px) {
-          continue;
-        }
-        Correspondence c;
-        c.point_in_map = impl_->map.points[map_ids[depth.index.at<int32_t>(px)]].cast<double>();
-        c.target_px = Eigen::Vector2d(px.x + dx, px.y + dy);
-        c.weight = o.use_heat ? std::max(0.0f, h[k]) : 1.0;
-        correspondences.push_back(c);
-      }
+      FlowPlanes planes;
+      planes.x = flow.data_ptr<float>();
+      planes.y = planes.x + plane;
+      planes.heat = o.use_heat ? heat.data_ptr<float>() : nullptr;
+      planes.stride = n.input_width;
+      FlowCorrespondences(depth, impl_->map.points, map_ids, planes, o.max_flow_px,
+                          &correspondences);
       PosePrior prior;
       Rigid3d x = estimate;
       if (o.mode == "hybrid") {

@@ -240,4 +240,20 @@ RefinementSummary RefinePose(const RefinerOptions& options, const PinholeCamera&
   return summary;
 }
 
+void FlowCorrespondences(const DepthImage& depth, const std::vector<Eigen::Vector3f>& map_points,
+                         const std::vector<uint32_t>& map_ids, const FlowPlanes& flow,
+                         double max_flow_px, std::vector<Correspondence>* out) {
+  out->clear();
+  for (const cv::Point& px : depth.occupied) {
+    const size_t k = static_cast<size_t>(px.y) * flow.stride + px.x;
+    const double dx = flow.x[k], dy = flow.y[k];
+    if (!std::isfinite(dx) || !std::isfinite(dy) || std::hypot(dx, dy) > max_flow_px) continue;
+    Correspondence c;
+    c.point_in_map = map_points[map_ids[depth.index.at<int32_t>(px)]].cast<double>();
+    c.target_px = Eigen::Vector2d(px.x + dx, px.y + dy);
+    c.weight = flow.heat != nullptr ? std::max(0.0f, flow.heat[k]) : 1.0;
+    out->push_back(c);
+  }
+}
+
 }  // namespace lhmap

@@ -2,12 +2,14 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <random>
 
 #include "lhmap/core/config.h"
 #include "lhmap/core/io.h"
 #include "lhmap/core/simulator.h"
 #include "lhmap/nn/train.h"
 #include "lhmap/nn/training_data.h"
+#include "lhmap/solver/refine.h"
 #include "nn_test_util.h"
 #include "test_util.h"
 
@@ -30,6 +32,71 @@ TEST(TrainingData, FlowTargetOfAKnownTransform) {
   EXPECT_NEAR(flow.at<cv::Vec2f>(50, 70)[0], 2.0f, 1e-4);
   EXPECT_EQ(mask.at<float>(50, 70), 1.0f);
   EXPECT_EQ(cv::countNonZero(mask), 2);
+}
+
+// With a perfect flow the 3D-2D solve must land on the true pose (float inputs).
+constexpr double kOracleTranslationTolM = 1e-3;
+constexpr double kOracleRotationTolDeg = 1e-3;
+
+TEST(TrainingData, TheFlowTargetAsTheLocalizersCorrespondencesGivesTheTruePose) {
+  // The training target's flow and the localizer's use of the network's flow agree: the target,
+  // turned into correspondences as the localizer turns its flow, makes the solver land on the
+  // true pose from a perturbed one (a sign or pixel-convention slip would not).
+  const PinholeCamera camera(360.0, 360.0, 320.0, 96.0, 640, 192);  // the cpu preset's scale
+  const Rigid3d gt(
+      Eigen::Quaterniond(Eigen::AngleAxisd(0.3, Eigen::Vector3d(0.1, 1.0, 0.2).normalized())),
+      Eigen::Vector3d(4.0, -1.0, 20.0));
+  const Rigid3d delta(Eigen::Quaterniond(Eigen::AngleAxisd(
+                          4.0 * M_PI / 180.0, Eigen::Vector3d(0.3, -1.0, 0.5).normalized())),
+                      Eigen::Vector3d(0.8, -0.3, 1.2));
+  const Rigid3d init = delta * gt;
+  const Rigid3d correction = gt * init.Inverse();  // gt = correction * init
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  std::vector<Eigen::Vector3f> map_points, in_init;
+  std::vector<uint32_t> map_ids;
+  for (uint32_t i = 0; i < 3000; ++i) {
+    const Eigen::Vector3d in_gt =
+        camera.BackProject({640.0 * unit(rng), 192.0 * unit(rng)}, 5.0 + 35.0 * unit(rng));
+    const Eigen::Vector3d x = gt.Inverse() * in_gt;
+    map_points.push_back(x.cast<float>());
+    in_init.push_back((init * x).cast<float>());
+    map_ids.push_back(i);
+  }
+  const DepthImage depth = ProjectPoints(in_init, camera, ProjectionOptions());
+  cv::Mat flow, mask;
+  ComputeFlowTarget(depth, in_init, correction, &flow, &mask);
+  cv::Mat xy[2];
+  cv::split(flow, xy);
+  FlowPlanes planes;
+  planes.x = xy[0].ptr<float>();
+  planes.y = xy[1].ptr<float>();
+  planes.heat = mask.ptr<float>();  // no target: weight 0
+  planes.stride = camera.width;
+  std::vector<Correspondence> correspondences;
+  FlowCorrespondences(depth, map_points, map_ids, planes, 1e4, &correspondences);
+  ASSERT_EQ(correspondences.size(), depth.occupied.size());
+  ASSERT_GT(correspondences.size(), 1000u);
+
+  RefinerOptions options;
+  options.compute_covariance = false;
+  Rigid3d estimate = init;
+  const RefinementSummary s =
+      RefinePose(options, camera, correspondences, PosePrior{}, &estimate, nullptr);
+  ASSERT_TRUE(s.success) << s.reason;
+  const PoseError before = ComputePoseError(init, gt), after = ComputePoseError(estimate, gt);
+  EXPECT_GT(before.translation_m, 1.0);
+  EXPECT_LT(after.translation_m, kOracleTranslationTolM);
+  EXPECT_LT(after.rotation_deg, kOracleRotationTolDeg);
+
+  // Long flows are dropped, the rest kept as they are.
+  FlowCorrespondences(depth, map_points, map_ids, planes, 20.0, &correspondences);
+  EXPECT_LT(correspondences.size(), depth.occupied.size());
+  EXPECT_GT(correspondences.size(), 0u);
+  for (const Correspondence& c : correspondences) {
+    const Eigen::Vector2d p = camera.Project(init * c.point_in_map);
+    EXPECT_LE((c.target_px - p).norm(), 20.0 + 1.0);  // + the pixel's rounding
+  }
 }
 
 class TinySequenceTest : public ::testing::Test {

@@ -6,6 +6,7 @@
 
 #include "lhmap/core/camera.h"
 #include "lhmap/core/geometry.h"
+#include "lhmap/core/projection.h"
 
 namespace lhmap {
 
@@ -52,6 +53,23 @@ struct Correspondence {
   Eigen::Vector2d target_px;
   double weight = 1.0;
 };
+
+/// A per-pixel flow (and heat) as planes of floats, row-major with `stride` floats per row, in the
+/// pixels of the depth image it belongs to (the network's output; training's flow target).
+struct FlowPlanes {
+  const float* x = nullptr;
+  const float* y = nullptr;
+  const float* heat = nullptr;  // null: weight 1
+  int stride = 0;
+};
+
+/// The flow as 3D-2D correspondences: every occupied pixel p of `depth` whose point is
+/// `map_points[map_ids[depth.index(p)]]` gives that point -> p + flow(p), weighted by
+/// max(0, heat(p)) (1 without heat). Non-finite flows and flows longer than `max_flow_px` are
+/// dropped. `out` is cleared first.
+void FlowCorrespondences(const DepthImage& depth, const std::vector<Eigen::Vector3f>& map_points,
+                         const std::vector<uint32_t>& map_ids, const FlowPlanes& flow,
+                         double max_flow_px, std::vector<Correspondence>* out);
 
 /// A Gaussian prior on cam_from_map in the tangent convention of pose_manifold.h. A zero
 /// sqrt_information means no prior.
