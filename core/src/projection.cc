@@ -31,11 +31,20 @@ Floats Load(const float* p) {
   return v;
 }
 Floats Splat(float x) { return Floats{x, x, x, x}; }
-Floats Select(Mask m, Floats a, Floats b) {
-  return reinterpret_cast<Floats>((m & reinterpret_cast<Mask>(a)) |
-                                  (~m & reinterpret_cast<Mask>(b)));
+// The lanes of a where m is set, else 0.
+Floats Keep(Mask m, Floats a) { return reinterpret_cast<Floats>(m & reinterpret_cast<Mask>(a)); }
+// Lane-wise maximum of numbers (no NaN).
+Floats Max(Floats a, Floats b) {
+#if defined(__SSE2__)
+  return _mm_max_ps(a, b);
+#elif defined(__aarch64__)
+  return vmaxq_f32(a, b);
+#else
+  const Mask a_larger = a > b;
+  return reinterpret_cast<Floats>((a_larger & reinterpret_cast<Mask>(a)) |
+                                  (~a_larger & reinterpret_cast<Mask>(b)));
+#endif
 }
-Floats Max(Floats a, Floats b) { return Select(a > b, a, b); }
 // Square roots of non-negative values.
 Floats Sqrt(Floats v) {
 #if defined(__SSE2__)
@@ -207,7 +216,7 @@ void DepthProjector::OcclusionFilter(const std::vector<Eigen::Vector3f>& points)
     float nearer;
     Floats vx, vy, vz, ux, uy, uz, nearer4;
   };
-  const Floats zero = Splat(0.0f), one = Splat(1.0f);
+  const Floats zero = Splat(0.0f);
   // For the 4 pixels from pixel c: the squared dot (dot^2 / |d|^2) of neighbours with a positive
   // dot, 0 for the others (empty, farther, beside, v itself, or a lane not in `lanes`).
   auto squared_dots = [&](const Target& t, size_t c, Mask lanes) {
@@ -226,7 +235,8 @@ void DepthProjector::OcclusionFilter(const std::vector<Eigen::Vector3f>& points)
     const Floats dot = dx * t.ux + dy * t.uy + dz * t.uz;
     const Floats n2 = dx * dx + dy * dy + dz * dz;
     const Mask valid = lanes & (range > zero) & (range < t.nearer4) & (dot > zero) & (n2 > zero);
-    return Select(valid, dot * dot / Select(valid, n2, one), zero);
+    // (Lanes not valid may divide by 0; their result is dropped.)
+    return Keep(valid, dot * dot / n2);
   };
   // The same for the one pixel c.
   auto squared_dot = [&](const Target& t, int c) {
@@ -265,7 +275,7 @@ void DepthProjector::OcclusionFilter(const std::vector<Eigen::Vector3f>& points)
       for (int g = 0; g < columns; g += kLanes) {
         if (((occupied >> g) & 0xF) == 0) continue;
         const Floats q = squared_dots(t, start + g, lane_index < Mask{0, 0, 0, 0} + (columns - g));
-        best2 = Select(q > best2, q, best2);
+        best2 = Max(q, best2);
       }
       if (may_stop) {
         row_best2 = std::max(HorizontalMax(best2), single_best2);
