@@ -134,12 +134,12 @@ void DepthProjector::OcclusionFilter(const std::vector<Eigen::Vector3f>& points)
   // Shortcuts. An empty quadrant contributes -1 (CMRNet's initial value). Within the window all
   // rays are within theta = atan(r sqrt(2) / f) of v's, so a neighbour can only have a positive
   // dot if |c| < |v| / cos(theta); when a quadrant has no such neighbour its maximum is <= 0, and
-  // with a threshold >= 3 the sum cannot reach it (each maximum is <= 1). A quadrant's scan stops
-  // once its maximum is within 1e-6 of 1. With a threshold >= 3: a point alone in its 3x3 is
-  // first tested for an empty quadrant (ORs of r + 1 bitmap rows, one word test per quadrant),
-  // the 8 nearest neighbours give lower bounds of the four maxima, the quadrants are searched
-  // smallest bound first, four pixels of a window row at a time, and a search stops once the
-  // bounds decide; otherwise the last quadrant's search stops once the sum reaches the threshold
+  // with a threshold >= 3 the sum cannot reach it (each maximum is <= 1).
+  // With a threshold >= 3: a point alone in its 3x3 is first tested for an empty quadrant (ORs of
+  // r + 1 bitmap rows, one word test per quadrant), the 8 nearest neighbours give lower bounds of
+  // the four maxima, the quadrants are searched smallest bound first, four pixels of a window row
+  // at a time, and a search stops once the bounds decide. Otherwise a quadrant's scan stops once
+  // its maximum is within 1e-6 of 1, and the last quadrant's once the sum reaches the threshold
   // (docs/maps.md, "Projection").
   const int w = image_.camera.width, h = image_.camera.height, r = options_.occlusion_radius_px;
   const float threshold = static_cast<float>(options_.occlusion_threshold);
@@ -171,15 +171,9 @@ void DepthProjector::OcclusionFilter(const std::vector<Eigen::Vector3f>& points)
   const float nearer_factor =
       static_cast<float>(1.0 / std::cos(std::atan(r * std::sqrt(2.0) / f_min))) + 1e-6f;
   const bool bound_decides = threshold >= 3.0f;
-  // A quadrant's scan stops once its maximum is within 1e-6 of 1, the largest a dot can be.
+  // Within 1e-6 of 1, the largest a dot can be: the most a search is asked to reach (without the
+  // bounds, a scan stops there).
   constexpr float kNearlyOne = 1.0f - 1e-6f;
-  // The bits of word `word` of a row that lie in columns [x0, x1].
-  auto word_mask = [](int word, int x0, int x1) {
-    uint64_t m = ~0ull;
-    if (word == x0 / 64) m &= ~0ull << (x0 % 64);
-    if (word == x1 / 64 && x1 % 64 != 63) m &= (1ull << (x1 % 64 + 1)) - 1;
-    return m;
-  };
   const uint64_t* bits = bits_.data();
   // Bit j of the result is column x0 + j of a row's bitmap `row` (x1 - x0 < 64; the word after
   // the row's last may be read, its bits are dropped).
@@ -202,10 +196,8 @@ void DepthProjector::OcclusionFilter(const std::vector<Eigen::Vector3f>& points)
       const int yy = y + sy * dy;
       if (yy < 0 || yy >= h) break;
       const uint64_t* row = bits + static_cast<size_t>(yy) * words_per_row_;
-      for (int word = x0 / 64; word <= x1 / 64; ++word) {
-        for (uint64_t m = row[word] & word_mask(word, x0, x1); m != 0 && keep_going(); m &= m - 1) {
-          visit(yy * w + word * 64 + __builtin_ctzll(m));
-        }
+      for (uint64_t m = columns_of(row, x0, x1); m != 0 && keep_going(); m &= m - 1) {
+        visit(yy * w + x0 + __builtin_ctzll(m));
       }
     }
   };

@@ -210,7 +210,7 @@ TEST(Projection, OcclusionFilterMatchesTheLiteralDefinitionOnASparseWideImage) {
           camera.BackProject({100 + 120 * unit(rng), 60 * unit(rng)}, 30.0 + 10.0 * unit(rng))
               .cast<float>());
     }
-    ExpectTheLiteralDefinition(pts, camera, {{5, 3.0}, {2, 3.0}, {20, 3.0}, {40, 3.5}},
+    ExpectTheLiteralDefinition(pts, camera, {{5, 3.0}, {2, 3.0}, {20, 3.0}, {40, 3.5}, {20, 2.5}},
                                "sparse seed " + std::to_string(seed));
   }
 }
