@@ -7,6 +7,8 @@
 #include <cmath>
 #include <memory>
 #include <numeric>
+#include <stdexcept>
+#include <string>
 
 #include "lhmap/core/config.h"
 #include "lhmap/solver/pose_manifold.h"
@@ -243,6 +245,11 @@ RefinementSummary RefinePose(const RefinerOptions& options, const PinholeCamera&
 void FlowCorrespondences(const DepthImage& depth, const std::vector<Eigen::Vector3f>& map_points,
                          const std::vector<uint32_t>& map_ids, const FlowPlanes& flow,
                          double max_flow_px, std::vector<Correspondence>* out) {
+  if (flow.x == nullptr || flow.y == nullptr || flow.stride < depth.depth_m.cols) {
+    throw std::invalid_argument("FlowCorrespondences: the flow planes are missing or narrower (" +
+                                std::to_string(flow.stride) + ") than the depth image (" +
+                                std::to_string(depth.depth_m.cols) + ")");
+  }
   out->clear();
   for (const cv::Point& px : depth.occupied) {
     const size_t k = static_cast<size_t>(px.y) * flow.stride + px.x;

@@ -89,6 +89,11 @@ TEST(TrainingData, TheFlowTargetAsTheLocalizersCorrespondencesGivesTheTruePose) 
   EXPECT_LT(after.translation_m, kOracleTranslationTolM);
   EXPECT_LT(after.rotation_deg, kOracleRotationTolDeg);
 
+  FlowPlanes narrow = planes;
+  narrow.stride = camera.width - 1;
+  EXPECT_THROW(FlowCorrespondences(depth, map_points, map_ids, narrow, 1e4, &correspondences),
+               std::invalid_argument);
+
   // Long flows are dropped, the rest kept as they are.
   FlowCorrespondences(depth, map_points, map_ids, planes, 20.0, &correspondences);
   EXPECT_LT(correspondences.size(), depth.occupied.size());

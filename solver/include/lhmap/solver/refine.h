@@ -66,7 +66,8 @@ struct FlowPlanes {
 /// The flow as 3D-2D correspondences: every occupied pixel p of `depth` whose point is
 /// `map_points[map_ids[depth.index(p)]]` gives that point -> p + flow(p), weighted by
 /// max(0, heat(p)) (1 without heat). Non-finite flows and flows longer than `max_flow_px` are
-/// dropped. `out` is cleared first.
+/// dropped. `out` is cleared first. Missing planes or a stride below the image's width throw
+/// std::invalid_argument.
 void FlowCorrespondences(const DepthImage& depth, const std::vector<Eigen::Vector3f>& map_points,
                          const std::vector<uint32_t>& map_ids, const FlowPlanes& flow,
                          double max_flow_px, std::vector<Correspondence>* out);
