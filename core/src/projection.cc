@@ -135,8 +135,8 @@ void DepthProjector::OcclusionFilter(const std::vector<Eigen::Vector3f>& points)
   // rays are within theta = atan(r sqrt(2) / f) of v's, so a neighbour can only have a positive
   // dot if |c| < |v| / cos(theta); when a quadrant has no such neighbour its maximum is <= 0, and
   // with a threshold >= 3 the sum cannot reach it (each maximum is <= 1).
-  // With a threshold >= 3: a point alone in its 3x3 is first tested for an empty quadrant (ORs of
-  // r + 1 bitmap rows, one word test per quadrant), the 8 nearest neighbours give lower bounds of
+  // With a threshold >= 3: every point is first tested for an empty quadrant (ORs of r + 1
+  // bitmap rows, one word test per quadrant), the 8 nearest neighbours give lower bounds of
   // the four maxima, the quadrants are searched smallest bound first, four pixels of a window row
   // at a time, and a search stops once the bounds decide. Otherwise a quadrant's scan stops once
   // its maximum is within 1e-6 of 1, and the last quadrant's once the sum reaches the threshold
