@@ -129,26 +129,26 @@ CheckpointHeader ReadCheckpointFile(const std::string& path, std::string* payloa
     }
     values[k] = line.substr(key.size() + 1);
   }
+  // Key k is on line k + 2 (after the magic line).
+  auto fail_key = [&](int k, const std::string& what) {
+    line_no = k + 2;
+    fail(what);
+  };
   h.format = values[0];
   h.preset = values[1];
   h.architecture = values[2];
-  if (h.format.empty()) {
-    line_no = 2;
-    fail("format is empty");
-  }
+  if (h.format.empty()) fail_key(0, "format is empty");
   unsigned long long step = 0, payload_bytes = 0, crc = 0;
   if (!ParseUnsigned(values[3], static_cast<unsigned long long>(INT64_MAX), 10, &step)) {
-    line_no = 5;
-    fail("step must be a non-negative integer, got '" + values[3].substr(0, 30) + "'");
+    fail_key(3, "step must be a non-negative integer, got '" + values[3].substr(0, 30) + "'");
   }
   h.step = static_cast<int64_t>(step);
   if (!ParseUnsigned(values[4], ~0ull, 10, &payload_bytes)) {
-    line_no = 6;
-    fail("payload_bytes must be a non-negative integer, got '" + values[4].substr(0, 30) + "'");
+    fail_key(4,
+             "payload_bytes must be a non-negative integer, got '" + values[4].substr(0, 30) + "'");
   }
   if (values[5].size() != 8 || !ParseUnsigned(values[5], 0xFFFFFFFFull, 16, &crc)) {
-    line_no = 7;
-    fail("crc32 must be 8 hexadecimal digits, got '" + values[5].substr(0, 30) + "'");
+    fail_key(5, "crc32 must be 8 hexadecimal digits, got '" + values[5].substr(0, 30) + "'");
   }
   if (payload_bytes != bytes.size() - pos) {
     throw FileError(path + ": header says " + std::to_string(payload_bytes) +
