@@ -45,18 +45,59 @@ Floats Max(Floats a, Floats b) {
                                   (~a_larger & reinterpret_cast<Mask>(b)));
 #endif
 }
-// Square roots of non-negative values.
-Floats Sqrt(Floats v) {
+// Lane-wise minimum of numbers (no NaN).
+Floats Min(Floats a, Floats b) {
 #if defined(__SSE2__)
-  return _mm_sqrt_ps(v);
+  return _mm_min_ps(a, b);
 #elif defined(__aarch64__)
-  return vsqrtq_f32(v);
+  return vminq_f32(a, b);
 #else
-  for (int i = 0; i < kLanes; ++i) v[i] = std::sqrt(v[i]);
-  return v;
+  const Mask a_smaller = a < b;
+  return reinterpret_cast<Floats>((a_smaller & reinterpret_cast<Mask>(a)) |
+                                  (~a_smaller & reinterpret_cast<Mask>(b)));
 #endif
 }
+// The lanes of a where m is set, else those of b.
+Floats Select(Mask m, Floats a, Floats b) {
+  return reinterpret_cast<Floats>((m & reinterpret_cast<Mask>(a)) |
+                                  (~m & reinterpret_cast<Mask>(b)));
+}
 float HorizontalMax(Floats v) { return std::max(std::max(v[0], v[1]), std::max(v[2], v[3])); }
+// Bit i set where lane i of m is.
+int LaneBits(Mask m) {
+#if defined(__SSE2__)
+  return _mm_movemask_ps(reinterpret_cast<Floats>(m));
+#else
+  return (m[0] != 0) | (m[1] != 0) << 1 | (m[2] != 0) << 2 | (m[3] != 0) << 3;
+#endif
+}
+// The lane mask of the low 4 bits of `bits`.
+Mask LanesOf(uint64_t bits) {
+  const int32_t b = static_cast<int32_t>(bits & 0xF);
+  return (Mask{1, 2, 4, 8} & Mask{b, b, b, b}) != Mask{0, 0, 0, 0};
+}
+// The n low bits (n in [0, 64]).
+uint64_t LowBits(int n) { return n >= 64 ? ~0ull : (1ull << n) - 1; }
+constexpr int kMaxRadius = 50;  // ProjectionOptions::Check's bound
+
+// The dot of a neighbour c whose ray is within theta (radians) of v's and whose range is at most
+// kappa |v| (kappa < cos theta) is at least (1 - kappa cos theta) / |(1 - kappa cos theta,
+// kappa sin theta)|: the angle at v of the triangle camera, v, c grows with c's range and with
+// the angle between the rays. The largest kappa (less a margin) whose bound is at least `level`,
+// 0 if there is none.
+double NearerFactorForDot(double theta, double level) {
+  if (!(theta < M_PI / 2) || level > 1.0) return 0.0;
+  auto bound = [&](double kappa) {
+    const double a = 1.0 - kappa * std::cos(theta), b = kappa * std::sin(theta);
+    return a / std::hypot(a, b);
+  };
+  double lo = 0.0, hi = std::cos(theta);  // bound(lo) >= level
+  for (int i = 0; i < 60; ++i) {
+    const double mid = 0.5 * (lo + hi);
+    (bound(mid) >= level ? lo : hi) = mid;
+  }
+  return lo * (1.0 - 1e-6);
+}
 
 }  // namespace
 
@@ -80,21 +121,52 @@ DepthProjector::DepthProjector(const PinholeCamera& camera, const ProjectionOpti
     records_.assign(4 * (static_cast<size_t>(camera.width) * camera.height + 2 * kLanes), 0.0f);
     words_per_row_ = (camera.width + 63) / 64;
     bits_.assign(static_cast<size_t>(words_per_row_) * camera.height + 1, 0);
+    ranges_.assign(static_cast<size_t>(camera.width) * camera.height +
+                       2 * (options_.occlusion_radius_px + kLanes),
+                   std::numeric_limits<float>::infinity());
+    // The rays of a window are within theta of v's: both points lie within half a pixel of their
+    // pixels' centres, so their image points are at most (r + 1) sqrt(2) pixels apart, and the
+    // angle between two rays is at most their normalised image points' distance.
+    const double theta =
+        (options_.occlusion_radius_px + 1) * std::sqrt(2.0) / std::min(camera.fx, camera.fy);
+    // A neighbour can only have a positive dot if it is nearer than |v| / cos(theta).
+    nearer_factor_ = theta < M_PI / 2 ? static_cast<float>(1.0 / std::cos(theta)) * (1.0f + 1e-6f)
+                                      : std::numeric_limits<float>::infinity();
+    // Lower bounds of a quadrant's maximum from its nearest neighbour's range: one nearer than
+    // level_factors_[i] |v| has a dot of at least levels_[i] (+1e-5, for rounding), for levels
+    // from 0.5 up; threshold / 4 is one of them, so that a point with such a neighbour in every
+    // quadrant is hidden.
+    const float threshold = static_cast<float>(options_.occlusion_threshold);
+    std::vector<float> levels = {0.5f, 0.65f, threshold / 4.0f, 0.85f, 0.95f, 0.99f};
+    std::sort(levels.begin(), levels.end());
+    for (const float level : levels) {
+      const double factor = NearerFactorForDot(theta, level + 1e-5);
+      if (factor > 0.0 && level > 0.0f && (levels_.empty() || level > levels_.back())) {
+        levels_.push_back(level);
+        level_factors_.push_back(static_cast<float>(factor));
+      }
+    }
   }
 }
 
 const DepthImage& DepthProjector::Project(const std::vector<Eigen::Vector3f>& points) {
+  if (points.size() > static_cast<size_t>(std::numeric_limits<int32_t>::max())) {
+    throw std::invalid_argument("projection: more than 2^31 - 1 points (" +
+                                std::to_string(points.size()) + ")");
+  }
   const int w = image_.camera.width, h = image_.camera.height;
   auto* depth = image_.depth_m.ptr<float>();
   auto* index = image_.index.ptr<int32_t>();
-  for (int id : touched_) {
-    depth[id] = 0.0f;
-    index[id] = -1;
+  for (const cv::Point& p : touched_) {
+    depth[p.y * w + p.x] = 0.0f;
+    index[p.y * w + p.x] = -1;
   }
   if (options_.occlusion_filter) {
-    for (int id : touched_) {
+    for (const cv::Point& p : touched_) {
+      const int id = p.y * w + p.x;
       records_[4 * (kLanes + id) + 3] = 0.0f;
-      bits_[(id / w) * words_per_row_ + (id % w) / 64] = 0;
+      ranges_[options_.occlusion_radius_px + kLanes + id] = std::numeric_limits<float>::infinity();
+      bits_[p.y * words_per_row_ + p.x / 64] = 0;
     }
   }
   touched_.clear();
@@ -111,7 +183,7 @@ const DepthImage& DepthProjector::Project(const std::vector<Eigen::Vector3f>& po
     const int iu = static_cast<int>(u + 0.5f), iv = static_cast<int>(v + 0.5f);
     const int id = iv * w + iu;
     if (index[id] < 0) {
-      touched_.push_back(id);
+      touched_.emplace_back(iu, iv);
     } else if (depth[id] <= p.z()) {
       continue;
     }
@@ -120,8 +192,8 @@ const DepthImage& DepthProjector::Project(const std::vector<Eigen::Vector3f>& po
   }
   if (options_.occlusion_filter) OcclusionFilter(points);
   image_.occupied.clear();
-  for (int id : touched_) {
-    if (index[id] >= 0) image_.occupied.emplace_back(id % w, id / w);
+  for (const cv::Point& p : touched_) {
+    if (index[p.y * w + p.x] >= 0) image_.occupied.push_back(p);
   }
   return image_;
 }
@@ -132,31 +204,31 @@ void DepthProjector::OcclusionFilter(const std::vector<Eigen::Vector3f>& points)
   // maxima sum to at least the threshold (neighbours in every direction lie towards the camera).
   //
   // Shortcuts. An empty quadrant contributes -1 (CMRNet's initial value). Within the window all
-  // rays are within theta = atan(r sqrt(2) / f) of v's, so a neighbour can only have a positive
-  // dot if |c| < |v| / cos(theta); when a quadrant has no such neighbour its maximum is <= 0, and
-  // with a threshold >= 3 the sum cannot reach it (each maximum is <= 1).
-  // With a threshold >= 3: every point is first tested for an empty quadrant (ORs of r + 1
-  // bitmap rows, one word test per quadrant), the 8 nearest neighbours give lower bounds of
-  // the four maxima, the quadrants are searched smallest bound first, four pixels of a window row
-  // at a time, and a search stops once the bounds decide. Otherwise a quadrant's scan stops once
-  // its maximum is within 1e-6 of 1, and the last quadrant's once the sum reaches the threshold
-  // (docs/maps.md, "Projection").
+  // rays are within theta = (r + 1) sqrt(2) / f of v's, so a neighbour can only have a positive
+  // dot if |c| < |v| / cos(theta), and one with |c| < kappa |v| has a dot of at least a level
+  // that grows as kappa falls (NearerFactorForDot). With a threshold >= 3 (each maximum is
+  // <= 1, so every quadrant needs a positive one): every point is first tested for an empty
+  // quadrant (ORs of r + 1 bitmap rows, one word test per quadrant); then each quadrant's
+  // nearest range, four ranges at a time, proves v visible (a quadrant without a nearer
+  // neighbour) or gives lower bounds of the four maxima, which may prove it hidden; otherwise the
+  // quadrants are searched smallest bound first, only their nearer pixels and four at a time,
+  // and a search stops once the bounds decide. With a lower threshold a quadrant's scan stops
+  // once its maximum is within 1e-6 of 1, and the last quadrant's once the sum reaches the
+  // threshold (docs/maps.md, "Projection").
   const int w = image_.camera.width, h = image_.camera.height, r = options_.occlusion_radius_px;
   const float threshold = static_cast<float>(options_.occlusion_threshold);
   const auto* index = image_.index.ptr<int32_t>();
   // Visit the pixels row by row (a counting sort of the touched pixels by row): the windows of
   // consecutive points then share cached rows of the per-pixel records.
   row_start_.assign(h + 1, 0);
-  for (int id : touched_) ++row_start_[id / w + 1];
+  for (const cv::Point& p : touched_) ++row_start_[p.y + 1];
   for (int y = 0; y < h; ++y) row_start_[y + 1] += row_start_[y];
   by_row_.resize(touched_.size());
-  for (int id : touched_) {
-    const int y = id / w;
-    by_row_[row_start_[y]++] = {id - y * w, y};
-  }
+  for (const cv::Point& p : touched_) by_row_[row_start_[p.y]++] = {p.x, p.y};
   float* records = records_.data() + 4 * kLanes;
   auto point_at = [&](int c) { return Eigen::Map<const Eigen::Vector3f>(records + 4 * c); };
   auto range_at = [&](int c) { return records[4 * c + 3]; };
+  float* ranges = ranges_.data() + r + kLanes;
   for (const auto& [x, y] : by_row_) {
     const int id = y * w + x;
     const Eigen::Vector3f& p = points[index[id]];
@@ -165,11 +237,10 @@ void DepthProjector::OcclusionFilter(const std::vector<Eigen::Vector3f>& points)
     record[1] = p.y();
     record[2] = p.z();
     record[3] = p.norm();
+    ranges[id] = record[3];
     bits_[y * words_per_row_ + x / 64] |= 1ull << (x % 64);
   }
-  const double f_min = std::min(image_.camera.fx, image_.camera.fy);
-  const float nearer_factor =
-      static_cast<float>(1.0 / std::cos(std::atan(r * std::sqrt(2.0) / f_min))) + 1e-6f;
+  const float nearer_factor = nearer_factor_;
   const bool bound_decides = threshold >= 3.0f;
   // Within 1e-6 of 1, the largest a dot can be: the most a search is asked to reach (without the
   // bounds, a scan stops there).
@@ -183,10 +254,6 @@ void DepthProjector::OcclusionFilter(const std::vector<Eigen::Vector3f>& points)
     uint64_t out = word[0] >> shift;
     if (shift != 0) out |= word[1] << (64 - shift);
     return out & (x1 - x0 == 63 ? ~0ull : (1ull << (x1 - x0 + 1)) - 1);
-  };
-  // Whether row y has an occupied pixel in [x0, x1].
-  auto row_has = [&](int y, int x0, int x1) {
-    return columns_of(bits + static_cast<size_t>(y) * words_per_row_, x0, x1) != 0;
   };
   // Calls visit(pixel id) for every occupied pixel of the quadrant window of (x, y) with signs
   // (sx, sy), row by row from (x, y) outwards, while keep_going().
@@ -205,46 +272,44 @@ void DepthProjector::OcclusionFilter(const std::vector<Eigen::Vector3f>& points)
   // a positive dot, as 4-lane vectors.
   struct Target {
     Eigen::Vector3f v, to_camera;
-    float nearer;
     Floats vx, vy, vz, ux, uy, uz, nearer4;
   };
   const Floats zero = Splat(0.0f);
-  // For the 4 pixels from pixel c: the squared dot (dot^2 / |d|^2) of neighbours with a positive
-  // dot, 0 for the others (empty, farther, beside, v itself, or a lane not in `lanes`).
-  auto squared_dots = [&](const Target& t, size_t c, Mask lanes) {
+  const Mask lane_index = {0, 1, 2, 3};
+  // For the 4 pixels from pixel c, of which `lanes` are nearer than t.nearer4: the squared dot
+  // (dot^2 / |d|^2) of neighbours with a positive dot, 0 for the others.
+  auto squared_dots = [&](const Target& t, ptrdiff_t c, Mask lanes) {
     // Four (x, y, z, range) records, transposed to one vector per coordinate.
     const float* first = records + 4 * c;
     const Floats r0 = Load(first), r1 = Load(first + 4), r2 = Load(first + 8),
                  r3 = Load(first + 12);
     const Floats xy01 = __builtin_shufflevector(r0, r1, 0, 4, 1, 5);
     const Floats xy23 = __builtin_shufflevector(r2, r3, 0, 4, 1, 5);
-    const Floats zr01 = __builtin_shufflevector(r0, r1, 2, 6, 3, 7);
-    const Floats zr23 = __builtin_shufflevector(r2, r3, 2, 6, 3, 7);
+    const Floats z01 = __builtin_shufflevector(r0, r1, 2, 6, 2, 6);
+    const Floats z23 = __builtin_shufflevector(r2, r3, 2, 6, 2, 6);
     const Floats dx = __builtin_shufflevector(xy01, xy23, 0, 1, 4, 5) - t.vx;
     const Floats dy = __builtin_shufflevector(xy01, xy23, 2, 3, 6, 7) - t.vy;
-    const Floats dz = __builtin_shufflevector(zr01, zr23, 0, 1, 4, 5) - t.vz;
-    const Floats range = __builtin_shufflevector(zr01, zr23, 2, 3, 6, 7);
+    const Floats dz = __builtin_shufflevector(z01, z23, 0, 1, 4, 5) - t.vz;
     const Floats dot = dx * t.ux + dy * t.uy + dz * t.uz;
     const Floats n2 = dx * dx + dy * dy + dz * dz;
-    const Mask valid = lanes & (range > zero) & (range < t.nearer4) & (dot > zero) & (n2 > zero);
+    const Mask valid = lanes & (dot > zero) & (n2 > zero);
     // (Lanes not valid may divide by 0; their result is dropped.)
     return Keep(valid, dot * dot / n2);
   };
-  // The same for the one pixel c.
-  auto squared_dot = [&](const Target& t, int c) {
-    const float range = range_at(c);
-    if (range <= 0.0f || range >= t.nearer) return 0.0f;
+  // The same for the one (nearer) pixel c.
+  auto squared_dot = [&](const Target& t, ptrdiff_t c) {
     const Eigen::Vector3f d = point_at(c) - t.v;
     const float dot = d.dot(t.to_camera), n2 = d.squaredNorm();
     return dot > 0.0f && n2 > 0.0f ? dot * dot / n2 : 0.0f;
   };
-  const Mask lane_index = {0, 1, 2, 3};
-  // The largest positive dot over the quadrant window of (x, y) with signs (sx, sy), or `best` if
-  // none is larger, four pixels of a window row at a time; stops after a row once it reaches
-  // `enough`. Squared dots are compared, one root at the end.
-  auto quadrant_max = [&](int x, int y, int sx, int sy, const Target& t, float best, float enough) {
-    const int x0 = sx > 0 ? x : std::max(0, x - r), x1 = sx > 0 ? std::min(w - 1, x + r) : x;
-    const int columns = x1 - x0 + 1;
+  // The largest positive dot over a quadrant window of (x, y), or `best` if none is larger; its
+  // columns are those of `columns` (bit j: column x0 + j, inside the image), its rows go from y in
+  // direction sy. Only neighbours nearer than t.nearer4 can have a positive dot: each window row
+  // is first compared with it four ranges at a time, then its nearer pixels are searched four at
+  // a time; stops after a row once it reaches `enough`. Squared dots are compared, one root at
+  // the end.
+  auto quadrant_max = [&](int x0, uint64_t columns, int y, int sy, const Target& t, float best,
+                          float enough) {
     const float best2_in = best > 0.0f ? best * best : 0.0f;
     const float enough2 = enough * enough;
     // Below kNearlyOne the search may stop early; at it, only on a dot within 1e-6 of 1, which
@@ -255,19 +320,23 @@ void DepthProjector::OcclusionFilter(const std::vector<Eigen::Vector3f>& points)
     for (int dy = 0; dy <= r; ++dy) {
       const int yy = y + sy * dy;
       if (yy < 0 || yy >= h) break;
-      // Occupancy of the window row: bit j for column x0 + j (a window is at most 51 wide).
-      const uint64_t occupied = columns_of(bits + static_cast<size_t>(yy) * words_per_row_, x0, x1);
-      if (occupied == 0) continue;
-      const size_t start = static_cast<size_t>(yy) * w + x0;
-      if ((occupied & (occupied - 1)) == 0) {  // one pixel: no vector work
-        single_best2 = std::max(single_best2, squared_dot(t, start + __builtin_ctzll(occupied)));
+      const ptrdiff_t start = static_cast<ptrdiff_t>(yy) * w + x0;
+      uint64_t nearer = 0;
+      for (int g = 0; g <= r; g += kLanes) {
+        nearer |= static_cast<uint64_t>(LaneBits(Load(ranges + start + g) < t.nearer4)) << g;
+      }
+      nearer &= columns;
+      if (nearer == 0) continue;
+      if ((nearer & (nearer - 1)) == 0) {  // one pixel: no vector work
+        single_best2 = std::max(single_best2, squared_dot(t, start + __builtin_ctzll(nearer)));
         if (may_stop && single_best2 > 0.0f && single_best2 >= enough2) break;
         continue;
       }
-      for (int g = 0; g < columns; g += kLanes) {
-        if (((occupied >> g) & 0xF) == 0) continue;
-        const Floats q = squared_dots(t, start + g, lane_index < Mask{0, 0, 0, 0} + (columns - g));
-        best2 = Max(q, best2);
+      // (A group with a pixel in the image lies within 3 pixels of it: inside the padding.)
+      for (int g = 0; g <= r; g += kLanes) {
+        const uint64_t lanes = nearer >> g;
+        if ((lanes & 0xF) == 0) continue;
+        best2 = Max(squared_dots(t, start + g, LanesOf(lanes)), best2);
       }
       if (may_stop) {
         row_best2 = std::max(HorizontalMax(best2), single_best2);
@@ -304,6 +373,50 @@ void DepthProjector::OcclusionFilter(const std::vector<Eigen::Vector3f>& points)
       if (next < 0 || next >= h) return true;
       return columns_of(span_row(sy > 0 ? next : next - r), x, x) == 0;
     };
+    // The window's columns, read four at a time, as one segment of 2r + 1 columns from x - r
+    // (up to r = 31) or as two of r + 1 from x - r and from x; bit j of a segment's masks is its
+    // column j.
+    const bool one_segment = 2 * r + 1 <= 64;
+    const int num_segments = one_segment ? 1 : 2;
+    const int counts[2] = {one_segment ? 2 * r + 1 : r + 1, r + 1};
+    const int groups[2] = {(counts[0] + kLanes - 1) / kLanes, (counts[1] + kLanes - 1) / kLanes};
+    // The columns of each segment in the left half (x - r to x) and in the right half (x to
+    // x + r) of the window.
+    const uint64_t left_columns[2] = {LowBits(r + 1), 0};
+    const uint64_t right_columns[2] = {one_segment ? LowBits(2 * r + 1) & ~LowBits(r) : 0,
+                                       LowBits(r + 1)};
+    const float inf = std::numeric_limits<float>::infinity();
+    const Floats inf4 = Splat(inf);
+    // v's own column in each segment (column r of the first, 0 of the second): its group, and a
+    // vector that is +inf in its lane, 0 elsewhere (v is not its own neighbour).
+    const int self_group[2] = {r / kLanes, 0};
+    const Floats self[2] = {Keep(lane_index == Mask{0, 0, 0, 0} + r % kLanes, inf4),
+                            Keep(lane_index == Mask{0, 0, 0, 0}, inf4)};
+    // Per segment and group: +inf in the lanes outside the left (right) half, 0 in the others, so
+    // that a lane-wise maximum with the ranges keeps the half's; for a point away from the
+    // image's sides, and for one near them (also +inf outside the image).
+    constexpr int kMaxGroups = 64 / kLanes;  // a segment has at most 64 columns
+    static_assert(kMaxGroups * kLanes >= kMaxRadius + 1, "a half window fits one segment");
+    Floats not_left[2][kMaxGroups], not_right[2][kMaxGroups];
+    Floats side_not_left[2][kMaxGroups], side_not_right[2][kMaxGroups];
+    auto outside_lanes = [&](uint64_t columns, int g) {
+      return Keep(~LanesOf(columns >> (kLanes * g)), inf4);
+    };
+    for (int s = 0; s < num_segments; ++s) {
+      for (int g = 0; g < groups[s]; ++g) {
+        not_left[s][g] = outside_lanes(left_columns[s], g);
+        not_right[s][g] = outside_lanes(right_columns[s], g);
+      }
+    }
+    // The minimum of the four vectors' lanes, one vector each: (min a, min b, min c, min d).
+    auto lane_minima = [](Floats a, Floats b, Floats c, Floats d) {
+      const Floats ab =
+          Min(__builtin_shufflevector(a, b, 0, 4, 1, 5), __builtin_shufflevector(a, b, 2, 6, 3, 7));
+      const Floats cd =
+          Min(__builtin_shufflevector(c, d, 0, 4, 1, 5), __builtin_shufflevector(c, d, 2, 6, 3, 7));
+      return Min(__builtin_shufflevector(ab, cd, 0, 1, 4, 5),
+                 __builtin_shufflevector(ab, cd, 2, 3, 6, 7));
+    };
 
     // Quadrant k has the signs sx = 1 - 2 (k / 2), sy = 1 - 2 (k % 2): (+,+), (+,-), (-,+), (-,-).
     for (const auto& [x, y] : by_row_) {
@@ -314,40 +427,74 @@ void DepthProjector::OcclusionFilter(const std::vector<Eigen::Vector3f>& points)
       const int id = y * w + x;
       const Eigen::Vector3f v = point_at(id);
       const float v_range = range_at(id);
-      const float nearer = v_range * nearer_factor;
+      const Floats nearer4 = Splat(v_range * nearer_factor);
+      const int x0[2] = {x - r, x};
+      // The left and right halves' columns inside the image.
+      const uint64_t left_inside =
+          LowBits(std::min(r, w - 1 - x + r) + 1) & ~LowBits(std::max(0, r - x));
+      const uint64_t right_inside = LowBits(std::min(r, w - 1 - x) + 1);
+      const Floats(*outside_left)[kMaxGroups] = not_left;
+      const Floats(*outside_right)[kMaxGroups] = not_right;
+      if (x < r || x + r >= w) {  // near a side of the image
+        for (int s = 0; s < num_segments; ++s) {
+          const uint64_t inside =
+              ~LowBits(x0[s] < 0 ? -x0[s] : 0) & LowBits(std::min(counts[s], w - x0[s]));
+          for (int g = 0; g < groups[s]; ++g) {
+            side_not_left[s][g] = outside_lanes(left_columns[s] & inside, g);
+            side_not_right[s][g] = outside_lanes(right_columns[s] & inside, g);
+          }
+        }
+        outside_left = side_not_left;
+        outside_right = side_not_right;
+      }
+      // Each quadrant's smallest neighbour range: lane-wise minima over the rows above v, v's
+      // row and the rows below, for the left and the right half.
+      Floats up_left = inf4, up_right = inf4, mid_left = inf4, mid_right = inf4;
+      Floats down_left = inf4, down_right = inf4;
+      auto add_row = [&](int yy, Floats& left, Floats& right) {
+        for (int s = 0; s < num_segments; ++s) {
+          const float* row = ranges + static_cast<ptrdiff_t>(yy) * w + x0[s];
+          for (int g = 0; g < groups[s]; ++g) {
+            Floats range = Load(row + kLanes * g);
+            if (yy == y && g == self_group[s]) range = Max(range, self[s]);
+            left = Min(left, Max(range, outside_left[s][g]));
+            right = Min(right, Max(range, outside_right[s][g]));
+          }
+        }
+      };
+      for (int yy = std::max(0, y - r); yy < y; ++yy) add_row(yy, up_left, up_right);
+      add_row(y, mid_left, mid_right);
+      for (int yy = y + 1; yy <= std::min(h - 1, y + r); ++yy) add_row(yy, down_left, down_right);
+      const Floats mins = lane_minima(Min(down_right, mid_right), Min(up_right, mid_right),
+                                      Min(down_left, mid_left), Min(up_left, mid_left));
+      // A quadrant without a nearer neighbour has a maximum <= 0: v is visible.
+      if (LaneBits(mins < nearer4) != 0xF) continue;
+      // Lower bounds of the four maxima from the nearest neighbours' ranges.
+      Floats range_bounds = zero;
+      for (size_t i = 0; i < levels_.size(); ++i) {
+        range_bounds =
+            Select(mins < Splat(v_range * level_factors_[i]), Splat(levels_[i]), range_bounds);
+      }
+      if ((range_bounds[0] + range_bounds[1]) + (range_bounds[2] + range_bounds[3]) >= threshold) {
+        hidden_.push_back(id);
+        continue;
+      }
+
       const Eigen::Vector3f to_camera = -v / v_range;
       const Target t{v,
                      to_camera,
-                     nearer,
                      Splat(v.x()),
                      Splat(v.y()),
                      Splat(v.z()),
                      Splat(to_camera.x()),
                      Splat(to_camera.y()),
                      Splat(to_camera.z()),
-                     Splat(nearer)};
-      // Lower bounds of the four maxima from the 8 neighbours (each neighbour on an axis lies in
-      // two quadrants). Points behind a surface are usually decided here.
-      float lower[4] = {0.0f, 0.0f, 0.0f, 0.0f};
-      // Quadrants with the smallest bound first: one whose maximum is <= 0 proves visibility.
+                     nearer4};
+      // The quadrants are searched from the smallest bound up: one whose maximum is <= 0 proves
+      // visibility.
+      float lower[4];
+      for (int k = 0; k < 4; ++k) lower[k] = range_bounds[k];
       int order[4] = {0, 1, 2, 3};
-      const bool up = y > 0, down = y + 1 < h, left = x > 0, right = x + 1 < w;
-      const int x0 = left ? x - 1 : x, x1 = right ? x + 1 : x;
-      if ((up && row_has(y - 1, x0, x1)) || row_has(y, x0, x1) ||
-          (down && row_has(y + 1, x0, x1))) {
-        // Lanes 0, 1, 2: columns x - 1, x, x + 1 of rows y - 1, y, y + 1.
-        const Mask lanes = {left ? -1 : 0, -1, right ? -1 : 0, 0};
-        const Floats q_up = up ? squared_dots(t, id - w - 1, lanes) : zero;
-        const Floats q_mid = squared_dots(t, id - 1, lanes);
-        const Floats q_down = down ? squared_dots(t, id + w - 1, lanes) : zero;
-        // Quadrant k's neighbours: (+,+) right, down-right, down; (+,-) right, up-right, up;
-        // (-,+) left, down-left, down; (-,-) left, up-left, up.
-        const Floats beside = __builtin_shufflevector(q_mid, q_mid, 2, 2, 0, 0);
-        const Floats diagonal = __builtin_shufflevector(q_down, q_up, 2, 6, 0, 4);
-        const Floats vertical = __builtin_shufflevector(q_down, q_up, 1, 5, 1, 5);
-        const Floats bounds = Sqrt(Max(beside, Max(diagonal, vertical)));
-        for (int k = 0; k < 4; ++k) lower[k] = bounds[k];
-      }
       for (int i = 1; i < 4; ++i) {  // insertion sort
         for (int j = i; j > 0 && lower[order[j]] < lower[order[j - 1]]; --j) {
           std::swap(order[j], order[j - 1]);
@@ -369,7 +516,9 @@ void DepthProjector::OcclusionFilter(const std::vector<Eigen::Vector3f>& points)
                                  ? std::clamp(target, std::numeric_limits<float>::min(), kNearlyOne)
                                  : kNearlyOne;
         if (best <= 0.0f || best < enough) {
-          best = quadrant_max(x, y, k < 2 ? 1 : -1, k % 2 == 0 ? 1 : -1, t, best, enough);
+          const bool right = k < 2;
+          best = quadrant_max(right ? x : x - r, right ? right_inside : left_inside, y,
+                              k % 2 == 0 ? 1 : -1, t, best, enough);
         }
         if (best <= 0.0f) break;  // this quadrant's maximum is <= 0: visible
         sum += best;

@@ -1,10 +1,12 @@
 // Projection, z-buffer, occlusion filter, crop, PCD files and map building.
 #include <gtest/gtest.h>
 
+#include <array>
 #include <filesystem>
 #include <opencv2/imgcodecs.hpp>
 #include <random>
 #include <set>
+#include <sstream>
 #include <unordered_set>
 
 #include "lhmap/core/config.h"
@@ -212,6 +214,67 @@ TEST(Projection, OcclusionFilterMatchesTheLiteralDefinitionOnASparseWideImage) {
     }
     ExpectTheLiteralDefinition(pts, camera, {{5, 3.0}, {2, 3.0}, {20, 3.0}, {40, 3.5}, {20, 2.5}},
                                "sparse seed " + std::to_string(seed));
+  }
+}
+
+TEST(Projection, OcclusionBoundsHoldAtTheCornersOfTheWindows) {
+  // v alone with one neighbour per quadrant at the window's far corner (half a pixel further out,
+  // where the filter's range-based bounds on the dots are tightest), each at the range that gives
+  // it a chosen dot; the four dots sum to just below or just above the threshold. The bounds'
+  // slack shrinks with the radius (half a pixel of r + 1): at r = 40, one of 0.01 in a dot fails.
+  const PinholeCamera camera(1000.0, 1000.0, 60.0, 60.0, 120, 120);  // narrow: rays ~ tangents
+  const cv::Point v_px(60, 60);
+  const Eigen::Vector3d v = camera.BackProject({v_px.x + 0.0, v_px.y + 0.0}, 20.0);
+  auto neighbour = [&](int r, int sx, int sy, double dot) -> Eigen::Vector3f {
+    const Eigen::Vector3d ray =
+        camera.BackProject({v_px.x + sx * (r + 0.49), v_px.y + sy * (r + 0.49)}, 1.0).normalized();
+    // The dot falls from 1 to 0 as the range grows from 0 to |v| / cos(angle between the rays).
+    double lo = 0.0, hi = v.squaredNorm() / ray.dot(v);
+    for (int i = 0; i < 100; ++i) {
+      const double mid = 0.5 * (lo + hi);
+      (((mid * ray - v).normalized().dot(-v.normalized()) > dot) ? lo : hi) = mid;
+    }
+    return (lo * ray).cast<float>();
+  };
+  constexpr double kMargin = 0.004;  // of the sum from the threshold
+  for (const int r : {5, 20, 40}) {
+    for (const double threshold : {3.0, 3.3}) {
+      const double q = threshold / 4.0;
+      std::vector<std::array<double, 4>> cases;
+      for (const double side : {-1.0, 1.0}) {
+        const double d = q + side * kMargin / 4;
+        cases.push_back({d, d, d, d});
+        for (const double a : {q + 0.006, q + 0.04, q + 0.1}) {
+          for (int odd = 0; odd < 4; ++odd) {
+            std::array<double, 4> dots = {a, a, a, a};
+            dots[odd] = threshold - 3 * a + side * kMargin;
+            cases.push_back(dots);
+          }
+        }
+      }
+      for (const auto& dots : cases) {
+        std::vector<Eigen::Vector3f> pts = {v.cast<float>()};
+        int k = 0;
+        for (const auto& [sx, sy] : {std::pair{1, 1}, {1, -1}, {-1, 1}, {-1, -1}}) {
+          pts.push_back(neighbour(r, sx, sy, dots[k++]));
+        }
+        ProjectionOptions o;
+        o.occlusion_radius_px = r;
+        o.occlusion_threshold = threshold;
+        const DepthImage zbuffer = ProjectPoints(pts, camera, NoOcclusion());
+        ASSERT_EQ(zbuffer.occupied.size(), 5u);
+        std::set<int> ties;
+        const bool expected = ReferenceHidden(zbuffer, pts, r, threshold, &ties)
+                                  .count(v_px.y * camera.width + v_px.x) > 0;
+        const bool by_design = dots[0] + dots[1] + dots[2] + dots[3] >= threshold;
+        const bool hidden = ProjectPoints(pts, camera, o).index.at<int32_t>(v_px) < 0;
+        std::ostringstream what;
+        what << "r " << r << " threshold " << threshold << " dots " << dots[0] << " " << dots[1]
+             << " " << dots[2] << " " << dots[3];
+        EXPECT_EQ(expected, by_design) << what.str();
+        EXPECT_EQ(hidden, expected) << what.str();
+      }
+    }
   }
 }
 

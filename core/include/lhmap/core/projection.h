@@ -57,7 +57,7 @@ class DepthProjector {
 
   ProjectionOptions options_;
   DepthImage image_;
-  std::vector<int> touched_;  // pixel ids written by the last call
+  std::vector<cv::Point> touched_;  // pixels written by the last call
   std::vector<int> hidden_;
   std::vector<int> row_start_;
   std::vector<std::pair<int, int>> by_row_;  // the touched pixels (x, y) sorted by row
@@ -67,6 +67,13 @@ class DepthProjector {
   std::vector<float> records_;
   std::vector<uint64_t> bits_;
   std::vector<uint64_t> span_;  // ORs of r + 1 consecutive rows of bits_
+  // The ranges alone, +inf where empty, with r + 4 floats before and after (window rows read
+  // 4 at a time may reach r + 3 columns past the image's last pixel).
+  std::vector<float> ranges_;
+  // A neighbour can only have a positive dot if its range is below nearer_factor_ |v|; one below
+  // level_factors_[i] |v| has a dot of at least levels_[i].
+  float nearer_factor_ = 0.0f;
+  std::vector<float> levels_, level_factors_;
   int words_per_row_ = 0;
 };
 
