@@ -419,7 +419,8 @@ void DepthProjector::OcclusionFilter(const std::vector<Eigen::Vector3f>& points)
     };
 
     // Quadrant k has the signs sx = 1 - 2 (k / 2), sy = 1 - 2 (k % 2): (+,+), (+,-), (-,+), (-,-).
-    for (const auto& [x, y] : by_row_) {
+    for (const auto& pixel : by_row_) {
+      const int x = pixel.first, y = pixel.second;  // (lambdas cannot capture bindings in C++17)
       if (quadrant_empty(x, y, 1, 1) || quadrant_empty(x, y, 1, -1) ||
           quadrant_empty(x, y, -1, 1) || quadrant_empty(x, y, -1, -1)) {
         continue;
