@@ -33,6 +33,11 @@ Floats Load(const float* p) {
 Floats Splat(float x) { return Floats{x, x, x, x}; }
 // The lanes of a where m is set, else 0.
 Floats Keep(Mask m, Floats a) { return reinterpret_cast<Floats>(m & reinterpret_cast<Mask>(a)); }
+// The lanes of a where m is set, else those of b.
+Floats Select(Mask m, Floats a, Floats b) {
+  return reinterpret_cast<Floats>((m & reinterpret_cast<Mask>(a)) |
+                                  (~m & reinterpret_cast<Mask>(b)));
+}
 // Lane-wise maximum of numbers (no NaN).
 Floats Max(Floats a, Floats b) {
 #if defined(__SSE2__)
@@ -40,9 +45,7 @@ Floats Max(Floats a, Floats b) {
 #elif defined(__aarch64__)
   return vmaxq_f32(a, b);
 #else
-  const Mask a_larger = a > b;
-  return reinterpret_cast<Floats>((a_larger & reinterpret_cast<Mask>(a)) |
-                                  (~a_larger & reinterpret_cast<Mask>(b)));
+  return Select(a > b, a, b);
 #endif
 }
 // Lane-wise minimum of numbers (no NaN).
@@ -52,15 +55,8 @@ Floats Min(Floats a, Floats b) {
 #elif defined(__aarch64__)
   return vminq_f32(a, b);
 #else
-  const Mask a_smaller = a < b;
-  return reinterpret_cast<Floats>((a_smaller & reinterpret_cast<Mask>(a)) |
-                                  (~a_smaller & reinterpret_cast<Mask>(b)));
+  return Select(a < b, a, b);
 #endif
-}
-// The lanes of a where m is set, else those of b.
-Floats Select(Mask m, Floats a, Floats b) {
-  return reinterpret_cast<Floats>((m & reinterpret_cast<Mask>(a)) |
-                                  (~m & reinterpret_cast<Mask>(b)));
 }
 float HorizontalMax(Floats v) { return std::max(std::max(v[0], v[1]), std::max(v[2], v[3])); }
 // Bit i set where lane i of m is.
