@@ -160,7 +160,6 @@ const DepthImage& DepthProjector::Project(const std::vector<Eigen::Vector3f>& po
   if (options_.occlusion_filter) {
     for (const cv::Point& p : touched_) {
       const int id = p.y * w + p.x;
-      records_[4 * (kLanes + id) + 3] = 0.0f;
       ranges_[options_.occlusion_radius_px + kLanes + id] = std::numeric_limits<float>::infinity();
       bits_[p.y * words_per_row_ + p.x / 64] = 0;
     }
@@ -223,8 +222,8 @@ void DepthProjector::OcclusionFilter(const std::vector<Eigen::Vector3f>& points)
   for (const cv::Point& p : touched_) by_row_[row_start_[p.y]++] = {p.x, p.y};
   float* records = records_.data() + 4 * kLanes;
   auto point_at = [&](int c) { return Eigen::Map<const Eigen::Vector3f>(records + 4 * c); };
-  auto range_at = [&](int c) { return records[4 * c + 3]; };
   float* ranges = ranges_.data() + r + kLanes;
+  auto range_at = [&](int c) { return ranges[c]; };
   for (const auto& [x, y] : by_row_) {
     const int id = y * w + x;
     const Eigen::Vector3f& p = points[index[id]];
@@ -232,8 +231,7 @@ void DepthProjector::OcclusionFilter(const std::vector<Eigen::Vector3f>& points)
     record[0] = p.x();
     record[1] = p.y();
     record[2] = p.z();
-    record[3] = p.norm();
-    ranges[id] = record[3];
+    ranges[id] = p.norm();
     bits_[y * words_per_row_ + x / 64] |= 1ull << (x % 64);
   }
   const float nearer_factor = nearer_factor_;
@@ -275,7 +273,7 @@ void DepthProjector::OcclusionFilter(const std::vector<Eigen::Vector3f>& points)
   // For the 4 pixels from pixel c, of which `lanes` are nearer than t.nearer4: the squared dot
   // (dot^2 / |d|^2) of neighbours with a positive dot, 0 for the others.
   auto squared_dots = [&](const Target& t, ptrdiff_t c, Mask lanes) {
-    // Four (x, y, z, range) records, transposed to one vector per coordinate.
+    // Four (x, y, z, unused) records, transposed to one vector per coordinate.
     const float* first = records + 4 * c;
     const Floats r0 = Load(first), r1 = Load(first + 4), r2 = Load(first + 8),
                  r3 = Load(first + 12);

@@ -61,14 +61,15 @@ class DepthProjector {
   std::vector<int> hidden_;
   std::vector<int> row_start_;
   std::vector<std::pair<int, int>> by_row_;  // the touched pixels (x, y) sorted by row
-  // For the occlusion filter, per pixel: the kept point's x, y, z and range |p| (0 = empty), four
-  // floats (with 4 empty records before and after, so that 4-wide loads at the image's edges stay
-  // inside), and a bit per pixel so that empty parts of windows are skipped a word at a time.
+  // For the occlusion filter, per pixel: the kept point's x, y, z and an unused float (four
+  // floats, with 4 records before and after, so that 4-wide loads at the image's edges stay
+  // inside; only occupied pixels' records are read), and a bit per pixel so that empty parts of
+  // windows are skipped a word at a time.
   std::vector<float> records_;
   std::vector<uint64_t> bits_;
   std::vector<uint64_t> span_;  // ORs of r + 1 consecutive rows of bits_
-  // The ranges alone, +inf where empty, with r + 4 floats before and after (window rows read
-  // 4 at a time may reach r + 3 columns past the image's last pixel).
+  // The points' ranges |p|, +inf where empty, with r + 4 floats before and after (window rows
+  // read 4 at a time may reach r + 3 columns past the image's last pixel).
   std::vector<float> ranges_;
   // A neighbour can only have a positive dot if its range is below nearer_factor_ |v|; one below
   // level_factors_[i] |v| has a dot of at least levels_[i].
