@@ -1,5 +1,5 @@
 // lhmap localize / lhmap evaluate: the 3-pass localizer on KITTI-format frames
-// (docs/evaluation.md).
+// (docs/localizer.md).
 #include <algorithm>
 #include <cstdio>
 #include <filesystem>
@@ -140,8 +140,9 @@ void RunEvaluate(const EvaluateArgs& args) {
   const nn::EvalReport report =
       nn::Evaluate(eval, lc.localizer, lc.network, lc.runtime, !args.quiet);
   effective.Save(eval.out_dir + "/eval.yaml");
-  std::printf("%s\n%s\nwrote %s, %s and %s\n", report.table_markdown.c_str(),
-              report.timing_markdown.c_str(), report.report_path.c_str(), report.json_path.c_str(),
+  std::printf("%s\n%s\n%s\nwrote %s, %s and %s\n", report.table_markdown.c_str(),
+              report.axes_markdown.c_str(), report.timing_markdown.c_str(),
+              report.report_path.c_str(), report.json_path.c_str(),
               report.perturbations_path.c_str());
 }
 

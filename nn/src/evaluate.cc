@@ -147,7 +147,11 @@ std::string PassStatsJson(const PassStats& s) {
          ", \"mean_rotation_deg\": " + Num(s.mean_r_deg) +
          ", \"median_rotation_deg\": " + Num(s.median_r_deg) +
          ", \"failure_rate_4m\": " + Num(s.failure_4m) +
-         ", \"failure_rate_3m\": " + Num(s.failure_3m) + "}";
+         ", \"failure_rate_3m\": " + Num(s.failure_3m) + ", \"median_abs_translation_m_xyz\": [" +
+         Num(s.median_abs_t_m[0]) + ", " + Num(s.median_abs_t_m[1]) + ", " +
+         Num(s.median_abs_t_m[2]) + "], \"median_abs_rotation_deg_xyz\": [" +
+         Num(s.median_abs_r_deg[0]) + ", " + Num(s.median_abs_r_deg[1]) + ", " +
+         Num(s.median_abs_r_deg[2]) + "]}";
 }
 
 std::string QuantilesJson(const Quantiles& q) {
@@ -187,7 +191,7 @@ std::vector<size_t> SelectFrames(size_t size, int first, int count, int step) {
 
 std::vector<FrameRun> LocalizeFrames(Localizer& localizer, const KittiSequence& sequence,
                                      const std::vector<FramePerturbation>& perturbations,
-                                     const std::string& label, bool progress) {
+                                     const std::string& label, bool progress, bool grey_images) {
   if (!sequence.has_poses()) {
     throw std::invalid_argument("sequence " + sequence.sequence() +
                                 " has no ground-truth poses to perturb");
@@ -207,8 +211,9 @@ std::vector<FrameRun> LocalizeFrames(Localizer& localizer, const KittiSequence& 
     run.frame = p.frame;
     run.gt_cam_from_map = sequence.Cam2FromMap(p.frame);
     run.init_cam_from_map = p.delta * run.gt_cam_from_map;
-    run.result =
-        localizer.Localize(sequence.ReadImage(p.frame), sequence.camera2(), run.init_cam_from_map);
+    cv::Mat image = sequence.ReadImage(p.frame);
+    if (grey_images) image = cv::Mat(image.size(), image.type(), cv::Scalar::all(128));
+    run.result = localizer.Localize(image, sequence.camera2(), run.init_cam_from_map);
     t_err.push_back(ComputePoseError(run.result.cam_from_map, run.gt_cam_from_map).translation_m);
     runs.push_back(std::move(run));
     bar.Update(runs.size(), "median " + Format("%.3f m", Quantile(t_err, 0.5)));
@@ -269,10 +274,22 @@ void EvalOptions::Check() const {
 PassStats ComputePassStats(const std::vector<FrameRun>& frames, int pass) {
   PassStats s;
   std::vector<double> t, r;
+  std::array<std::vector<double>, 3> t_axis, r_axis;
   for (const FrameRun& f : frames) {
-    const PoseError e = ComputePoseError(PoseAfter(f, pass), f.gt_cam_from_map);
+    const Rigid3d estimate = PoseAfter(f, pass);
+    const PoseError e = ComputePoseError(estimate, f.gt_cam_from_map);
     t.push_back(e.translation_m);
     r.push_back(e.rotation_deg);
+    const Rigid3d err = estimate * f.gt_cam_from_map.Inverse();
+    const Eigen::Vector3d rv = QuaternionToRotationVector(err.rotation) * (180.0 / M_PI);
+    for (int k = 0; k < 3; ++k) {
+      t_axis[k].push_back(std::abs(err.translation[k]));
+      r_axis[k].push_back(std::abs(rv[k]));
+    }
+  }
+  for (int k = 0; k < 3; ++k) {
+    s.median_abs_t_m[k] = Quantile(t_axis[k], 0.5);
+    s.median_abs_r_deg[k] = Quantile(r_axis[k], 0.5);
   }
   s.frames = static_cast<int>(frames.size());
   s.mean_t_m = Mean(t);
@@ -355,7 +372,7 @@ EvalReport Evaluate(const EvalOptions& eval, const LocalizerOptions& localizer,
     o.mode = mode;
     Localizer loc(o, network, runtime, points, cam_from_velo);
     run.map_points = loc.map_size();
-    run.frames = LocalizeFrames(loc, sequence, list, name, progress);
+    run.frames = LocalizeFrames(loc, sequence, list, name, progress, eval.grey_images);
     summarize(&run);
     return run;
   };
@@ -465,8 +482,25 @@ EvalReport Evaluate(const EvalOptions& eval, const LocalizerOptions& localizer,
               q(run.network_ms) + " | " + q(run.solver_ms) + " | " + q(run.total_ms) + " | " +
               Format("%.1f%%", 100 * run.success_rate) + " |\n";
   }
+  // Per axis, initial and last pass: which directions the localizer corrects.
+  std::string axes =
+      "| run | iteration | median abs t_x right (m) | t_y down (m) | t_z forward (m) | r_x pitch "
+      "(deg) | r_y yaw (deg) | r_z roll (deg) |\n|---|---|---|---|---|---|---|---|\n";
+  for (const EvalRun& run : report.runs) {
+    for (size_t pass : {size_t{0}, run.passes.size() - 1}) {
+      const PassStats& s = run.passes[pass];
+      axes += "| " + run.name + " | " +
+              (pass == 0 ? std::string("initial") : std::to_string(pass)) + " | " +
+              Format("%.3f", s.median_abs_t_m[0]) + " | " + Format("%.3f", s.median_abs_t_m[1]) +
+              " | " + Format("%.3f", s.median_abs_t_m[2]) + " | " +
+              Format("%.2f", s.median_abs_r_deg[0]) + " | " +
+              Format("%.2f", s.median_abs_r_deg[1]) + " | " +
+              Format("%.2f", s.median_abs_r_deg[2]) + " |\n";
+    }
+  }
   report.table_markdown = table;
   report.timing_markdown = timing;
+  report.axes_markdown = axes;
   const std::string intro =
       "Sequence " + eval.sequence + " of " + eval.dataset + ", " +
       std::to_string(perturbations.size()) + " frames, initial poses from " +
@@ -475,11 +509,15 @@ EvalReport Evaluate(const EvalOptions& eval, const LocalizerOptions& localizer,
       std::to_string(report.runs.front().map_points * 16) +
       " bytes as float32 x y z intensity). Failure: translation error above 4 m (CMRNet++) or "
       "3 m (the paper). Times per frame, all " +
-      std::to_string(localizer.passes) + " passes, median / p95.";
+      std::to_string(localizer.passes) + " passes, median / p95." +
+      (eval.grey_images
+           ? " Ablation: every camera image replaced by uniform grey (eval.grey_images)."
+           : "");
   if (eval.report == "markdown") {
     report.report_path = eval.out_dir + "/report.md";
     std::string md = "# lhmap evaluation\n\n" + intro + "\n\n## Errors\n\n" + table +
-                     "\n## Time per stage\n\n" + timing +
+                     "\n## Errors per axis (camera frame)\n\n" + axes + "\n## Time per stage\n\n" +
+                     timing +
                      "\n## Error CDFs\n\n![translation](cdf_translation.png)\n"
                      "![rotation](cdf_rotation.png)\n\n## Overlays (ground truth, initial, "
                      "estimate)\n\n";
@@ -508,7 +546,8 @@ EvalReport Evaluate(const EvalOptions& eval, const LocalizerOptions& localizer,
     std::string html =
         "<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>lhmap "
         "evaluation</title></head><body>\n<h1>lhmap evaluation</h1>\n<p>" +
-        intro + "</p>\n<h2>Errors</h2>\n" + to_html(table) + "<h2>Time per stage</h2>\n" +
+        intro + "</p>\n<h2>Errors</h2>\n" + to_html(table) +
+        "<h2>Errors per axis (camera frame)</h2>\n" + to_html(axes) + "<h2>Time per stage</h2>\n" +
         to_html(timing) +
         "<h2>Error CDFs</h2>\n<img src=\"cdf_translation.png\"> <img "
         "src=\"cdf_rotation.png\">\n<h2>Overlays (ground truth, initial, "

@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgproc.hpp>
@@ -119,6 +120,25 @@ TEST_F(LocalizerTest, RunsEveryPassWithTimingsAndIsDeterministic) {
   }
 }
 
+TEST_F(LocalizerTest, GreyImagesReachTheNetwork) {
+  // The ablation replaces the camera image: the network's pose changes with it, and the same run
+  // twice gives the same poses.
+  auto loc = UntrainedLocalizer("mlp");
+  const std::vector<FramePerturbation> perturbations =
+      SamplePerturbations({0, 1}, 5, /*max_t_m=*/1.0, /*max_r_deg=*/2.0);
+  const auto camera = LocalizeFrames(*loc, *sequence_, perturbations, "", false);
+  const auto grey = LocalizeFrames(*loc, *sequence_, perturbations, "", false, true);
+  const auto grey_again = LocalizeFrames(*loc, *sequence_, perturbations, "", false, true);
+  ASSERT_EQ(camera.size(), 2u);
+  for (size_t i = 0; i < camera.size(); ++i) {
+    // (Barely: an untrained network's pose hardly depends on the image, but runs are exact.)
+    EXPECT_NE(camera[i].result.passes[0].mlp_cam_from_map.translation,
+              grey[i].result.passes[0].mlp_cam_from_map.translation);
+    EXPECT_EQ(grey[i].result.cam_from_map.translation,
+              grey_again[i].result.cam_from_map.translation);
+  }
+}
+
 TEST_F(LocalizerTest, BadInputsGiveErrorsOrReasons) {
   auto loc = UntrainedLocalizer("hybrid");
   const cv::Mat image = sequence_->ReadImage(0);
@@ -140,6 +160,44 @@ TEST_F(LocalizerTest, BadInputsGiveErrorsOrReasons) {
   EXPECT_FALSE(n.success);
   EXPECT_NE(n.reason.find("not finite"), std::string::npos);
   EXPECT_EQ(n.status, LocalizationStatus::kBadPrior);
+}
+
+// Per-axis statistics from known errors: err = est * gt^-1 in the camera frame.
+TEST(PassStatsTest, PerAxisMediansOfKnownErrors) {
+  const Rigid3d gt(
+      Eigen::Quaterniond(Eigen::AngleAxisd(0.3, Eigen::Vector3d(1, 2, 3).normalized())),
+      Eigen::Vector3d(4, -1, 7));
+  std::vector<FrameRun> runs;
+  const double k = M_PI / 180.0;
+  // Three frames: the initial error along x (right) and a yaw; after the pass, along z (forward)
+  // and a roll, with magnitudes 1, 2, 3 (medians 2).
+  for (double m : {1.0, -2.0, 3.0}) {
+    FrameRun r;
+    r.gt_cam_from_map = gt;
+    r.init_cam_from_map =
+        Rigid3d(Eigen::Quaterniond(Eigen::AngleAxisd(m * k, Eigen::Vector3d::UnitY())),
+                Eigen::Vector3d(m, 0, 0)) *
+        gt;
+    PassResult pass;
+    pass.cam_from_map =
+        Rigid3d(Eigen::Quaterniond(Eigen::AngleAxisd(0.1 * m * k, Eigen::Vector3d::UnitZ())),
+                Eigen::Vector3d(0, 0, 0.1 * m)) *
+        gt;
+    r.result.passes.push_back(pass);
+    runs.push_back(r);
+  }
+  constexpr double kTol = 1e-9;
+  const PassStats initial = ComputePassStats(runs, 0), after = ComputePassStats(runs, 1);
+  EXPECT_NEAR(initial.median_abs_t_m[0], 2.0, kTol);
+  EXPECT_NEAR(initial.median_abs_t_m[1], 0.0, kTol);
+  EXPECT_NEAR(initial.median_abs_t_m[2], 0.0, kTol);
+  EXPECT_NEAR(initial.median_abs_r_deg[0], 0.0, kTol);
+  EXPECT_NEAR(initial.median_abs_r_deg[1], 2.0, 1e-7);
+  EXPECT_NEAR(initial.median_abs_r_deg[2], 0.0, kTol);
+  EXPECT_NEAR(after.median_abs_t_m[2], 0.2, kTol);
+  EXPECT_NEAR(after.median_abs_t_m[0], 0.0, kTol);
+  EXPECT_NEAR(after.median_abs_r_deg[2], 0.2, 1e-7);
+  EXPECT_NEAR(after.median_abs_r_deg[1], 0.0, kTol);
 }
 
 // The shipped model on a sequence it never saw, from the protocol's iteration-1 range: the errors
@@ -196,6 +254,16 @@ TEST_F(LocalizerTest, EvaluateWritesParsableReportsAndAPerturbationFileReproduce
             j["runs"][0]["time_ms"]["total"]["median"].get<double>());
   EXPECT_EQ(ReadKittiPoses(e.out_dir + "/hybrid_poses.txt").size(), 4u);
   EXPECT_EQ(ReadPerturbations(first.perturbations_path).size(), 4u);
+  // Per-axis medians: three each, within the perturbation's range; a table row per run and end.
+  const auto& initial = j["runs"][0]["iterations"][0];
+  ASSERT_EQ(initial["median_abs_translation_m_xyz"].size(), 3u);
+  ASSERT_EQ(initial["median_abs_rotation_deg_xyz"].size(), 3u);
+  for (int k = 0; k < 3; ++k) {
+    EXPECT_GE(initial["median_abs_translation_m_xyz"][k].get<double>(), 0.0);
+    EXPECT_LE(initial["median_abs_translation_m_xyz"][k].get<double>(), 2.0 + 1e-9);  // +-2 m
+  }
+  EXPECT_NE(ReadTextFile(first.report_path).find("Errors per axis"), std::string::npos);
+  EXPECT_EQ(std::count(first.axes_markdown.begin(), first.axes_markdown.end(), '\n'), 2 + 2 * 2);
 
   // The same perturbation file in another folder: the same errors, to the last digit.
   EvalOptions again = e;

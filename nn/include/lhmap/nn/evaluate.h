@@ -1,7 +1,8 @@
 // Localizing KITTI-format frames and evaluating them with the paper's protocol (`lhmap localize`,
-// `lhmap evaluate`; docs/evaluation.md).
+// `lhmap evaluate`; docs/localizer.md).
 #pragma once
 
+#include <array>
 #include <string>
 #include <vector>
 
@@ -28,9 +29,12 @@ struct FrameRun {
 
 /// Localizes every frame of `perturbations` from delta * ground truth (the sequence needs poses).
 /// Progress on stderr when asked. Frames outside the sequence throw std::out_of_range naming them.
+/// With `grey_images` every camera image is replaced by a uniform grey one (128) of the same size:
+/// what is left is what the localizer gets from the map and the prior alone.
 std::vector<FrameRun> LocalizeFrames(Localizer& localizer, const KittiSequence& sequence,
                                      const std::vector<FramePerturbation>& perturbations,
-                                     const std::string& label, bool progress);
+                                     const std::string& label, bool progress,
+                                     bool grey_images = false);
 
 /// Writes estimated poses (map_from_cam0, KITTI poses format, one line per run) atomically.
 void WriteEstimatedPoses(const std::string& path, const KittiSequence& sequence,
@@ -39,7 +43,7 @@ void WriteEstimatedPoses(const std::string& path, const KittiSequence& sequence,
 /// the initial pose). Written atomically.
 void WriteErrorsCsv(const std::string& path, const std::vector<FrameRun>& runs);
 
-/// YAML section `eval` (docs/evaluation.md).
+/// YAML section `eval` (docs/localizer.md).
 struct EvalOptions {
   std::string dataset = "data/kitti";
   std::string sequence = "00";
@@ -55,6 +59,7 @@ struct EvalOptions {
   int overlays = 3;                 // frames with GT / initial / estimate overlays
   std::string report = "markdown";  // markdown | html
   std::string out_dir = "out/eval";
+  bool grey_images = false;  // ablation: uniform grey camera images (does the network use them?)
 
   template <typename Visitor>
   void VisitFields(Visitor& v) {
@@ -74,6 +79,7 @@ struct EvalOptions {
     v("overlays", overlays);
     v("report", report);
     v("out_dir", out_dir);
+    v("grey_images", grey_images);
   }
   void Check() const;
 };
@@ -82,6 +88,10 @@ struct EvalOptions {
 struct PassStats {
   double mean_t_m = 0, median_t_m = 0, mean_r_deg = 0, median_r_deg = 0;
   double failure_4m = 0, failure_3m = 0;  // fraction of frames with translation error > 4 / 3 m
+  // Per axis of the error est * gt^-1 (docs/localizer.md): the median |t_x|, |t_y|, |t_z| (m; x
+  // right, y down, z forward) and the median |r_x|, |r_y|, |r_z| of its rotation vector (deg;
+  // pitch, yaw, roll).
+  std::array<double, 3> median_abs_t_m = {0, 0, 0}, median_abs_r_deg = {0, 0, 0};
   int frames = 0;
 };
 struct Quantiles {
@@ -102,6 +112,7 @@ struct EvalReport {
   std::vector<EvalRun> runs;
   std::string report_path, json_path, perturbations_path;
   std::string table_markdown, timing_markdown;  // what the report shows
+  std::string axes_markdown;                    // initial and last pass, per axis
 };
 
 /// The whole protocol: perturbation file (drawn and written, or read), every mode on the map (and
