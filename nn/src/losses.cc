@@ -7,6 +7,7 @@ namespace lhmap::nn {
 void LossOptions::Check() const {
   CheckInRange("lambda", lambda, 0.0, 1e6);
   CheckInRange("flow_weight", flow_weight, 0.0, 1e6);
+  CheckInRange("coarse_flow_weight", coarse_flow_weight, 0.0, 1e6);
   CheckInRange("alpha", alpha, 0.0, 1.0);
   CheckInRange("beta", beta, 0.0, 1.0);
 }
@@ -45,6 +46,27 @@ torch::Tensor MaskedFlowEpe(const torch::Tensor& flow_pred, const torch::Tensor&
   const torch::Tensor epe = (flow_pred - flow_gt).pow(2).sum(1, true).add(1e-12).sqrt();
   const torch::Tensor m = (mask > 0).to(flow_pred.dtype());
   return (epe * m).sum() / m.sum().clamp_min(1.0);
+}
+
+std::pair<torch::Tensor, torch::Tensor> PoolFlowTarget(const torch::Tensor& flow_gt,
+                                                       const torch::Tensor& mask, int64_t factor) {
+  namespace F = torch::nn::functional;
+  const auto pool = F::AvgPool2dFuncOptions(factor).stride(factor);
+  const torch::Tensor m = (mask > 0).to(flow_gt.dtype());
+  const torch::Tensor count = F::avg_pool2d(m, pool);
+  const torch::Tensor sum = F::avg_pool2d(flow_gt * m, pool);
+  return {sum / count.clamp_min(1e-12), (count > 0).to(flow_gt.dtype())};
+}
+
+torch::Tensor CoarseFlowEpe(const std::vector<torch::Tensor>& coarse_flow_px,
+                            const torch::Tensor& flow_gt, const torch::Tensor& mask) {
+  torch::Tensor total = torch::zeros({}, flow_gt.options());
+  for (const torch::Tensor& flow : coarse_flow_px) {
+    const int64_t factor = flow_gt.size(2) / flow.size(2);
+    const auto [target, level_mask] = PoolFlowTarget(flow_gt, mask, factor);
+    total = total + MaskedFlowEpe(flow, target, level_mask);
+  }
+  return total;
 }
 
 }  // namespace lhmap::nn

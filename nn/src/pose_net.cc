@@ -70,6 +70,7 @@ void PoseNetOptions::Check() const {
   CheckInRange("max_displacement", max_displacement, 1, 16);
   CheckInRange("flow_head_channels", flow_head_channels, 1, 1024);
   CheckInRange("flow_scale", flow_scale, 1e-3, 1e3);
+  CheckOneOf("flow_decoder", flow_decoder, {"latent", "coarse_to_fine"});
 }
 
 std::string PoseNetOptions::Fingerprint() const {
@@ -80,6 +81,8 @@ std::string PoseNetOptions::Fingerprint() const {
   for (int c : dense_channels) os << " " << c;
   os << " E " << embedding_channels << " mlp " << mlp_hidden << " md " << max_displacement
      << " flowhead " << flow_head_channels << " flowscale " << flow_scale;
+  // Absent for `latent`, so that checkpoints written before the option keep their fingerprint.
+  if (flow_decoder == "coarse_to_fine") os << " decoder c2f";
   return os.str();
 }
 
@@ -238,15 +241,34 @@ PoseNetOutput PoseNetImpl::ForwardEncoded(const std::vector<torch::Tensor>& fr,
     for (auto& conv : *block) t = torch::cat({t, LRelu(conv.forward(t))}, 1);
     return t;
   };
-  // PWC level 6 (1/64): correlation, dense block, flow.
-  torch::Tensor x6 = dense(dense6_, Correlation(fr[5], fd[5], md));
-  const torch::Tensor flow6 = predict_flow6_->forward(x6);
-  const torch::Tensor up_flow6 = upflow6_->forward(flow6);
-  const torch::Tensor up_feat6 = upfeat6_->forward(x6);
-  // Level 5 (1/32): the depth features warped by the upsampled flow, correlation again.
-  const torch::Tensor warped5 = Warp(fd[4], up_flow6);
-  torch::Tensor x5 =
-      dense(dense5_, torch::cat({Correlation(fr[4], warped5, md), fr[4], up_flow6, up_feat6}, 1));
+  const bool c2f = options_.flow_decoder == "coarse_to_fine";
+  const double scale = options_.flow_scale;
+  PoseNetOutput out;
+  torch::Tensor x5, flow5;
+  if (!c2f) {
+    // PWC level 6 (1/64): correlation, dense block, flow.
+    const torch::Tensor x6 = dense(dense6_, Correlation(fr[5], fd[5], md));
+    const torch::Tensor flow6 = predict_flow6_->forward(x6);
+    const torch::Tensor up_flow6 = upflow6_->forward(flow6);
+    const torch::Tensor up_feat6 = upfeat6_->forward(x6);
+    // Level 5 (1/32): the depth features warped by the upsampled flow, correlation again.
+    const torch::Tensor warped5 = Warp(fd[4], up_flow6);
+    x5 =
+        dense(dense5_, torch::cat({Correlation(fr[4], warped5, md), fr[4], up_flow6, up_feat6}, 1));
+  } else {
+    // PWC-Net's decoder on the depth image's grid, where the flow lives: at each level the image
+    // features warped by the coarser flow are correlated with the depth features. Flows are in
+    // input pixels / flow_scale at every level (PWC-Net's convention).
+    const torch::Tensor x6 = dense(dense6_, Correlation(fd[5], fr[5], md));
+    const torch::Tensor flow6 = predict_flow6_->forward(x6);
+    const torch::Tensor base5 = Resize(flow6, {fd[4].size(2), fd[4].size(3)});
+    const torch::Tensor warped5 = Warp(fr[4], base5 * (scale / 32.0));
+    x5 = dense(dense5_, torch::cat({Correlation(fd[4], warped5, md), fd[4],
+                                    upflow6_->forward(flow6), upfeat6_->forward(x6)},
+                                   1));
+    flow5 = predict_flow5_->forward(x5) + base5;
+    out.coarse_flow_px = {flow6 * scale, flow5 * scale};
+  }
   // Flow embedding E at 1/16.
   const torch::Tensor embedding = LRelu(convlast_->forward(x5));
   // Heat H from the depth features alone, softmax over space per channel (Sec. III-C).
@@ -259,15 +281,23 @@ PoseNetOutput PoseNetImpl::ForwardEncoded(const std::vector<torch::Tensor>& fr,
   // V = sum over h x w of E * softmax(H), then MLP_t and MLP_q.
   const torch::Tensor v = (embedding * attention).sum({2, 3});
   const torch::Tensor hidden = LRelu(fc_->forward(v));
-  PoseNetOutput out;
   out.translation = fc_t2_->forward(LRelu(fc_t1_->forward(hidden)));
   out.rotation_wxyz = F::normalize(fc_q2_->forward(LRelu(fc_q1_->forward(hidden))),
                                    F::NormalizeFuncOptions().dim(1));
-  // Added: per-pixel flow at 1/4 from E and both 1/4 feature maps, upsampled to pixels.
-  torch::Tensor f = LRelu(flow_reduce_->forward(embedding));
-  f = Resize(f, {fr[1].size(2), fr[1].size(3)});
-  f = LRelu(flow_fuse_->forward(torch::cat({f, fr[1], fd[1]}, 1)));
-  out.flow_px = Resize(flow_out_->forward(f), {h, w}) * options_.flow_scale;
+  // Added: per-pixel flow at 1/4 from E and both 1/4 feature maps, upsampled to pixels. With the
+  // coarse-to-fine decoder the image features are warped by the 1/32 flow and the head predicts
+  // a correction to it.
+  const std::vector<int64_t> quarter = {fr[1].size(2), fr[1].size(3)};
+  torch::Tensor f = Resize(LRelu(flow_reduce_->forward(embedding)), quarter);
+  if (!c2f) {
+    f = LRelu(flow_fuse_->forward(torch::cat({f, fr[1], fd[1]}, 1)));
+    out.flow_px = Resize(flow_out_->forward(f), {h, w}) * scale;
+  } else {
+    const torch::Tensor base = Resize(flow5, quarter);
+    const torch::Tensor warped = Warp(fr[1], base * (scale / 4.0));
+    f = LRelu(flow_fuse_->forward(torch::cat({f, warped, fd[1]}, 1)));
+    out.flow_px = Resize(flow_out_->forward(f) + base, {h, w}) * scale;
+  }
   // Added: per-pixel heat weights, the channel-mean heat logits softmax-normalised over space.
   const torch::Tensor pixel_heat = SpatialSoftmax(heat_logits.mean(1, true));
   const torch::Tensor full = Resize(pixel_heat, {h, w}).clamp_min(0.0);
@@ -299,10 +329,9 @@ namespace {
 
 std::string FirstLine(const std::string& text) { return text.substr(0, text.find('\n')); }
 
-}  // namespace
-
-int64_t LoadModuleCheckpoint(const std::string& path, torch::nn::Module& module,
-                             const CheckpointIdentity& id, torch::optim::Optimizer* optimizer) {
+int64_t LoadArchive(const std::string& path, torch::nn::Module& module,
+                    const CheckpointIdentity& id, bool compare_architecture,
+                    torch::optim::Optimizer* optimizer) {
   // The header and its checksum are checked before LibTorch sees a byte: LibTorch 1.13's archive
   // reader crashes on some damaged archives (tests/fuzz/corpus/checkpoint).
   std::string payload;
@@ -311,11 +340,16 @@ int64_t LoadModuleCheckpoint(const std::string& path, torch::nn::Module& module,
     throw FileError(path + ": not a checkpoint of this network (expected format " + id.format +
                     ", file has " + header.format + ")");
   }
-  if (header.architecture != id.architecture) {
+  if (compare_architecture && header.architecture != id.architecture) {
     throw FileError(path + ": checkpoint is preset '" + header.preset + "' (" +
                     header.architecture + "), the network is preset '" + id.preset + "' (" +
                     id.architecture + ")");
   }
+  // Module::load replaces each parameter with the stored tensor whatever its shape, so the shapes
+  // are compared after loading (they always match when the fingerprints do).
+  std::vector<std::pair<std::string, std::vector<int64_t>>> shapes;
+  for (const auto& p : module.named_parameters())
+    shapes.emplace_back(p.key(), p.value().sizes().vec());
   // LibTorch throws c10::Error, torch::jit::ErrorReport and others on archives it cannot read
   // (found by tests/fuzz/fuzz_checkpoint): every one becomes a FileError naming the file.
   try {
@@ -334,7 +368,29 @@ int64_t LoadModuleCheckpoint(const std::string& path, torch::nn::Module& module,
   } catch (const std::exception& e) {
     throw FileError(path + ": checkpoint is damaged (" + FirstLine(e.what()) + ")");
   }
+  const auto loaded = module.named_parameters();
+  for (const auto& [name, sizes] : shapes) {
+    const torch::Tensor* p = loaded.find(name);
+    if (p == nullptr || p->sizes().vec() != sizes) {
+      throw FileError(path + ": parameter " + name +
+                      " has another shape in the checkpoint than in "
+                      "the network (architecture " +
+                      header.architecture + ")");
+    }
+  }
   return header.step;
+}
+
+}  // namespace
+
+int64_t LoadModuleCheckpoint(const std::string& path, torch::nn::Module& module,
+                             const CheckpointIdentity& id, torch::optim::Optimizer* optimizer) {
+  return LoadArchive(path, module, id, true, optimizer);
+}
+
+int64_t LoadModuleWeights(const std::string& path, torch::nn::Module& module,
+                          const CheckpointIdentity& id) {
+  return LoadArchive(path, module, id, false, nullptr);
 }
 
 CheckpointIdentity PoseNetIdentity(const PoseNetOptions& options) {

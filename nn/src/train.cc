@@ -143,6 +143,9 @@ void TrainOptions::Check() const {
   CheckInRange("max_steps", max_steps, -1, 1e9);
   CheckInRange("workers", workers, 1, 64);
   if (out_dir.empty()) throw std::invalid_argument("out_dir must not be empty");
+  if (!init_zero.empty() && init_from.empty()) {
+    throw std::invalid_argument("init_zero needs init_from");
+  }
 }
 
 TrainResult Train(const TrainOptions& o, const PoseNetOptions& network,
@@ -193,6 +196,20 @@ TrainResult Train(const TrainOptions& o, const PoseNetOptions& network,
   int64_t step = 0;
   if (o.resume && std::filesystem::exists(checkpoint)) {
     step = LoadModuleCheckpoint(checkpoint, module, identity, &adam);
+  } else if (!o.init_from.empty()) {
+    LoadModuleWeights(o.init_from, module, identity);
+    torch::NoGradGuard no_grad;
+    for (const std::string& name : o.init_zero) {
+      bool found = false;
+      for (auto& p : module.named_parameters()) {
+        if (p.key().rfind(name + ".", 0) == 0) {
+          p.value().zero_();
+          found = true;
+        }
+      }
+      if (!found)
+        throw std::invalid_argument("train.init_zero: the network has no module '" + name + "'");
+    }
   }
 
   const int64_t per_epoch = std::max<int64_t>(1, static_cast<int64_t>(items.size()) / o.batch_size);
@@ -259,6 +276,10 @@ TrainResult Train(const TrainOptions& o, const PoseNetOptions& network,
         loss = loss_options.learned_weights ? LearnedWeightLoss(l_t, l_q, out.w_x, out.w_q)
                                             : l_t + loss_options.lambda * l_q;
         loss = loss + loss_options.flow_weight * epe;
+        if (!out.coarse_flow_px.empty() && loss_options.coarse_flow_weight > 0.0) {
+          loss = loss + loss_options.coarse_flow_weight *
+                            CoarseFlowEpe(out.coarse_flow_px, batch.flow, batch.mask);
+        }
       }
       loss.backward();
       adam.step();

@@ -62,6 +62,82 @@ TEST_F(NnTest, OutputShapesForBothPresetsAndACustomNetwork) {
   EXPECT_THROW(PoseNet{bad}, std::invalid_argument);
 }
 
+PoseNetOptions CoarseToFine(PoseNetOptions o) {
+  o.flow_decoder = "coarse_to_fine";
+  return o;
+}
+
+TEST_F(NnTest, CoarseToFineDecoderHasCoarseFlowsAndItsOwnFingerprint) {
+  ExpectShapes(CoarseToFine(TestOptions()));
+  ExpectShapes(CoarseToFine(PoseNetOptions::Preset("cpu")));
+  const PoseNetOptions o = CoarseToFine(TestOptions());
+  PoseNet net(o);
+  torch::NoGradGuard no_grad;
+  const PoseNetOutput out =
+      net->forward(torch::randn({2, 3, 64, 192}), torch::rand({2, 1, 64, 192}));
+  ASSERT_EQ(out.coarse_flow_px.size(), 2u);
+  EXPECT_EQ(out.coarse_flow_px[0].sizes(), (std::vector<int64_t>{2, 2, 1, 3}));
+  EXPECT_EQ(out.coarse_flow_px[1].sizes(), (std::vector<int64_t>{2, 2, 2, 6}));
+  PoseNet latent(TestOptions());
+  EXPECT_TRUE(latent->forward(torch::randn({1, 3, 64, 192}), torch::rand({1, 1, 64, 192}))
+                  .coarse_flow_px.empty());
+  // The latent decoder's fingerprint is what checkpoints had before the option existed.
+  EXPECT_EQ(TestOptions().Fingerprint().find("decoder"), std::string::npos);
+  EXPECT_NE(o.Fingerprint(), TestOptions().Fingerprint());
+  PoseNetOptions bad = TestOptions();
+  bad.flow_decoder = "pwc";
+  EXPECT_THROW(bad.Check(), std::invalid_argument);
+}
+
+TEST_F(NnTest, PooledFlowTargetIsTheMaskedMeanOfEachBlock) {
+  torch::Tensor flow = torch::zeros({1, 2, 4, 4}), mask = torch::zeros({1, 1, 4, 4});
+  // Block (0, 0): two targets; block (0, 1): one; blocks (1, *): none.
+  flow[0][0][0][0] = 2.0;
+  flow[0][1][0][0] = -4.0;
+  flow[0][0][1][1] = 6.0;
+  mask[0][0][0][0] = 1.0;
+  mask[0][0][1][1] = 1.0;
+  flow[0][0][0][3] = 5.0;
+  mask[0][0][0][3] = 1.0;
+  flow[0][0][3][3] = 100.0;  // no mask: ignored
+  const auto [target, level_mask] = PoolFlowTarget(flow, mask, 2);
+  EXPECT_NEAR(target[0][0][0][0].item<double>(), 4.0, kTol);
+  EXPECT_NEAR(target[0][1][0][0].item<double>(), -2.0, kTol);
+  EXPECT_NEAR(target[0][0][0][1].item<double>(), 5.0, kTol);
+  EXPECT_EQ(level_mask.sum().item<double>(), 2.0);
+  EXPECT_EQ(level_mask[0][0][1][1].item<double>(), 0.0);
+  // The coarse error of a prediction equal to the pooled target is 0, and 3 px off is 3 px.
+  EXPECT_NEAR(CoarseFlowEpe({target}, flow, mask).item<double>(), 0.0, kTol);
+  torch::Tensor off = target.clone();
+  off.select(1, 0).add_(3.0);
+  EXPECT_NEAR(CoarseFlowEpe({off, target}, flow, mask).item<double>(), 3.0, kTol);
+  EXPECT_NEAR(CoarseFlowEpe({}, flow, mask).item<double>(), 0.0, kTol);
+}
+
+TEST_F(NnTest, CoarseFlowsLearnFromTheirLoss) {
+  PoseNet net(CoarseToFine(TestOptions()));
+  torch::optim::Adam adam(net->parameters(), torch::optim::AdamOptions(3e-3));
+  const torch::Tensor rgb = torch::randn({1, 3, 64, 192}), depth = torch::rand({1, 1, 64, 192});
+  const torch::Tensor flow_gt = torch::full({1, 2, 64, 192}, 12.0);
+  const torch::Tensor mask = (depth > 0.5).to(torch::kFloat);
+  auto errors = [&] {
+    const PoseNetOutput out = net->forward(rgb, depth);
+    return std::make_pair(CoarseFlowEpe(out.coarse_flow_px, flow_gt, mask),
+                          MaskedFlowEpe(out.flow_px, flow_gt, mask));
+  };
+  const auto [coarse_first, fine_first] = errors();
+  for (int step = 0; step < 25; ++step) {
+    adam.zero_grad();
+    const auto [coarse, fine] = errors();
+    (coarse + fine).backward();
+    adam.step();
+  }
+  // Both the coarse flows (through their own loss) and the per-pixel flow learn.
+  const auto [coarse_last, fine_last] = errors();
+  EXPECT_LT(coarse_last.item<double>(), 0.5 * coarse_first.item<double>());
+  EXPECT_LT(fine_last.item<double>(), 0.5 * fine_first.item<double>());
+}
+
 TEST_F(NnTest, EncodedImageGivesTheSameOutputsAsForward) {
   // The localizer encodes the image once per frame and reuses the pyramid in every pass.
   PoseNet net(TestOptions());
@@ -246,6 +322,29 @@ TEST_F(NnTest, WrongPresetAndTruncatedCheckpointsGiveClearErrors) {
   // A bare LibTorch archive (what lhmap wrote before checkpoints had a header) is named as such.
   test::WriteText(dir / "bare.ckpt", bytes.substr(bytes.find("\nPK") + 1));
   EXPECT_NE(error_of(dir / "bare.ckpt").find("bare LibTorch archive"), std::string::npos);
+}
+
+TEST_F(NnTest, InitialWeightsLoadAcrossDecodersButNotAcrossShapes) {
+  test::TempDir dir;
+  PoseNet latent(TestOptions());
+  SaveCheckpoint(dir / "latent.ckpt", latent, 5);
+  PoseNet c2f(CoarseToFine(TestOptions()));
+  EXPECT_THROW(LoadCheckpoint(dir / "latent.ckpt", c2f), FileError);
+  EXPECT_EQ(LoadModuleWeights(dir / "latent.ckpt", *c2f, PoseNetIdentity(c2f->options())), 5);
+  const auto a = latent->named_parameters(), b = c2f->named_parameters();
+  ASSERT_EQ(a.size(), b.size());
+  for (const auto& p : a) EXPECT_TRUE(torch::equal(p.value(), *b.find(p.key()))) << p.key();
+  PoseNetOptions wider = TestOptions();
+  wider.encoder_channels = {4, 8, 8, 16, 16, 24};
+  PoseNet other(wider);
+  try {
+    LoadModuleWeights(dir / "latent.ckpt", *other, PoseNetIdentity(other->options()));
+    FAIL() << "expected an error";
+  } catch (const FileError& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("latent.ckpt"), std::string::npos) << m;
+    EXPECT_NE(m.find("another shape"), std::string::npos) << m;
+  }
 }
 
 TEST_F(NnTest, CheckpointHeaderIsReadableText) {

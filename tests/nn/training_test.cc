@@ -187,5 +187,48 @@ TEST_F(TinySequenceTest, TrainingWritesCheckpointLogsAndResumes) {
   EXPECT_THROW(Train(t, n, l, LossOptions(), s, runtime, false), std::invalid_argument);
 }
 
+TEST_F(TinySequenceTest, FineTuningStartsFromAnotherDecodersWeightsWithZeroedHeads) {
+  test::TempDir base_out, tuned_out;
+  TrainOptions t;
+  t.dataset = dir_->path();
+  t.train_sequences = {"00"};
+  t.val_frames = 0;
+  t.batch_size = 2;
+  t.epochs = 1;
+  t.out_dir = base_out.path();
+  SampleOptions s;
+  s.resize_scale = 0.3;
+  TorchRuntimeOptions runtime;
+  const PoseNetOptions latent = test::TinyPoseNetOptions();
+  Train(t, latent, LHMapNetOptions(), LossOptions(), s, runtime, false);
+  PoseNetOptions c2f = latent;
+  c2f.flow_decoder = "coarse_to_fine";
+  t.out_dir = tuned_out.path();
+  t.init_from = base_out / "model.ckpt";
+  t.init_zero = {"predict_flow6", "flow_out"};
+  t.learning_rate = 1e-12;  // so that the weights stay where they started
+  EXPECT_EQ(Train(t, c2f, LHMapNetOptions(), LossOptions(), s, runtime, false).steps, 2);
+  PoseNet before(latent), after(c2f);
+  LoadCheckpoint(base_out / "model.ckpt", before);
+  LoadCheckpoint(tuned_out / "model.ckpt", after);
+  const auto a = before->named_parameters(), b = after->named_parameters();
+  for (const auto& p : b) {
+    const bool zeroed =
+        p.key().rfind("predict_flow6.", 0) == 0 || p.key().rfind("flow_out.", 0) == 0;
+    const torch::Tensor reference = zeroed ? torch::zeros_like(p.value()) : *a.find(p.key());
+    EXPECT_LT((p.value() - reference).abs().max().item<double>(), 1e-9) << p.key();
+  }
+  // Bad fine-tune options are named.
+  t.init_zero = {"no_such_module"};
+  EXPECT_THROW(Train(t, c2f, LHMapNetOptions(), LossOptions(), s, runtime, false),
+               std::invalid_argument);
+  t.init_zero = {"flow_out"};
+  t.init_from = tuned_out / "missing.ckpt";
+  EXPECT_THROW(Train(t, c2f, LHMapNetOptions(), LossOptions(), s, runtime, false), FileError);
+  t.init_from.clear();
+  EXPECT_THROW(Train(t, c2f, LHMapNetOptions(), LossOptions(), s, runtime, false),
+               std::invalid_argument);
+}
+
 }  // namespace
 }  // namespace lhmap::nn

@@ -3,19 +3,25 @@
 
 #include <torch/torch.h>
 
+#include <utility>
+#include <vector>
+
 namespace lhmap::nn {
 
 struct LossOptions {
   double lambda = 1.0;          // L_p = L_t + lambda L_q (Eq. lamLoss); the paper's mapping net: 10
   bool learned_weights = true;  // Eq. LOSS_2 with the network's w_x, w_q instead of L_p
   double flow_weight = 1.0;     // weight of the masked flow end-point error (ours)
-  double alpha = 0.6, beta = 0.4;  // Eq. LOSS_1 for the two stages of the LHMap network
+  double coarse_flow_weight = 0.5;  // weight of each coarse flow's error (flow_decoder
+                                    // coarse_to_fine only)
+  double alpha = 0.6, beta = 0.4;   // Eq. LOSS_1 for the two stages of the LHMap network
 
   template <typename Visitor>
   void VisitFields(Visitor& v) {
     v("lambda", lambda);
     v("learned_weights", learned_weights);
     v("flow_weight", flow_weight);
+    v("coarse_flow_weight", coarse_flow_weight);
     v("alpha", alpha);
     v("beta", beta);
   }
@@ -36,5 +42,14 @@ torch::Tensor LearnedWeightLoss(const torch::Tensor& l_t, const torch::Tensor& l
 /// when the mask is empty.
 torch::Tensor MaskedFlowEpe(const torch::Tensor& flow_pred, const torch::Tensor& flow_gt,
                             const torch::Tensor& mask);
+/// A sparse flow target at a coarser level: the mean target over each factor x factor block's
+/// masked pixels, and a mask of the blocks that hold one. flow_gt [B, 2, H, W], mask [B, 1, H, W],
+/// H and W multiples of factor.
+std::pair<torch::Tensor, torch::Tensor> PoolFlowTarget(const torch::Tensor& flow_gt,
+                                                       const torch::Tensor& mask, int64_t factor);
+/// Sum over the coarse flows (PoseNetOutput::coarse_flow_px, any number) of each one's masked
+/// end-point error against the pooled target (PoolFlowTarget at its resolution); 0 for none.
+torch::Tensor CoarseFlowEpe(const std::vector<torch::Tensor>& coarse_flow_px,
+                            const torch::Tensor& flow_gt, const torch::Tensor& mask);
 
 }  // namespace lhmap::nn

@@ -17,10 +17,13 @@
 namespace lhmap::nn {
 
 struct PoseNetOutput {
-  torch::Tensor rotation_wxyz;   // [B, 4], unit quaternion (w, x, y, z): the correction applied
-                                 // to the projected cloud (docs/network.md)
-  torch::Tensor translation;     // [B, 3], metres
-  torch::Tensor flow_px;         // [B, 2, H, W], pixels: where each projected point should move
+  torch::Tensor rotation_wxyz;  // [B, 4], unit quaternion (w, x, y, z): the correction applied
+                                // to the projected cloud (docs/network.md)
+  torch::Tensor translation;    // [B, 3], metres
+  torch::Tensor flow_px;        // [B, 2, H, W], pixels: where each projected point should move
+  // flow_decoder coarse_to_fine only (else empty): the 1/64 and 1/32 flows, [B, 2, H/64, W/64]
+  // and [B, 2, H/32, W/32], in input pixels (supervised in training).
+  std::vector<torch::Tensor> coarse_flow_px;
   torch::Tensor heat;            // [B, 1, H, W], sums to 1 over H x W: per-pixel residual weights
   torch::Tensor embedding_heat;  // [B, C, h, w], softmax over h x w per channel (attention)
   torch::Tensor w_x, w_q;        // learned loss weights (paper Eq. LOSS_2)
@@ -87,6 +90,11 @@ void SaveModuleCheckpoint(const std::string& path, torch::nn::Module& module,
 int64_t LoadModuleCheckpoint(const std::string& path, torch::nn::Module& module,
                              const CheckpointIdentity& id,
                              torch::optim::Optimizer* optimizer = nullptr);
+/// The parameters alone of a checkpoint of format id.format into `module`, whatever its stored
+/// architecture fingerprint, provided every parameter's name and shape match (else FileError
+/// naming the file). Returns the stored step.
+int64_t LoadModuleWeights(const std::string& path, torch::nn::Module& module,
+                          const CheckpointIdentity& id);
 
 /// Writes a checkpoint atomically: a header (format, preset, architecture fingerprint, step) and
 /// the parameters. `optimizer` (may be null) is stored too, for resuming training.

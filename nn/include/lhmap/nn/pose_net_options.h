@@ -21,6 +21,11 @@ struct PoseNetOptions {
   int flow_head_channels = 32;  // the per-pixel flow head
   double flow_scale = 20.0;     // the flow head predicts flow / flow_scale (PWC-Net's 1/20), so
                                 // that its small initial outputs need not grow to tens of pixels
+  // How the flow is decoded (docs/network.md): `latent` (the 1/64 flow is a free latent and the
+  // per-pixel flow comes from E alone) or `coarse_to_fine` (PWC-Net's: the 1/64 and 1/32 flows
+  // are outputs, supervised in training, the image features are warped by them, and the per-pixel
+  // flow refines the 1/32 flow).
+  std::string flow_decoder = "latent";
 
   /// The named preset's values (throws std::invalid_argument for an unknown name).
   static PoseNetOptions Preset(const std::string& name);
@@ -37,6 +42,7 @@ struct PoseNetOptions {
     v("max_displacement", max_displacement);
     v("flow_head_channels", flow_head_channels);
     v("flow_scale", flow_scale);
+    v("flow_decoder", flow_decoder);
   }
   void Check() const;
   /// A text that identifies the architecture; checkpoints store it and loading compares it.

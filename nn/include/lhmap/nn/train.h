@@ -30,6 +30,14 @@ struct TrainOptions {
   int seed = 1;
   std::string out_dir = "out/train";  // checkpoint.ckpt, model.ckpt, log.csv, loss.png
   bool resume = false;
+  // Initial weights (a fine-tune): a checkpoint of the same network kind whose parameters have
+  // the same names and shapes, of any architecture fingerprint (e.g. another flow_decoder); its
+  // step and optimizer state are not used. Ignored when resuming from out_dir's checkpoint.
+  std::string init_from;
+  // Modules whose parameters are set to zero after init_from's weights are loaded (names as in
+  // the checkpoint, e.g. predict_flow6): heads whose output means something else in the new
+  // network start from a zero output instead of a wrong one.
+  std::vector<std::string> init_zero;
 
   template <typename Visitor>
   void VisitFields(Visitor& v) {
@@ -50,6 +58,8 @@ struct TrainOptions {
     v("seed", seed);
     v("out_dir", out_dir);
     v("resume", resume);
+    v("init_from", init_from);
+    v("init_zero", init_zero);
   }
   void Check() const;
 };
