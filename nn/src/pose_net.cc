@@ -348,8 +348,9 @@ int64_t LoadArchive(const std::string& path, torch::nn::Module& module,
   // Module::load replaces each parameter with the stored tensor whatever its shape, so the shapes
   // are compared after loading (they always match when the fingerprints do).
   std::vector<std::pair<std::string, std::vector<int64_t>>> shapes;
-  for (const auto& p : module.named_parameters())
+  for (const auto& p : module.named_parameters()) {
     shapes.emplace_back(p.key(), p.value().sizes().vec());
+  }
   // LibTorch throws c10::Error, torch::jit::ErrorReport and others on archives it cannot read
   // (found by tests/fuzz/fuzz_checkpoint): every one becomes a FileError naming the file.
   try {
@@ -373,8 +374,7 @@ int64_t LoadArchive(const std::string& path, torch::nn::Module& module,
     const torch::Tensor* p = loaded.find(name);
     if (p == nullptr || p->sizes().vec() != sizes) {
       throw FileError(path + ": parameter " + name +
-                      " has another shape in the checkpoint than in "
-                      "the network (architecture " +
+                      " has another shape in the checkpoint than in the network (architecture " +
                       header.architecture + ")");
     }
   }

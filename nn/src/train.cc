@@ -207,8 +207,9 @@ TrainResult Train(const TrainOptions& o, const PoseNetOptions& network,
           found = true;
         }
       }
-      if (!found)
+      if (!found) {
         throw std::invalid_argument("train.init_zero: the network has no module '" + name + "'");
+      }
     }
   }
 
