@@ -254,7 +254,8 @@ TEST_F(LocalizerTest, EvaluateWritesParsableReportsAndAPerturbationFileReproduce
             j["runs"][0]["time_ms"]["total"]["median"].get<double>());
   EXPECT_EQ(ReadKittiPoses(e.out_dir + "/hybrid_poses.txt").size(), 4u);
   EXPECT_EQ(ReadPerturbations(first.perturbations_path).size(), 4u);
-  // Per-axis medians: three each, within the perturbation's range; a table row per run and end.
+  // Per-axis medians: three each, within the perturbation's range; the table has its header and
+  // two rows per run (initial, last pass).
   const auto& initial = j["runs"][0]["iterations"][0];
   ASSERT_EQ(initial["median_abs_translation_m_xyz"].size(), 3u);
   ASSERT_EQ(initial["median_abs_rotation_deg_xyz"].size(), 3u);
