@@ -1,5 +1,6 @@
 // Google Benchmark: PoseNet forward at batch 1 for both presets (and for the cpu preset with the
-// image's pyramid reused, as in the localizer's later passes) and a training step at batch 8
+// image's pyramid reused, as in the localizer's later passes, with the latent and the match flow
+// decoders) and a training step at batch 8
 // (cpu preset), with 2 LibTorch threads, after a warm-up (Google Benchmark's own).
 #include <benchmark/benchmark.h>
 
@@ -32,9 +33,11 @@ void BM_ForwardCpuPreset(benchmark::State& state) { Forward(state, "cpu"); }
 BENCHMARK(BM_ForwardCpuPreset)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 // What the localizer's second and third passes cost: the image's pyramid is reused.
-void BM_ForwardEncodedCpuPreset(benchmark::State& state) {
+void ForwardEncoded(benchmark::State& state, const std::string& flow_decoder) {
   SetThreads();
-  PoseNet net(PoseNetOptions::Preset("cpu"));
+  PoseNetOptions options = PoseNetOptions::Preset("cpu");
+  options.flow_decoder = flow_decoder;
+  PoseNet net(options);
   net->eval();
   const auto& o = net->options();
   const torch::Tensor rgb = torch::randn({1, 3, o.input_height, o.input_width});
@@ -46,7 +49,10 @@ void BM_ForwardEncodedCpuPreset(benchmark::State& state) {
     benchmark::DoNotOptimize(net->ForwardEncoded(features, depth).translation.data_ptr());
   }
 }
+void BM_ForwardEncodedCpuPreset(benchmark::State& state) { ForwardEncoded(state, "latent"); }
 BENCHMARK(BM_ForwardEncodedCpuPreset)->Unit(benchmark::kMillisecond)->UseRealTime();
+void BM_ForwardEncodedCpuPresetMatch(benchmark::State& state) { ForwardEncoded(state, "match"); }
+BENCHMARK(BM_ForwardEncodedCpuPresetMatch)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 void BM_ForwardPaperPreset(benchmark::State& state) { Forward(state, "paper"); }
 BENCHMARK(BM_ForwardPaperPreset)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(2.0);

@@ -17,6 +17,7 @@ train:
   out_dir: out/train/cpu
 network:
   preset: cpu
+  flow_decoder: latent    # stage 1; configs/train/cpu_match.yaml adds the match decoder
 loss:
   learned_weights: true
   flow_weight: 1.0

@@ -1,8 +1,7 @@
 # An experiment, not the shipped model (docs/training.md, "Why it falls short"): the cpu preset with
 # PWC-Net's coarse-to-fine flow decoder (network.flow_decoder), its 1/64 and 1/32 flows supervised,
-# fine-tuned from the shipped weights (copy models/posenet_cpu.ckpt to out/train/cpu/model.ckpt, or
-# run configs/train/cpu.yaml first) on the same data and perturbations. Stopped after 20 minutes
-# (900 steps) it did not beat the shipped model.
+# fine-tuned from stage 1 of the shipped model (run configs/train/cpu.yaml first) on the same data
+# and perturbations. Stopped after 20 minutes (900 steps) it did not beat stage 1.
 train:
   dataset: data/sim_train
   train_sequences: ["03", "05", "06", "07"]

@@ -1,7 +1,7 @@
-# An experiment, not the shipped model (docs/training.md, "Why it falls short"): the shipped weights
-# (copy models/posenet_cpu.ckpt to out/train/cpu/model.ckpt, or run configs/train/cpu.yaml first)
-# trained on at a quarter of the learning rate with a fresh optimizer, same data and decoder. Run
-# for 2 epochs it did not beat the shipped model, nor did 30 minutes on the small range alone
+# An experiment, not the shipped model (docs/training.md): stage 1 of the shipped model (run
+# configs/train/cpu.yaml first) trained on at a quarter of the learning rate with a fresh
+# optimizer, same data and decoder. Run for 2 epochs it did not beat stage 1, nor did 30 minutes
+# on the small range alone
 # (--set "samples.noise_levels=[0.3, 1.5]" --set train.learning_rate=2e-4 --set train.max_minutes=30).
 train:
   dataset: data/sim_train
@@ -20,6 +20,7 @@ train:
   init_from: out/train/cpu/model.ckpt
 network:
   preset: cpu
+  flow_decoder: latent
 loss:
   learned_weights: true
   flow_weight: 1.0

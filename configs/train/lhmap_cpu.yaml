@@ -11,6 +11,7 @@ train:
   out_dir: out/train/lhmap_cpu
 network:
   preset: cpu
+  flow_decoder: latent    # the LHMap network's loss supervises its pose only
 lhmap:
   top_n: 5000
 loss:

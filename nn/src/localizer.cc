@@ -1,5 +1,6 @@
 #include "lhmap/nn/localizer.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <stdexcept>
@@ -22,6 +23,16 @@ double SecondsSince(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
+// Keeps every k-th of `all` (in image order, so evenly over the image) when there are more than
+// `max` (0: keep all).
+void ThinOut(int max, std::vector<Correspondence>* all) {
+  if (max <= 0 || static_cast<int>(all->size()) <= max) return;
+  const size_t stride = (all->size() + max - 1) / max;
+  size_t kept = 0;
+  for (size_t i = 0; i < all->size(); i += stride) (*all)[kept++] = (*all)[i];
+  all->resize(kept);
+}
+
 }  // namespace
 
 void LocalizerOptions::Check() const {
@@ -29,6 +40,7 @@ void LocalizerOptions::Check() const {
     throw std::invalid_argument("localizer.mode must be mlp, ceres or hybrid, got '" + mode + "'");
   }
   CheckInRange("localizer.passes", passes, 1, 10);
+  CheckInRange("localizer.first_solver_pass", first_solver_pass, 1, 10);
   if (models.empty() || (models.size() != 1 && static_cast<int>(models.size()) != passes)) {
     throw std::invalid_argument(
         "localizer.models must name one checkpoint (shared by all passes) or "
@@ -39,6 +51,7 @@ void LocalizerOptions::Check() const {
   CheckInRange("localizer.prior_sigma_t_m", prior_sigma_t_m, 1e-4, 100.0);
   CheckInRange("localizer.prior_sigma_r_deg", prior_sigma_r_deg, 1e-3, 180.0);
   CheckInRange("localizer.max_flow_px", max_flow_px, 0.1, 1e4);
+  CheckInRange("localizer.max_correspondences", max_correspondences, 0, 100000000);
   CheckInRange("localizer.min_projected_points", min_projected_points, 6, 100000000);
   CheckInRange("localizer.max_pass_step_m", max_pass_step_m, 0.01, 1e4);
   CheckInRange("localizer.min_inlier_ratio", min_inlier_ratio, 0.0, 1.0);
@@ -165,7 +178,7 @@ LocalizationResult Localizer::Localize(const cv::Mat& image_bgr, const PinholeCa
     t0 = std::chrono::steady_clock::now();
     Rigid3d next = pr.mlp_cam_from_map;
     last_solved = false;
-    if (o.mode != "mlp") {
+    if (o.mode != "mlp" && pass + 1 >= std::min(o.first_solver_pass, o.passes)) {
       const int64_t plane = static_cast<int64_t>(n.input_height) * n.input_width;
       FlowPlanes planes;
       planes.x = flow.data_ptr<float>();
@@ -174,6 +187,7 @@ LocalizationResult Localizer::Localize(const cv::Mat& image_bgr, const PinholeCa
       planes.stride = n.input_width;
       FlowCorrespondences(depth, impl_->map.points, map_ids, planes, o.max_flow_px,
                           &correspondences);
+      ThinOut(o.max_correspondences, &correspondences);
       PosePrior prior;
       Rigid3d x = estimate;
       if (o.mode == "hybrid") {

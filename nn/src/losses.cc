@@ -1,5 +1,7 @@
 #include "lhmap/nn/losses.h"
 
+#include <stdexcept>
+
 #include "lhmap/core/config.h"
 
 namespace lhmap::nn {
@@ -8,6 +10,7 @@ void LossOptions::Check() const {
   CheckInRange("lambda", lambda, 0.0, 1e6);
   CheckInRange("flow_weight", flow_weight, 0.0, 1e6);
   CheckInRange("coarse_flow_weight", coarse_flow_weight, 0.0, 1e6);
+  CheckInRange("match_weight", match_weight, 0.0, 1e6);
   CheckInRange("alpha", alpha, 0.0, 1.0);
   CheckInRange("beta", beta, 0.0, 1.0);
 }
@@ -67,6 +70,39 @@ torch::Tensor CoarseFlowEpe(const std::vector<torch::Tensor>& coarse_flow_px,
     total = total + MaskedFlowEpe(flow, target, level_mask);
   }
   return total;
+}
+
+torch::Tensor MatchLoss(const torch::Tensor& logits, const torch::Tensor& flow_gt,
+                        const torch::Tensor& mask, int md) {
+  const int64_t b = logits.size(0), h = logits.size(2), w = logits.size(3), k = 2 * md + 1;
+  if (logits.size(1) != k * k || flow_gt.size(2) % h != 0 ||
+      flow_gt.size(2) / h * w != flow_gt.size(3)) {
+    throw std::invalid_argument("MatchLoss: logits do not fit the flow target or the reach");
+  }
+  const int64_t factor = flow_gt.size(2) / h;
+  const auto [target_px, has_target] = PoolFlowTarget(flow_gt, mask, factor);
+  const torch::Tensor d = target_px / static_cast<double>(factor);  // cells
+  const torch::Tensor dx = d.select(1, 0), dy = d.select(1, 1);     // [B, h, w]
+  const auto opts = d.options();
+  const torch::Tensor xs = torch::arange(w, opts).view({1, 1, w}).expand({b, h, w});
+  const torch::Tensor ys = torch::arange(h, opts).view({1, h, 1}).expand({b, h, w});
+  const torch::Tensor valid = has_target.select(1, 0).gt(0.5) & dx.abs().le(md) & dy.abs().le(md) &
+                              (xs + dx).ge(0) & (xs + dx).le(w - 1) & (ys + dy).ge(0) &
+                              (ys + dy).le(h - 1);
+  // The bilinear split of (dx, dy) over the candidates (x0, y0) .. (x0 + 1, y0 + 1).
+  const torch::Tensor x0 = torch::floor(dx).clamp(-md, md - 1);
+  const torch::Tensor y0 = torch::floor(dy).clamp(-md, md - 1);
+  const torch::Tensor fx = (dx - x0).clamp(0.0, 1.0), fy = (dy - y0).clamp(0.0, 1.0);
+  const torch::Tensor base = ((y0 + md) * k + (x0 + md)).to(torch::kLong).clamp(0, k * k - 1);
+  torch::Tensor target = torch::zeros_like(logits);
+  const std::pair<int64_t, torch::Tensor> corners[] = {
+      {0, (1 - fx) * (1 - fy)}, {1, fx * (1 - fy)}, {k, (1 - fx) * fy}, {k + 1, fx * fy}};
+  for (const auto& [offset, weight] : corners) {
+    target.scatter_add_(1, (base + offset).clamp(0, k * k - 1).unsqueeze(1), weight.unsqueeze(1));
+  }
+  const torch::Tensor ce = -(target * torch::log_softmax(logits, 1)).sum(1);
+  const torch::Tensor m = valid.to(logits.dtype());
+  return (ce * m).sum() / m.sum().clamp_min(1.0);
 }
 
 }  // namespace lhmap::nn

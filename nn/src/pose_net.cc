@@ -1,5 +1,6 @@
 #include "lhmap/nn/pose_net.h"
 
+#include <algorithm>
 #include <sstream>
 #include <stdexcept>
 
@@ -35,7 +36,10 @@ torch::Tensor Resize(const torch::Tensor& x, std::vector<int64_t> size) {
 PoseNetOptions PoseNetOptions::Preset(const std::string& name) {
   PoseNetOptions o;
   o.preset = name;
-  if (name == "cpu") return o;
+  if (name == "cpu") {
+    o.flow_decoder = "match";  // the shipped model's (docs/training.md)
+    return o;
+  }
   if (name == "paper") {
     o.input_height = 384;
     o.input_width = 1280;
@@ -70,7 +74,9 @@ void PoseNetOptions::Check() const {
   CheckInRange("max_displacement", max_displacement, 1, 16);
   CheckInRange("flow_head_channels", flow_head_channels, 1, 1024);
   CheckInRange("flow_scale", flow_scale, 1e-3, 1e3);
-  CheckOneOf("flow_decoder", flow_decoder, {"latent", "coarse_to_fine"});
+  CheckOneOf("flow_decoder", flow_decoder, {"latent", "coarse_to_fine", "match"});
+  CheckInRange("match_displacement", match_displacement, 1, 16);
+  CheckInRange("match_channels", match_channels, 1, 1024);
 }
 
 std::string PoseNetOptions::Fingerprint() const {
@@ -83,21 +89,25 @@ std::string PoseNetOptions::Fingerprint() const {
      << " flowhead " << flow_head_channels << " flowscale " << flow_scale;
   // Absent for `latent`, so that checkpoints written before the option keep their fingerprint.
   if (flow_decoder == "coarse_to_fine") os << " decoder c2f";
+  if (flow_decoder == "match") {
+    os << " decoder match r " << match_displacement << " mc " << match_channels;
+  }
   return os.str();
 }
 
-torch::Tensor Correlation(const torch::Tensor& f1, const torch::Tensor& f2, int md) {
+torch::Tensor CostVolume(const torch::Tensor& f1, const torch::Tensor& f2, int md) {
   const int64_t b = f1.size(0), c = f1.size(1), h = f1.size(2), w = f1.size(3);
   const int64_t k = 2 * md + 1;
   // Small volumes (the pyramid's coarse levels) in one batched product: LibTorch's per-op cost
-  // dominates a loop of (2 md + 1)^2 small products there. Larger ones shift by shift, to keep
-  // the memory of the unfolded [B, C, k^2, H, W] tensor bounded. Both give the same numbers up to
-  // float summation order.
+  // dominates a loop of (2 md + 1)^2 small products there. Larger ones (the match decoder's)
+  // shift by shift, which is also faster there (benchmarks/network_benchmark: 34 ms against
+  // 194 ms unfolded for the cpu preset's match decoder), and keeps the memory of the unfolded
+  // [B, C, k^2, H, W] tensor bounded. Both give the same numbers up to float summation order.
   constexpr int64_t kMaxUnfoldedElements = int64_t{1} << 22;
   if (b * c * k * k * h * w <= kMaxUnfoldedElements) {
     const torch::Tensor shifted =
         F::unfold(f2, F::UnfoldFuncOptions({k, k}).padding(md)).view({b, c, k * k, h, w});
-    return LRelu((f1.unsqueeze(2) * shifted).mean(1));
+    return (f1.unsqueeze(2) * shifted).mean(1);
   }
   const torch::Tensor padded = torch::constant_pad_nd(f2, {md, md, md, md}, 0.0);
   std::vector<torch::Tensor> planes;
@@ -107,7 +117,46 @@ torch::Tensor Correlation(const torch::Tensor& f1, const torch::Tensor& f2, int 
       planes.push_back((f1 * padded.slice(2, dy, dy + h).slice(3, dx, dx + w)).mean(1));
     }
   }
-  return LRelu(torch::stack(planes, 1));
+  return torch::stack(planes, 1);
+}
+
+torch::Tensor Correlation(const torch::Tensor& f1, const torch::Tensor& f2, int md) {
+  return LRelu(CostVolume(f1, f2, md));
+}
+
+torch::Tensor MatchLogits(const torch::Tensor& f1, const torch::Tensor& f2, int md) {
+  const auto unit = F::NormalizeFuncOptions().dim(1).eps(1e-6);
+  const torch::Tensor cosine = CostVolume(F::normalize(f1, unit), F::normalize(f2, unit), md) *
+                               static_cast<double>(f1.size(1));
+  // Candidates outside the image cannot be the match.
+  const torch::Tensor ones = torch::ones({1, 1, f1.size(2), f1.size(3)}, f1.options());
+  const torch::Tensor inside = CostVolume(ones, ones, md).gt(0.5);
+  return (cosine / kMatchTemperature).masked_fill(inside.logical_not(), -1e4);
+}
+
+std::pair<torch::Tensor, torch::Tensor> SoftArgmaxFlow(const torch::Tensor& logits, int md) {
+  const int64_t k = 2 * md + 1;
+  if (logits.dim() != 4 || logits.size(1) != k * k) {
+    throw std::invalid_argument("SoftArgmaxFlow: expected [B, " + std::to_string(k * k) +
+                                ", h, w] logits");
+  }
+  const torch::Tensor prob = torch::softmax(logits, 1);
+  const torch::Tensor best = prob.argmax(1, true);
+  const torch::Tensor by = best.div(k, "floor"), bx = best.remainder(k);
+  torch::Tensor mass = torch::zeros_like(prob.select(1, 0).unsqueeze(1));
+  torch::Tensor sx = torch::zeros_like(mass), sy = torch::zeros_like(mass);
+  for (int oy = -1; oy <= 1; ++oy) {
+    for (int ox = -1; ox <= 1; ++ox) {
+      const torch::Tensor ny = by + oy, nx = bx + ox;
+      const torch::Tensor valid = (ny.ge(0) & ny.lt(k) & nx.ge(0) & nx.lt(k)).to(prob.dtype());
+      const torch::Tensor index = ny.clamp(0, k - 1) * k + nx.clamp(0, k - 1);
+      const torch::Tensor p = prob.gather(1, index) * valid;
+      mass = mass + p;
+      sx = sx + p * (nx - md).to(prob.dtype());
+      sy = sy + p * (ny - md).to(prob.dtype());
+    }
+  }
+  return {torch::cat({sx, sy}, 1) / mass.clamp_min(1e-12), mass};
 }
 
 torch::Tensor Warp(const torch::Tensor& features, const torch::Tensor& flow) {
@@ -185,10 +234,24 @@ PoseNetImpl::PoseNetImpl(const PoseNetOptions& options) : options_(options) {
   heat_up5_ = register_module("heat_up5", Deconv(c[4], c[3]));
   heat_conv5a_ = register_module("heat_conv5a", Conv(2 * c[3], std::max(1, e / 2)));
   heat_conv5b_ = register_module("heat_conv5b", Conv(std::max(1, e / 2), e));
-  const int fh = options_.flow_head_channels;
-  flow_reduce_ = register_module("flow_reduce", Conv(e, fh));
-  flow_fuse_ = register_module("flow_fuse", Conv(fh + 2 * c[1], fh));
-  flow_out_ = register_module("flow_out", Conv(fh, 2));
+  if (options_.flow_decoder == "match") {
+    // Descriptors at 1/8 for the matching volume, one small head per modality.
+    const int mc = options_.match_channels;
+    auto head = [&] {
+      torch::nn::Sequential s;
+      s->push_back(Conv(c[2], mc));
+      s->push_back(torch::nn::LeakyReLU(torch::nn::LeakyReLUOptions().negative_slope(0.1)));
+      s->push_back(Conv(mc, mc));
+      return s;
+    };
+    match_rgb_ = register_module("match_rgb", head());
+    match_depth_ = register_module("match_depth", head());
+  } else {
+    const int fh = options_.flow_head_channels;
+    flow_reduce_ = register_module("flow_reduce", Conv(e, fh));
+    flow_fuse_ = register_module("flow_fuse", Conv(fh + 2 * c[1], fh));
+    flow_out_ = register_module("flow_out", Conv(fh, 2));
+  }
   const int hidden = options_.mlp_hidden;
   fc_ = register_module("fc", torch::nn::Linear(e, hidden));
   fc_t1_ = register_module("fc_t1", torch::nn::Linear(hidden, std::max(1, hidden / 2)));
@@ -284,6 +347,21 @@ PoseNetOutput PoseNetImpl::ForwardEncoded(const std::vector<torch::Tensor>& fr,
   out.translation = fc_t2_->forward(LRelu(fc_t1_->forward(hidden)));
   out.rotation_wxyz = F::normalize(fc_q2_->forward(LRelu(fc_q1_->forward(hidden))),
                                    F::NormalizeFuncOptions().dim(1));
+  out.embedding_heat = attention;
+  out.w_x = w_x_;
+  out.w_q = w_q_;
+  if (options_.flow_decoder == "match") {
+    // The flow read off the 1/8 matching volume (cells of 8 input pixels), upsampled to pixels;
+    // the per-pixel weights are its confidence (the probability near the match).
+    const int r = options_.match_displacement;
+    out.match_logits = MatchLogits(match_depth_->forward(fd[2]), match_rgb_->forward(fr[2]), r);
+    const auto [cells, confidence] = SoftArgmaxFlow(out.match_logits, r);
+    const double cell = static_cast<double>(h) / static_cast<double>(fd[2].size(2));
+    out.flow_px = Resize(cells * cell, {h, w});
+    const torch::Tensor full = Resize(confidence, {h, w}).clamp_min(0.0);
+    out.heat = full / full.sum({2, 3}, true).clamp_min(1e-12);
+    return out;
+  }
   // Added: per-pixel flow at 1/4 from E and both 1/4 feature maps, upsampled to pixels. With the
   // coarse-to-fine decoder the image features are warped by the 1/32 flow and the head predicts
   // a correction to it.
@@ -302,9 +380,6 @@ PoseNetOutput PoseNetImpl::ForwardEncoded(const std::vector<torch::Tensor>& fr,
   const torch::Tensor pixel_heat = SpatialSoftmax(heat_logits.mean(1, true));
   const torch::Tensor full = Resize(pixel_heat, {h, w}).clamp_min(0.0);
   out.heat = full / full.sum({2, 3}, true).clamp_min(1e-12);
-  out.embedding_heat = attention;
-  out.w_x = w_x_;
-  out.w_q = w_q_;
   return out;
 }
 
@@ -329,9 +404,32 @@ namespace {
 
 std::string FirstLine(const std::string& text) { return text.substr(0, text.find('\n')); }
 
+// Module::load, except that what the archive lacks keeps its value and is listed in `missing`.
+void LoadPresent(torch::serialize::InputArchive& archive, torch::nn::Module& module,
+                 const std::string& prefix, std::vector<std::string>* missing) {
+  for (auto& p : module.named_parameters(/*recurse=*/false)) {
+    if (!archive.try_read(p.key(), p.value())) missing->push_back(prefix + p.key());
+  }
+  for (auto& b : module.named_buffers(/*recurse=*/false)) {
+    if (!archive.try_read(b.key(), b.value(), /*is_buffer=*/true)) {
+      missing->push_back(prefix + b.key());
+    }
+  }
+  for (const auto& child : module.named_children()) {
+    torch::serialize::InputArchive sub;
+    if (archive.try_read(child.key(), sub)) {
+      LoadPresent(sub, *child.value(), prefix + child.key() + ".", missing);
+    } else {
+      for (const auto& p : child.value()->named_parameters()) {
+        missing->push_back(prefix + child.key() + "." + p.key());
+      }
+    }
+  }
+}
+
 int64_t LoadArchive(const std::string& path, torch::nn::Module& module,
                     const CheckpointIdentity& id, bool compare_architecture,
-                    torch::optim::Optimizer* optimizer) {
+                    torch::optim::Optimizer* optimizer, std::vector<std::string>* missing) {
   // The header and its checksum are checked before LibTorch sees a byte: LibTorch 1.13's archive
   // reader crashes on some damaged archives (tests/fuzz/corpus/checkpoint).
   std::string payload;
@@ -358,7 +456,11 @@ int64_t LoadArchive(const std::string& path, torch::nn::Module& module,
     archive.load_from(payload.data(), payload.size());
     torch::serialize::InputArchive model;
     archive.read("model", model);
-    module.load(model);
+    if (missing != nullptr) {
+      LoadPresent(model, module, "", missing);
+    } else {
+      module.load(model);
+    }
     if (optimizer != nullptr) {
       torch::serialize::InputArchive state;
       if (archive.try_read("optimizer", state)) optimizer->load(state);
@@ -371,6 +473,9 @@ int64_t LoadArchive(const std::string& path, torch::nn::Module& module,
   }
   const auto loaded = module.named_parameters();
   for (const auto& [name, sizes] : shapes) {
+    if (missing != nullptr && std::find(missing->begin(), missing->end(), name) != missing->end()) {
+      continue;
+    }
     const torch::Tensor* p = loaded.find(name);
     if (p == nullptr || p->sizes().vec() != sizes) {
       throw FileError(path + ": parameter " + name +
@@ -385,12 +490,12 @@ int64_t LoadArchive(const std::string& path, torch::nn::Module& module,
 
 int64_t LoadModuleCheckpoint(const std::string& path, torch::nn::Module& module,
                              const CheckpointIdentity& id, torch::optim::Optimizer* optimizer) {
-  return LoadArchive(path, module, id, true, optimizer);
+  return LoadArchive(path, module, id, true, optimizer, nullptr);
 }
 
 int64_t LoadModuleWeights(const std::string& path, torch::nn::Module& module,
-                          const CheckpointIdentity& id) {
-  return LoadArchive(path, module, id, false, nullptr);
+                          const CheckpointIdentity& id, std::vector<std::string>* missing) {
+  return LoadArchive(path, module, id, false, nullptr, missing);
 }
 
 CheckpointIdentity PoseNetIdentity(const PoseNetOptions& options) {

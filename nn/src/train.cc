@@ -85,16 +85,17 @@ double Median(std::vector<double> v) {
 struct LogRow {
   int64_t step;
   int epoch;
-  double loss, l_t, l_q, epe, seconds;
+  double loss, l_t, l_q, epe, seconds, match;
 };
 
 void WriteLog(const std::string& path, const std::vector<LogRow>& rows,
               const std::vector<ValidationResult>& validation) {
-  std::string csv = "step,epoch,loss,l_t,l_q,flow_epe_px,seconds\n";
+  std::string csv = "step,epoch,loss,l_t,l_q,flow_epe_px,seconds,match_loss\n";
   char buf[256];
   for (const LogRow& r : rows) {
-    std::snprintf(buf, sizeof(buf), "%lld,%d,%.6f,%.6f,%.6f,%.6f,%.2f\n",
-                  static_cast<long long>(r.step), r.epoch, r.loss, r.l_t, r.l_q, r.epe, r.seconds);
+    std::snprintf(buf, sizeof(buf), "%lld,%d,%.6f,%.6f,%.6f,%.6f,%.2f,%.6f\n",
+                  static_cast<long long>(r.step), r.epoch, r.loss, r.l_t, r.l_q, r.epe, r.seconds,
+                  r.match);
     csv += buf;
   }
   WriteTextFileAtomically(path + "/log.csv", csv);
@@ -197,7 +198,15 @@ TrainResult Train(const TrainOptions& o, const PoseNetOptions& network,
   if (o.resume && std::filesystem::exists(checkpoint)) {
     step = LoadModuleCheckpoint(checkpoint, module, identity, &adam);
   } else if (!o.init_from.empty()) {
-    LoadModuleWeights(o.init_from, module, identity);
+    std::vector<std::string> missing;
+    LoadModuleWeights(o.init_from, module, identity, &missing);
+    if (progress && !missing.empty()) {
+      std::string names;
+      for (const std::string& name : missing) names += " " + name;
+      std::fprintf(stderr,
+                   "init_from %s: %zu parameters it does not hold keep their initial values:%s\n",
+                   o.init_from.c_str(), missing.size(), names.c_str());
+    }
     torch::NoGradGuard no_grad;
     for (const std::string& name : o.init_zero) {
       bool found = false;
@@ -260,7 +269,7 @@ TrainResult Train(const TrainOptions& o, const PoseNetOptions& network,
       if (o.max_minutes >= 0 && minutes() >= o.max_minutes) break;
       const Batch batch = build_batch(in_epoch, step, order, true);
       adam.zero_grad();
-      torch::Tensor loss, l_t, l_q, epe;
+      torch::Tensor loss, l_t, l_q, epe, match = torch::zeros({});
       if (mapping) {
         // Eq. LOSS_1 over both stages; L_t, L_q and the EPE logged for the final pose.
         const LHMapNetOutput out = lhmap_net->forward(batch.rgb, batch.depth, batch.gt_depth,
@@ -281,12 +290,16 @@ TrainResult Train(const TrainOptions& o, const PoseNetOptions& network,
           loss = loss + loss_options.coarse_flow_weight *
                             CoarseFlowEpe(out.coarse_flow_px, batch.flow, batch.mask);
         }
+        if (out.match_logits.defined()) {
+          match = MatchLoss(out.match_logits, batch.flow, batch.mask, network.match_displacement);
+          loss = loss + loss_options.match_weight * match;
+        }
       }
       loss.backward();
       adam.step();
       ++step;
       rows.push_back({step, epoch, loss.item<double>(), l_t.item<double>(), l_q.item<double>(),
-                      epe.item<double>(), minutes() * 60.0});
+                      epe.item<double>(), minutes() * 60.0, match.item<double>()});
       if (step == 1) result.first_loss = rows.back().loss;
       result.last_loss = rows.back().loss;
       char detail[64];

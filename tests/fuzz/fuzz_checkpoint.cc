@@ -17,6 +17,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     o.mlp_hidden = 4;
     o.flow_head_channels = 2;
     o.max_displacement = 1;
+    o.flow_decoder = "latent";
     return o;
   }();
   static lhmap::nn::PoseNet net(options);

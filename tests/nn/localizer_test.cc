@@ -41,7 +41,8 @@ class LocalizerTest : public ::testing::Test {
   }
 
   // A localizer with an untrained tiny network (its outputs are arbitrary but deterministic).
-  static std::unique_ptr<Localizer> UntrainedLocalizer(const std::string& mode) {
+  static std::unique_ptr<Localizer> UntrainedLocalizer(const std::string& mode,
+                                                       int first_solver_pass = 2) {
     const std::string ckpt = *dir_ / "tiny.ckpt";
     if (!std::filesystem::exists(ckpt)) {
       torch::manual_seed(3);
@@ -50,6 +51,7 @@ class LocalizerTest : public ::testing::Test {
     }
     LocalizerOptions o;
     o.mode = mode;
+    o.first_solver_pass = first_solver_pass;
     o.models = {ckpt};
     o.resize_scale = 0.3;
     return std::make_unique<Localizer>(o, test::TinyPoseNetOptions(), TorchRuntimeOptions(), *map_,
@@ -115,9 +117,39 @@ TEST_F(LocalizerTest, RunsEveryPassWithTimingsAndIsDeterministic) {
       // mlp: the estimate is the network's pose of each pass.
       EXPECT_EQ(a.passes[0].cam_from_map.translation, a.passes[0].mlp_cam_from_map.translation);
     } else {
-      EXPECT_GT(a.passes[0].correspondences, 0);
+      // By default the first pass takes the network's pose alone (first_solver_pass 2).
+      EXPECT_FALSE(a.passes[0].solver_used);
+      EXPECT_EQ(a.passes[0].correspondences, 0);
+      EXPECT_EQ(a.passes[0].cam_from_map.translation, a.passes[0].mlp_cam_from_map.translation);
+      const LocalizationResult c =
+          UntrainedLocalizer(mode, 1)->Localize(image, sequence_->camera2(), gt);
+      ASSERT_FALSE(c.passes.empty());
+      EXPECT_GT(c.passes[0].correspondences, 0);
     }
   }
+  // The last pass always solves, whatever first_solver_pass says.
+  LocalizerOptions one;
+  one.mode = "hybrid";
+  one.passes = 1;
+  one.first_solver_pass = 3;
+  one.models = {*dir_ / "tiny.ckpt"};
+  one.resize_scale = 0.3;
+  auto localize_frame_1 = [&](const LocalizerOptions& options) {
+    Localizer loc(options, test::TinyPoseNetOptions(), TorchRuntimeOptions(), *map_,
+                  sequence_->calibration().Cam2FromVelo());
+    return loc.Localize(sequence_->ReadImage(1), sequence_->camera2(), sequence_->Cam2FromMap(1));
+  };
+  const LocalizationResult s = localize_frame_1(one);
+  ASSERT_EQ(s.passes.size(), 1u);
+  EXPECT_GT(s.passes[0].correspondences, 50);
+  // More correspondences than max_correspondences are thinned out before the solve.
+  one.max_correspondences = 50;
+  const LocalizationResult t = localize_frame_1(one);
+  ASSERT_EQ(t.passes.size(), 1u);
+  EXPECT_GT(t.passes[0].correspondences, 0);
+  EXPECT_LE(t.passes[0].correspondences, 50);
+  one.first_solver_pass = 0;
+  EXPECT_THROW(one.Check(), std::invalid_argument);
 }
 
 TEST_F(LocalizerTest, GreyImagesReachTheNetwork) {
@@ -213,11 +245,11 @@ TEST_F(LocalizerTest, ShippedModelShrinksTheErrorOnTheTinySequence) {
   const std::vector<FrameRun> runs = LocalizeFrames(loc, *sequence_, perturbations, "", false);
   const PassStats initial = ComputePassStats(runs, 0);
   const PassStats final_pass = ComputePassStats(runs, 3);
-  // Measured: 2.29 m / 10.4 deg -> 2.05 m / 8.1 deg; the bound leaves room for other CPUs'
-  // numerics.
+  // Medians over the 4 frames (one frame's outlier moves a mean of 4 a lot). The bound leaves
+  // room for other CPUs' numerics.
   constexpr double kRotationShrink = 0.9;  // the median rotation error drops by 10% at least
-  EXPECT_LT(final_pass.mean_t_m, initial.mean_t_m)
-      << initial.mean_t_m << " -> " << final_pass.mean_t_m;
+  EXPECT_LT(final_pass.median_t_m, initial.median_t_m)
+      << initial.median_t_m << " -> " << final_pass.median_t_m;
   EXPECT_LT(final_pass.median_r_deg, kRotationShrink * initial.median_r_deg)
       << initial.median_r_deg << " -> " << final_pass.median_r_deg;
   for (const FrameRun& r : runs) {

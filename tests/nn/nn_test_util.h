@@ -6,7 +6,7 @@
 
 namespace lhmap::test {
 
-/// A small custom PoseNet for fast tests (64x192 input).
+/// A small custom PoseNet for fast tests (64x192 input, the latent flow decoder).
 inline nn::PoseNetOptions TinyPoseNetOptions() {
   nn::PoseNetOptions o = nn::PoseNetOptions::Preset("cpu");
   o.preset = "custom";
@@ -17,6 +17,7 @@ inline nn::PoseNetOptions TinyPoseNetOptions() {
   o.embedding_channels = 32;
   o.mlp_hidden = 32;
   o.flow_head_channels = 8;
+  o.flow_decoder = "latent";
   return o;
 }
 

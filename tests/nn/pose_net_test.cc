@@ -1,9 +1,12 @@
-// lhmap::nn: shapes, the correlation layer against a naive loop, the spatial softmax, the warp,
-// losses at known values, a tiny overfit, checkpoints. One binary: each torch process costs ~1 s.
+// lhmap::nn: shapes, the correlation layer against a naive loop, the matching volume and its loss,
+// the spatial softmax, the warp, losses at known values, a tiny overfit, checkpoints. One binary:
+// each torch process costs ~1 s.
 #include "lhmap/nn/pose_net.h"
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <random>
@@ -87,6 +90,122 @@ TEST_F(NnTest, CoarseToFineDecoderHasCoarseFlowsAndItsOwnFingerprint) {
   PoseNetOptions bad = TestOptions();
   bad.flow_decoder = "pwc";
   EXPECT_THROW(bad.Check(), std::invalid_argument);
+}
+
+PoseNetOptions Matching(PoseNetOptions o) {
+  o.flow_decoder = "match";
+  o.match_displacement = 3;
+  o.match_channels = 8;
+  return o;
+}
+
+TEST_F(NnTest, MatchDecoderHasAMatchingVolumeAndItsOwnFingerprint) {
+  ExpectShapes(Matching(TestOptions()));
+  ExpectShapes(Matching(PoseNetOptions::Preset("cpu")));
+  PoseNet net(Matching(TestOptions()));
+  net->eval();
+  torch::NoGradGuard no_grad;
+  const torch::Tensor rgb = torch::randn({2, 3, 64, 192}), depth = torch::rand({2, 1, 64, 192});
+  const PoseNetOutput out = net->forward(rgb, depth);
+  EXPECT_EQ(out.match_logits.sizes(), (std::vector<int64_t>{2, 49, 8, 24}));
+  // The per-pixel flow is the volume's: within the reach of 3 cells of 8 pixels.
+  EXPECT_LE(out.flow_px.abs().max().item<double>(), 3 * 8 + kTol);
+  const PoseNetOutput again = net->ForwardEncoded(net->EncodeImage(rgb), depth);
+  EXPECT_TRUE(out.flow_px.equal(again.flow_px));
+  EXPECT_TRUE(out.heat.equal(again.heat));
+  EXPECT_FALSE(PoseNet(TestOptions())->forward(rgb, depth).match_logits.defined());
+  const std::string f = Matching(TestOptions()).Fingerprint();
+  EXPECT_NE(f.find("decoder match r 3 mc 8"), std::string::npos) << f;
+  PoseNetOptions bad = Matching(TestOptions());
+  bad.match_displacement = 0;
+  EXPECT_THROW(bad.Check(), std::invalid_argument);
+}
+
+TEST_F(NnTest, MatchLogitsPeakAtAKnownShift) {
+  const int md = 2, k = 2 * md + 1, dy = 1, dx = -2;
+  const torch::Tensor f2 = torch::randn({1, 8, 6, 7});
+  // f1[y, x] = f2[y + dy, x + dx]: every cell's match is (dx, dy) away.
+  const torch::Tensor f1 = torch::roll(f2, {-dy, -dx}, {2, 3});
+  const torch::Tensor logits = MatchLogits(f1, f2, md);
+  ASSERT_EQ(logits.sizes(), (std::vector<int64_t>{1, k * k, 6, 7}));
+  const int64_t expected = (dy + md) * k + (dx + md);
+  for (int y = 0; y + dy < 6; ++y) {
+    for (int x = -dx; x < 7; ++x) {
+      EXPECT_EQ(logits[0].select(1, y).select(1, x).argmax().item<int64_t>(), expected);
+      EXPECT_NEAR(logits[0][expected][y][x].item<double>(), 1.0 / kMatchTemperature, 1e-4);
+    }
+  }
+  // Candidates outside the image can never win.
+  EXPECT_LT(logits[0][0][0][0].item<double>(), -1e3);
+}
+
+TEST_F(NnTest, SoftArgmaxFlowReadsSubCellDisplacements) {
+  const int md = 3, k = 2 * md + 1;
+  torch::Tensor logits = torch::full({1, k * k, 1, 2}, -1e4);
+  // Cell 0: two equal candidates at (dx, dy) = (2, 1) and (3, 1); cell 1: one at (-3, 0).
+  logits[0][(1 + md) * k + (2 + md)][0][0] = 5.0;
+  logits[0][(1 + md) * k + (3 + md)][0][0] = 5.0;
+  logits[0][(0 + md) * k + (-3 + md)][0][1] = 5.0;
+  const auto [flow, confidence] = SoftArgmaxFlow(logits, md);
+  EXPECT_NEAR(flow[0][0][0][0].item<double>(), 2.5, kTol);
+  EXPECT_NEAR(flow[0][1][0][0].item<double>(), 1.0, kTol);
+  EXPECT_NEAR(flow[0][0][0][1].item<double>(), -3.0, kTol);
+  EXPECT_NEAR(flow[0][1][0][1].item<double>(), 0.0, kTol);
+  EXPECT_NEAR(confidence.min().item<double>(), 1.0, kTol);
+  // A flat volume has little probability near its argmax.
+  const auto flat = SoftArgmaxFlow(torch::zeros({1, k * k, 1, 1}), md);
+  EXPECT_LT(flat.second.item<double>(), 9.0 / (k * k) + kTol);
+  EXPECT_THROW(SoftArgmaxFlow(torch::zeros({1, 5, 1, 1}), md), std::invalid_argument);
+}
+
+TEST_F(NnTest, MatchLossIsTheCrossEntropyOfTheSplitTargetWithinReach) {
+  const int md = 2, k = 2 * md + 1, factor = 4;
+  // A 1x4 grid of cells; every pixel's target is 1.5 cells right: cells 0 and 1 can reach it,
+  // cells 2 and 3 would land outside the grid.
+  const torch::Tensor flow = torch::zeros({1, 2, factor, 4 * factor});
+  flow.select(1, 0).fill_(1.5 * factor);
+  const torch::Tensor mask = torch::ones({1, 1, factor, 4 * factor});
+  torch::Tensor logits = torch::zeros({1, k * k, 1, 4});  // flat: cross-entropy log(k^2)
+  for (int x = 0; x < 2; ++x) {
+    logits.select(3, x).fill_(-1e4);
+    logits[0][md * k + 1 + md][0][x] = 0.0;  // (dx, dy) = (1, 0)
+    logits[0][md * k + 2 + md][0][x] = 0.0;  // (2, 0)
+  }
+  // The target splits half and half between (1, 0) and (2, 0): the loss is log 2 at the two
+  // cells that can reach it, and the two that cannot are left out.
+  EXPECT_NEAR(MatchLoss(logits, flow, mask, md).item<double>(), std::log(2.0), kTol);
+  const torch::Tensor flat = torch::zeros({1, k * k, 1, 4});
+  EXPECT_NEAR(MatchLoss(flat, flow, mask, md).item<double>(), std::log(k * k), kTol);
+  // Beyond the reach, or without a target, nothing is left: 0.
+  EXPECT_EQ(MatchLoss(flat, flow * 3.0, mask, md).item<double>(), 0.0);
+  EXPECT_EQ(MatchLoss(flat, flow, torch::zeros_like(mask), md).item<double>(), 0.0);
+  EXPECT_THROW(MatchLoss(torch::zeros({1, 3, 1, 4}), flow, mask, md), std::invalid_argument);
+}
+
+TEST_F(NnTest, MatchDecoderLearnsToMatchTheImageWithTheDepth) {
+  // The depth is the image's first channel moved 8 pixels (one cell) to the left: every depth
+  // cell's match lies one cell to the right. The matching loss must fall.
+  PoseNet net(Matching(TestOptions()));
+  torch::optim::Adam adam(net->parameters(), torch::optim::AdamOptions(1e-3));
+  // Smooth random blobs (a 16x48 noise upsampled), so that a cell's neighbourhood is distinctive.
+  const torch::Tensor rgb = torch::nn::functional::interpolate(
+      torch::randn({2, 3, 16, 48}), torch::nn::functional::InterpolateFuncOptions()
+                                        .size(std::vector<int64_t>{64, 192})
+                                        .mode(torch::kBilinear)
+                                        .align_corners(false));
+  const torch::Tensor depth = torch::roll(rgb.slice(1, 0, 1), {-8}, {3}).abs() * 0.2 + 0.05;
+  torch::Tensor flow_gt = torch::zeros({2, 2, 64, 192});
+  flow_gt.select(1, 0).fill_(8.0);
+  const torch::Tensor mask = torch::ones({2, 1, 64, 192});
+  auto loss = [&] { return MatchLoss(net->forward(rgb, depth).match_logits, flow_gt, mask, 3); };
+  const double first = loss().item<double>();
+  for (int step = 0; step < 60; ++step) {
+    adam.zero_grad();
+    loss().backward();
+    adam.step();
+  }
+  const double last = loss().item<double>();
+  EXPECT_LT(last, 0.5 * first) << first << " -> " << last;
 }
 
 TEST_F(NnTest, PooledFlowTargetIsTheMaskedMeanOfEachBlock) {
@@ -344,6 +463,30 @@ TEST_F(NnTest, InitialWeightsLoadAcrossDecodersButNotAcrossShapes) {
     const std::string m = e.what();
     EXPECT_NE(m.find("latent.ckpt"), std::string::npos) << m;
     EXPECT_NE(m.find("another shape"), std::string::npos) << m;
+  }
+}
+
+TEST_F(NnTest, InitialWeightsLoadIntoANetworkWithAddedModules) {
+  test::TempDir dir;
+  PoseNet latent(TestOptions());
+  SaveCheckpoint(dir / "latent.ckpt", latent, 5);
+  PoseNet match(Matching(TestOptions()));
+  // Parameters the file lacks are an error unless the caller takes the list of them.
+  EXPECT_THROW(LoadModuleWeights(dir / "latent.ckpt", *match, PoseNetIdentity(match->options())),
+               FileError);
+  std::vector<std::string> missing;
+  EXPECT_EQ(
+      LoadModuleWeights(dir / "latent.ckpt", *match, PoseNetIdentity(match->options()), &missing),
+      5);
+  std::sort(missing.begin(), missing.end());
+  EXPECT_EQ(missing, (std::vector<std::string>{"match_depth.0.bias", "match_depth.0.weight",
+                                               "match_depth.2.bias", "match_depth.2.weight",
+                                               "match_rgb.0.bias", "match_rgb.0.weight",
+                                               "match_rgb.2.bias", "match_rgb.2.weight"}));
+  const auto a = latent->named_parameters();
+  for (const auto& p : match->named_parameters()) {
+    if (p.key().rfind("match_", 0) == 0) continue;
+    EXPECT_TRUE(torch::equal(p.value(), *a.find(p.key()))) << p.key();
   }
 }
 

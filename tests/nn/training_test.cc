@@ -188,7 +188,7 @@ TEST_F(TinySequenceTest, TrainingWritesCheckpointLogsAndResumes) {
 }
 
 TEST_F(TinySequenceTest, FineTuningStartsFromAnotherDecodersWeightsWithZeroedHeads) {
-  test::TempDir base_out, tuned_out;
+  test::TempDir base_out, tuned_out, match_out;
   TrainOptions t;
   t.dataset = dir_->path();
   t.train_sequences = {"00"};
@@ -218,6 +218,19 @@ TEST_F(TinySequenceTest, FineTuningStartsFromAnotherDecodersWeightsWithZeroedHea
     const torch::Tensor reference = zeroed ? torch::zeros_like(p.value()) : *a.find(p.key());
     EXPECT_LT((p.value() - reference).abs().max().item<double>(), 1e-9) << p.key();
   }
+  // A network with added modules (the match decoder's descriptors) starts from the same weights
+  // and trains with its matching loss (log.csv's last column).
+  PoseNetOptions match = latent;
+  match.flow_decoder = "match";
+  match.match_displacement = 3;
+  t.out_dir = match_out.path();
+  t.init_zero.clear();
+  EXPECT_EQ(Train(t, match, LHMapNetOptions(), LossOptions(), s, runtime, false).steps, 2);
+  const std::string log = ReadTextFile(match_out / "log.csv");
+  EXPECT_EQ(log.substr(0, log.find('\n')),
+            "step,epoch,loss,l_t,l_q,flow_epe_px,seconds,match_loss");
+  const std::string last_row = log.substr(log.rfind('\n', log.size() - 2) + 1);
+  EXPECT_GT(std::stod(last_row.substr(last_row.rfind(',') + 1)), 0.0) << log;
   // Bad fine-tune options are named.
   t.init_zero = {"no_such_module"};
   EXPECT_THROW(Train(t, c2f, LHMapNetOptions(), LossOptions(), s, runtime, false),

@@ -25,6 +25,8 @@ struct LocalizerOptions {
   std::string mode = "hybrid";  // mlp: the network's pose only | ceres: flow + heat correspondences
                                 // without the MLP prior | hybrid: both
   int passes = 3;
+  int first_solver_pass = 2;  // ceres / hybrid: earlier passes take the network's pose alone
+                              // (the last pass always solves)
   /// PoseNet checkpoints: one shared by all passes, or one per pass.
   std::vector<std::string> models = {"models/posenet_cpu.ckpt"};
   double resize_scale = 0.5;     // image and intrinsics before the network (the training value)
@@ -32,9 +34,10 @@ struct LocalizerOptions {
   double prior_sigma_r_deg = 1.0;
   bool use_heat = true;            // weight correspondences by the network's per-pixel heat
   double max_flow_px = 80.0;       // correspondences whose flow is longer are dropped
+  int max_correspondences = 4000;  // more: every k-th is kept, evenly over the image (0: all)
   int min_projected_points = 100;  // fewer projected map points: the pass fails
   double max_pass_step_m = 5.0;    // a pass that moves the estimate further fails (divergence)
-  double min_inlier_ratio = 0.3;   // final solve: inliers / correspondences below this -> flagged
+  double min_inlier_ratio = 0.08;  // final solve: inliers / correspondences below this -> flagged
   CropOptions crop;
   ProjectionOptions projection;
   RefinerOptions refiner;
@@ -43,12 +46,14 @@ struct LocalizerOptions {
   void VisitFields(Visitor& v) {
     v("mode", mode);
     v("passes", passes);
+    v("first_solver_pass", first_solver_pass);
     v("models", models);
     v("resize_scale", resize_scale);
     v("prior_sigma_t_m", prior_sigma_t_m);
     v("prior_sigma_r_deg", prior_sigma_r_deg);
     v("use_heat", use_heat);
     v("max_flow_px", max_flow_px);
+    v("max_correspondences", max_correspondences);
     v("min_projected_points", min_projected_points);
     v("max_pass_step_m", max_pass_step_m);
     v("min_inlier_ratio", min_inlier_ratio);

@@ -14,6 +14,7 @@ struct LossOptions {
   double flow_weight = 1.0;     // weight of the masked flow end-point error (ours)
   double coarse_flow_weight = 0.5;  // weight of each coarse flow's error (flow_decoder
                                     // coarse_to_fine only)
+  double match_weight = 1.0;        // weight of the matching loss (flow_decoder match only)
   double alpha = 0.6, beta = 0.4;   // Eq. LOSS_1 for the two stages of the LHMap network
 
   template <typename Visitor>
@@ -22,6 +23,7 @@ struct LossOptions {
     v("learned_weights", learned_weights);
     v("flow_weight", flow_weight);
     v("coarse_flow_weight", coarse_flow_weight);
+    v("match_weight", match_weight);
     v("alpha", alpha);
     v("beta", beta);
   }
@@ -51,5 +53,14 @@ std::pair<torch::Tensor, torch::Tensor> PoolFlowTarget(const torch::Tensor& flow
 /// end-point error against the pooled target (PoolFlowTarget at its resolution); 0 for none.
 torch::Tensor CoarseFlowEpe(const std::vector<torch::Tensor>& coarse_flow_px,
                             const torch::Tensor& flow_gt, const torch::Tensor& mask);
+
+/// The matching loss of the `match` decoder: per cell of the logits' grid whose pooled flow
+/// target (PoolFlowTarget) lies within the volume's reach and lands inside the grid, the
+/// cross-entropy of softmax(logits) against the target's bilinear split over its four nearest
+/// candidate displacements; the mean over those cells (0 when there are none). logits [B,
+/// (2 md + 1)^2, h, w] (PoseNetOutput::match_logits), flow_gt [B, 2, H, W] in pixels, mask
+/// [B, 1, H, W], H / h = W / w.
+torch::Tensor MatchLoss(const torch::Tensor& logits, const torch::Tensor& flow_gt,
+                        const torch::Tensor& mask, int max_displacement);
 
 }  // namespace lhmap::nn

@@ -9,6 +9,7 @@
 #include <torch/torch.h>
 
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "lhmap/core/geometry.h"
@@ -24,6 +25,10 @@ struct PoseNetOutput {
   // flow_decoder coarse_to_fine only (else empty): the 1/64 and 1/32 flows, [B, 2, H/64, W/64]
   // and [B, 2, H/32, W/32], in input pixels (supervised in training).
   std::vector<torch::Tensor> coarse_flow_px;
+  // flow_decoder match only (else empty): the matching volume's logits, [B, (2 r + 1)^2, H/8,
+  // W/8] with r = match_displacement, channel (dy + r)(2 r + 1) + (dx + r) for the image cell
+  // (y + dy, x + dx) of depth cell (y, x) (supervised in training, MatchLoss).
+  torch::Tensor match_logits;
   torch::Tensor heat;            // [B, 1, H, W], sums to 1 over H x W: per-pixel residual weights
   torch::Tensor embedding_heat;  // [B, C, h, w], softmax over h x w per channel (attention)
   torch::Tensor w_x, w_q;        // learned loss weights (paper Eq. LOSS_2)
@@ -37,6 +42,19 @@ Rigid3d PredictedCorrection(const PoseNetOutput& out, int64_t i);
 /// mean_c f1[c, y, x] * f2[c, y + dy, x + dx] (zero outside), then LeakyReLU(0.1), as the authors'
 /// CUDA layer with kernel 1.
 torch::Tensor Correlation(const torch::Tensor& f1, const torch::Tensor& f2, int max_displacement);
+/// The cost volume without the LeakyReLU: channel (dy + md)(2 md + 1) + (dx + md) holds
+/// mean_c f1[c, y, x] * f2[c, y + dy, x + dx] (zero outside).
+torch::Tensor CostVolume(const torch::Tensor& f1, const torch::Tensor& f2, int max_displacement);
+/// Matching logits of descriptors: the cosine similarity of each f1 cell's descriptor with the
+/// f2 descriptors within max_displacement cells (CostVolume's channel order), divided by
+/// kMatchTemperature. [B, C, h, w] x 2 -> [B, (2 md + 1)^2, h, w].
+constexpr double kMatchTemperature = 0.1;
+torch::Tensor MatchLogits(const torch::Tensor& f1, const torch::Tensor& f2, int max_displacement);
+/// A flow (in cells, x then y) and its confidence from matching logits: the softmax-weighted mean
+/// displacement over the 3x3 candidates around the most likely one, and the probability those 9
+/// hold. logits [B, (2 md + 1)^2, h, w] -> flow [B, 2, h, w], confidence [B, 1, h, w] in [0, 1].
+std::pair<torch::Tensor, torch::Tensor> SoftArgmaxFlow(const torch::Tensor& logits,
+                                                       int max_displacement);
 /// Bilinear warp of `features` by `flow` (pixels at that resolution), zero where the sample falls
 /// outside (validity mask threshold 0.9999, as the authors' code).
 torch::Tensor Warp(const torch::Tensor& features, const torch::Tensor& flow);
@@ -70,6 +88,7 @@ class PoseNetImpl : public torch::nn::Module {
   torch::nn::ConvTranspose2d heat_up6_{nullptr}, heat_up5_{nullptr};
   torch::nn::Conv2d heat_conv6_{nullptr}, heat_conv5a_{nullptr}, heat_conv5b_{nullptr};
   torch::nn::Conv2d flow_reduce_{nullptr}, flow_fuse_{nullptr}, flow_out_{nullptr};
+  torch::nn::Sequential match_rgb_{nullptr}, match_depth_{nullptr};  // flow_decoder match
   torch::nn::Linear fc_{nullptr}, fc_t1_{nullptr}, fc_t2_{nullptr}, fc_q1_{nullptr},
       fc_q2_{nullptr};
   torch::Tensor w_x_, w_q_;
@@ -91,10 +110,14 @@ int64_t LoadModuleCheckpoint(const std::string& path, torch::nn::Module& module,
                              const CheckpointIdentity& id,
                              torch::optim::Optimizer* optimizer = nullptr);
 /// The parameters alone of a checkpoint of format id.format into `module`, whatever its stored
-/// architecture fingerprint, provided every parameter's name and shape match (else FileError
-/// naming the file). Returns the stored step.
+/// architecture fingerprint, provided every parameter's shape matches (else FileError naming the
+/// file and the parameter). A parameter the file does not hold is an error too, unless `missing`
+/// is given: it then keeps its value and its name is appended there (a network with modules
+/// added, e.g. the `match` decoder's descriptors, started from another's weights). Returns the
+/// stored step.
 int64_t LoadModuleWeights(const std::string& path, torch::nn::Module& module,
-                          const CheckpointIdentity& id);
+                          const CheckpointIdentity& id,
+                          std::vector<std::string>* missing = nullptr);
 
 /// Writes a checkpoint atomically: a header (format, preset, architecture fingerprint, step) and
 /// the parameters. `optimizer` (may be null) is stored too, for resuming training.

@@ -21,11 +21,15 @@ struct PoseNetOptions {
   int flow_head_channels = 32;  // the per-pixel flow head
   double flow_scale = 20.0;     // the flow head predicts flow / flow_scale (PWC-Net's 1/20), so
                                 // that its small initial outputs need not grow to tens of pixels
-  // How the flow is decoded (docs/network.md): `latent` (the 1/64 flow is a free latent and the
-  // per-pixel flow comes from E alone) or `coarse_to_fine` (PWC-Net's: the 1/64 and 1/32 flows
-  // are outputs, supervised in training, the image features are warped by them, and the per-pixel
-  // flow refines the 1/32 flow).
+  // How the flow is decoded (docs/network.md; the `cpu` preset uses `match`, `paper` `latent`):
+  // `latent` (the 1/64 flow is a free latent and the per-pixel flow comes from E alone),
+  // `coarse_to_fine` (PWC-Net's: the 1/64 and 1/32 flows are outputs, supervised in training, the
+  // image features are warped by them, and the per-pixel flow refines the 1/32 flow) or `match`
+  // (the per-pixel flow and its confidence are read off a matching volume of learned 1/8
+  // descriptors, trained with a matching loss; the pose path is `latent`'s).
   std::string flow_decoder = "latent";
+  int match_displacement = 6;  // `match`: the volume's reach in 1/8 cells, (2 r + 1)^2 candidates
+  int match_channels = 32;     // `match`: descriptor channels
 
   /// The named preset's values (throws std::invalid_argument for an unknown name).
   static PoseNetOptions Preset(const std::string& name);
@@ -43,6 +47,8 @@ struct PoseNetOptions {
     v("flow_head_channels", flow_head_channels);
     v("flow_scale", flow_scale);
     v("flow_decoder", flow_decoder);
+    v("match_displacement", match_displacement);
+    v("match_channels", match_channels);
   }
   void Check() const;
   /// A text that identifies the architecture; checkpoints store it and loading compares it.

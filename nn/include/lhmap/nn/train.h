@@ -30,9 +30,11 @@ struct TrainOptions {
   int seed = 1;
   std::string out_dir = "out/train";  // checkpoint.ckpt, model.ckpt, log.csv, loss.png
   bool resume = false;
-  // Initial weights (a fine-tune): a checkpoint of the same network kind whose parameters have
-  // the same names and shapes, of any architecture fingerprint (e.g. another flow_decoder); its
-  // step and optimizer state are not used. Ignored when resuming from out_dir's checkpoint.
+  // Initial weights (a fine-tune): a checkpoint of the same network kind, of any architecture
+  // fingerprint (e.g. another flow_decoder), whose parameters have the network's shapes; those
+  // it does not hold (modules the network adds) keep their initialisation and are listed on
+  // stderr. Its step and optimizer state are not used. Ignored when resuming from out_dir's
+  // checkpoint.
   std::string init_from;
   // Modules whose parameters are set to zero after init_from's weights are loaded (names as in
   // the checkpoint, e.g. predict_flow6): heads whose output means something else in the new
