@@ -23,6 +23,7 @@ lhmap_add_test_binary(core_tests
   core/kitti_test.cc
   core/map_test.cc
   core/perturbation_test.cc
+  core/progress_test.cc
   core/simulator_test.cc
 )
 target_link_libraries(core_tests PRIVATE opencv_imgproc)

@@ -14,6 +14,7 @@ ProgressBar::ProgressBar(std::string label, size_t total, bool enabled)
       start_(std::chrono::steady_clock::now()) {}
 
 void ProgressBar::Update(size_t done, const std::string& detail) {
+  done_ = done;
   if (!enabled_ || total_ == 0) return;
   const double elapsed =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
@@ -41,7 +42,12 @@ void ProgressBar::Finish() {
   const double elapsed =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
   if (tty_) std::fprintf(stderr, "\n");
-  std::fprintf(stderr, "%s done: %zu in %.1f s\n", label_.c_str(), total_, elapsed);
+  if (done_ >= total_) {
+    std::fprintf(stderr, "%s done: %zu in %.1f s\n", label_.c_str(), total_, elapsed);
+  } else {
+    std::fprintf(stderr, "%s stopped: %zu of %zu in %.1f s\n", label_.c_str(), done_, total_,
+                 elapsed);
+  }
 }
 
 }  // namespace lhmap

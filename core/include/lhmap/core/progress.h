@@ -13,7 +13,8 @@ class ProgressBar {
   ProgressBar(std::string label, size_t total, bool enabled = true);
   /// Reports `done` of `total` items finished; `detail` (e.g. "loss 0.42") is shown after the bar.
   void Update(size_t done, const std::string& detail = "");
-  /// Ends the bar with a summary line.
+  /// Ends the bar with a summary line: "done" when the last update reached the total, "stopped"
+  /// with the count reached otherwise (e.g. a time limit).
   void Finish();
 
  private:
@@ -21,6 +22,7 @@ class ProgressBar {
   size_t total_;
   bool enabled_, tty_;
   int last_decile_ = -1;
+  size_t done_ = 0;
   std::chrono::steady_clock::time_point start_;
 };
 
