@@ -128,9 +128,18 @@ torch::Tensor MatchLogits(const torch::Tensor& f1, const torch::Tensor& f2, int 
   const auto unit = F::NormalizeFuncOptions().dim(1).eps(1e-6);
   const torch::Tensor cosine = CostVolume(F::normalize(f1, unit), F::normalize(f2, unit), md) *
                                static_cast<double>(f1.size(1));
-  // Candidates outside the image cannot be the match.
-  const torch::Tensor ones = torch::ones({1, 1, f1.size(2), f1.size(3)}, f1.options());
-  const torch::Tensor inside = CostVolume(ones, ones, md).gt(0.5);
+  // Candidates outside the image cannot be the match: candidate (dy, dx) of cell (y, x) is
+  // inside when 0 <= y + dy < h and 0 <= x + dx < w.
+  const int64_t h = f1.size(2), w = f1.size(3), k = 2 * md + 1;
+  const auto ints = torch::TensorOptions().dtype(torch::kLong).device(f1.device());
+  const torch::Tensor d = torch::arange(-md, md + 1, ints).view({k, 1});
+  auto within = [&](int64_t n) {  // [shift, position]: position + shift lies in [0, n)
+    const torch::Tensor moved = torch::arange(n, ints).view({1, n}) + d;
+    return moved.ge(0) & moved.lt(n);
+  };
+  const torch::Tensor y_in = within(h), x_in = within(w);
+  const torch::Tensor inside =
+      (y_in.view({k, 1, h, 1}) & x_in.view({1, k, 1, w})).reshape({1, k * k, h, w});
   return (cosine / kMatchTemperature).masked_fill(inside.logical_not(), -1e4);
 }
 

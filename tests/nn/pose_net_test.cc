@@ -135,8 +135,11 @@ TEST_F(NnTest, MatchLogitsPeakAtAKnownShift) {
       EXPECT_NEAR(logits[0][expected][y][x].item<double>(), 1.0 / kMatchTemperature, 1e-4);
     }
   }
-  // Candidates outside the image can never win.
+  // Candidates outside the image can never win: exactly those whose shifted product with a map
+  // of ones is zero.
   EXPECT_LT(logits[0][0][0][0].item<double>(), -1e3);
+  const torch::Tensor ones = torch::ones({1, 1, 6, 7});
+  EXPECT_TRUE(torch::equal(logits.lt(-1e3), CostVolume(ones, ones, md).lt(0.5)));
 }
 
 TEST_F(NnTest, SoftArgmaxFlowReadsSubCellDisplacements) {
