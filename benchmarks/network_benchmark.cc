@@ -1,6 +1,8 @@
 // Google Benchmark: PoseNet forward at batch 1 for both presets (and for the cpu preset with the
-// image's pyramid reused, as in the localizer's later passes, with the latent and the match flow
-// decoders) and a training step at batch 8
+// image's pyramid reused, as in the localizer's later passes: the latent and the match flow
+// decoders, the latter with and without its fine level, and the pose alone, as in a pass that
+// takes the MLP pose), the fine matching volume with and without the fused inference kernels,
+// and a training step at batch 8
 // (cpu preset), with 2 LibTorch threads, after a warm-up (Google Benchmark's own).
 #include <benchmark/benchmark.h>
 
@@ -33,10 +35,12 @@ void BM_ForwardCpuPreset(benchmark::State& state) { Forward(state, "cpu"); }
 BENCHMARK(BM_ForwardCpuPreset)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 // What the localizer's second and third passes cost: the image's pyramid is reused.
-void ForwardEncoded(benchmark::State& state, const std::string& flow_decoder) {
+void ForwardEncoded(benchmark::State& state, const std::string& flow_decoder, int refine,
+                    bool with_flow) {
   SetThreads();
   PoseNetOptions options = PoseNetOptions::Preset("cpu");
   options.flow_decoder = flow_decoder;
+  options.match_refine_displacement = refine;
   PoseNet net(options);
   net->eval();
   const auto& o = net->options();
@@ -44,15 +48,46 @@ void ForwardEncoded(benchmark::State& state, const std::string& flow_decoder) {
   const torch::Tensor depth = torch::rand({1, 1, o.input_height, o.input_width});
   torch::NoGradGuard no_grad;
   const std::vector<torch::Tensor> features = net->EncodeImage(rgb);
-  for (int i = 0; i < 3; ++i) net->ForwardEncoded(features, depth);  // warm-up
+  for (int i = 0; i < 3; ++i) net->ForwardEncoded(features, depth, with_flow);  // warm-up
   for (auto _ : state) {
-    benchmark::DoNotOptimize(net->ForwardEncoded(features, depth).translation.data_ptr());
+    benchmark::DoNotOptimize(
+        net->ForwardEncoded(features, depth, with_flow).translation.data_ptr());
   }
 }
-void BM_ForwardEncodedCpuPreset(benchmark::State& state) { ForwardEncoded(state, "latent"); }
+void BM_ForwardEncodedCpuPreset(benchmark::State& state) {
+  ForwardEncoded(state, "latent", 0, true);
+}
 BENCHMARK(BM_ForwardEncodedCpuPreset)->Unit(benchmark::kMillisecond)->UseRealTime();
-void BM_ForwardEncodedCpuPresetMatch(benchmark::State& state) { ForwardEncoded(state, "match"); }
+void BM_ForwardEncodedCpuPresetMatch(benchmark::State& state) {
+  ForwardEncoded(state, "match", 0, true);
+}
 BENCHMARK(BM_ForwardEncodedCpuPresetMatch)->Unit(benchmark::kMillisecond)->UseRealTime();
+// The shipped model's: the match decoder with its fine level (reach 3).
+void BM_ForwardEncodedCpuPresetMatchFine(benchmark::State& state) {
+  ForwardEncoded(state, "match", 3, true);
+}
+BENCHMARK(BM_ForwardEncodedCpuPresetMatchFine)->Unit(benchmark::kMillisecond)->UseRealTime();
+void BM_ForwardEncodedCpuPresetPoseOnly(benchmark::State& state) {
+  ForwardEncoded(state, "match", 3, false);
+}
+BENCHMARK(BM_ForwardEncodedCpuPresetPoseOnly)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// The matching volumes' inference kernels against the LibTorch expressions training
+// differentiates (inputs that require a gradient take that path): the fine level's volume (16
+// channels, 48 x 160 cells, reach 3) and its soft-argmax, at batch 1.
+void MatchVolume(benchmark::State& state, bool fused) {
+  SetThreads();
+  const torch::Tensor f1 = torch::randn({1, 16, 48, 160}).requires_grad_(!fused);
+  const torch::Tensor f2 = torch::randn({1, 16, 48, 160}).requires_grad_(!fused);
+  for (auto _ : state) {
+    const torch::Tensor logits = MatchLogits(f1, f2, 3);
+    benchmark::DoNotOptimize(SoftArgmaxFlow(logits, 3).first.data_ptr());
+  }
+}
+void BM_FineMatchVolumeFused(benchmark::State& state) { MatchVolume(state, true); }
+BENCHMARK(BM_FineMatchVolumeFused)->Unit(benchmark::kMillisecond)->UseRealTime();
+void BM_FineMatchVolumeAutograd(benchmark::State& state) { MatchVolume(state, false); }
+BENCHMARK(BM_FineMatchVolumeAutograd)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 void BM_ForwardPaperPreset(benchmark::State& state) { Forward(state, "paper"); }
 BENCHMARK(BM_ForwardPaperPreset)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(2.0);

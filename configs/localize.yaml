@@ -13,7 +13,7 @@ localizer:
   max_correspondences: 4000   # evenly thinned beyond this (0: all)
   min_projected_points: 100
   max_pass_step_m: 5.0
-  min_inlier_ratio: 0.08   # inliers within refiner.loss_scale_px (docs/localizer.md)
+  min_inlier_ratio: 0.05   # inliers within refiner.loss_scale_px (docs/localizer.md)
 network:
   preset: cpu             # flow_decoder: match (the shipped model's)
 torch:

@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
 # Trains the shipped localization model from scratch (docs/training.md): simulates the training
-# sequences, builds each one's map and random LHMap, trains the cpu preset in two stages (the
-# latent flow decoder from scratch, then the match decoder from its weights) and copies the final
-# weights (no optimizer state) to models/. Resumable: rerun it and training continues from the
-# stage's checkpoint. About 10 min of data preparation and 2 x 75 min of training on 2 cores.
+# sequences, builds each one's map and random LHMap, trains the cpu preset in three stages (the
+# latent flow decoder from scratch, then the match decoder from its weights, then the match
+# decoder's fine level from those) and copies the final weights (no optimizer state) to models/.
+# Resumable: rerun it and training continues from the stage's checkpoint. About 10 min of data
+# preparation and 75 + 70 + 80 min of training on 2 cores.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 BUILD_DIR=${BUILD_DIR:-build}
@@ -28,8 +29,14 @@ if [[ ! -f out/train/cpu_match/checkpoint.ckpt ]]; then
   [[ -f out/train/cpu/checkpoint.ckpt ]] && resume=(--set train.resume=true)
   "$LHMAP" train --config configs/train/cpu.yaml "${resume[@]}"
 fi
-# Stage 2: the match decoder from stage 1's weights.
+# Stage 2: the match decoder from stage 1's weights (skipped once stage 3 has started).
+if [[ ! -f out/train/cpu_refine/checkpoint.ckpt ]]; then
+  resume=()
+  [[ -f out/train/cpu_match/checkpoint.ckpt ]] && resume=(--set train.resume=true)
+  "$LHMAP" train --config configs/train/cpu_match.yaml "${resume[@]}"
+fi
+# Stage 3: the match decoder's fine level, from stage 2's weights.
 resume=()
-[[ -f out/train/cpu_match/checkpoint.ckpt ]] && resume=(--set train.resume=true)
-"$LHMAP" train --config configs/train/cpu_match.yaml "${resume[@]}"
-mkdir -p models && cp out/train/cpu_match/model.ckpt models/posenet_cpu.ckpt
+[[ -f out/train/cpu_refine/checkpoint.ckpt ]] && resume=(--set train.resume=true)
+"$LHMAP" train --config configs/train/cpu_refine.yaml "${resume[@]}"
+mkdir -p models && cp out/train/cpu_refine/model.ckpt models/posenet_cpu.ckpt

@@ -1,5 +1,5 @@
-# The shipped model's stage 2 (models/posenet_cpu.ckpt, docs/training.md): the `match` flow
-# decoder (docs/network.md: the per-pixel flow read off a matching volume of learned 1/8
+# The shipped model's stage 2 (docs/training.md; models/posenet_cpu.ckpt is stage 3): the `match`
+# flow decoder (docs/network.md: the per-pixel flow read off a matching volume of learned 1/8
 # descriptors, trained with the matching loss), started from stage 1's weights
 # (configs/train/cpu.yaml, the latent decoder; the descriptor heads start from their
 # initialisation). Same data, ranges and batch as stage 1.
@@ -22,6 +22,7 @@ network:
   flow_decoder: match
   match_displacement: 6
   match_channels: 32
+  match_refine_displacement: 0   # no fine level (stage 3 adds it)
 loss:
   learned_weights: true
   flow_weight: 0.2

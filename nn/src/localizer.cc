@@ -168,17 +168,22 @@ LocalizationResult Localizer::Localize(const cv::Mat& image_bgr, const PinholeCa
     // The image's pyramid depends on the weights and the image only: computed once when the
     // passes share one network (counted in the first pass's network time).
     if (image_features.empty() || impl_->nets.size() > 1) image_features = net->EncodeImage(rgb);
-    const PoseNetOutput out = net->ForwardEncoded(image_features, depth_tensor);
+    // A pass that takes the MLP pose skips the flow decoder.
+    const bool solve = o.mode != "mlp" && pass + 1 >= std::min(o.first_solver_pass, o.passes);
+    const PoseNetOutput out = net->ForwardEncoded(image_features, depth_tensor, solve);
     pr.mlp_cam_from_map = PredictedCorrection(out, 0) * estimate;
-    const torch::Tensor flow = out.flow_px[0].to(torch::kCPU).contiguous();  // [2, H, W]
-    const torch::Tensor heat = out.heat[0][0].to(torch::kCPU).contiguous();  // [H, W]
+    torch::Tensor flow, heat;
+    if (solve) {
+      flow = out.flow_px[0].to(torch::kCPU).contiguous();  // [2, H, W]
+      heat = out.heat[0][0].to(torch::kCPU).contiguous();  // [H, W]
+    }
     pr.times.network_s = SecondsSince(t0);
 
     // Flow + heat -> correspondences, refined with the MLP pose as prior.
     t0 = std::chrono::steady_clock::now();
     Rigid3d next = pr.mlp_cam_from_map;
     last_solved = false;
-    if (o.mode != "mlp" && pass + 1 >= std::min(o.first_solver_pass, o.passes)) {
+    if (solve) {
       const int64_t plane = static_cast<int64_t>(n.input_height) * n.input_width;
       FlowPlanes planes;
       planes.x = flow.data_ptr<float>();

@@ -73,16 +73,21 @@ torch::Tensor CoarseFlowEpe(const std::vector<torch::Tensor>& coarse_flow_px,
 }
 
 torch::Tensor MatchLoss(const torch::Tensor& logits, const torch::Tensor& flow_gt,
-                        const torch::Tensor& mask, int md) {
+                        const torch::Tensor& mask, int md, const torch::Tensor& base_px) {
   const int64_t b = logits.size(0), h = logits.size(2), w = logits.size(3), k = 2 * md + 1;
   if (logits.size(1) != k * k || flow_gt.size(2) % h != 0 ||
       flow_gt.size(2) / h * w != flow_gt.size(3)) {
     throw std::invalid_argument("MatchLoss: logits do not fit the flow target or the reach");
   }
+  if (base_px.defined() && (base_px.size(0) != b || base_px.size(1) != 2 || base_px.size(2) != h ||
+                            base_px.size(3) != w)) {
+    throw std::invalid_argument("MatchLoss: the base flow does not fit the logits' grid");
+  }
   const int64_t factor = flow_gt.size(2) / h;
   const auto [target_px, has_target] = PoolFlowTarget(flow_gt, mask, factor);
-  const torch::Tensor d = target_px / static_cast<double>(factor);  // cells
-  const torch::Tensor dx = d.select(1, 0), dy = d.select(1, 1);     // [B, h, w]
+  const torch::Tensor relative = base_px.defined() ? target_px - base_px.detach() : target_px;
+  const torch::Tensor d = relative / static_cast<double>(factor);  // cells
+  const torch::Tensor dx = d.select(1, 0), dy = d.select(1, 1);    // [B, h, w]
   const auto opts = d.options();
   const torch::Tensor xs = torch::arange(w, opts).view({1, 1, w}).expand({b, h, w});
   const torch::Tensor ys = torch::arange(h, opts).view({1, h, 1}).expand({b, h, w});

@@ -1,6 +1,7 @@
 #include "lhmap/nn/pose_net.h"
 
 #include <algorithm>
+#include <cmath>
 #include <sstream>
 #include <stdexcept>
 
@@ -31,6 +32,95 @@ torch::Tensor Resize(const torch::Tensor& x, std::vector<int64_t> size) {
       x, F::InterpolateFuncOptions().size(size).mode(torch::kBilinear).align_corners(false));
 }
 
+// A [B, 1, h, w] weight map resized to `size`, clamped at 0 and normalised to sum 1 per sample.
+torch::Tensor NormalisedWeights(const torch::Tensor& weights, std::vector<int64_t> size) {
+  const torch::Tensor full = Resize(weights, std::move(size)).clamp_min(0.0);
+  return full / full.sum({2, 3}, true).clamp_min(1e-12);
+}
+
+// Whether the fused inference kernels below can stand in for the LibTorch expressions: float
+// tensors on the CPU, and no gradient wanted (they do not record autograd history).
+bool UseInferenceKernel(const torch::Tensor& a, const torch::Tensor& b) {
+  const bool grad = torch::GradMode::is_enabled() && (a.requires_grad() || b.requires_grad());
+  return !grad && a.device().is_cpu() && b.device().is_cpu() && a.scalar_type() == torch::kFloat &&
+         b.scalar_type() == torch::kFloat;
+}
+
+// CostVolume's numbers in one pass over channels-last copies of the features: one dot product
+// per cell and candidate instead of (2 md + 1)^2 LibTorch products.
+torch::Tensor CostVolumeKernel(const torch::Tensor& f1, const torch::Tensor& f2, int md) {
+  const int64_t b = f1.size(0), c = f1.size(1), h = f1.size(2), w = f1.size(3);
+  const int64_t k = 2 * md + 1;
+  const torch::Tensor a = f1.permute({0, 2, 3, 1}).contiguous();
+  const torch::Tensor p = f2.permute({0, 2, 3, 1}).contiguous();
+  torch::Tensor out = torch::zeros({b, k * k, h, w}, f1.options());
+  const float* pa = a.data_ptr<float>();
+  const float* pp = p.data_ptr<float>();
+  float* po = out.data_ptr<float>();
+  const float inv_c = 1.0f / static_cast<float>(c);
+  at::parallel_for(0, b * h, 1, [&](int64_t begin, int64_t end) {
+    for (int64_t row = begin; row < end; ++row) {
+      const int64_t bi = row / h, y = row % h;
+      for (int64_t dy = -md; dy <= md; ++dy) {
+        const int64_t y2 = y + dy;
+        if (y2 < 0 || y2 >= h) continue;
+        for (int64_t dx = -md; dx <= md; ++dx) {
+          float* o = po + ((bi * k * k + (dy + md) * k + (dx + md)) * h + y) * w;
+          const int64_t x_end = std::min(w, w - dx);
+          for (int64_t x = std::max<int64_t>(0, -dx); x < x_end; ++x) {
+            const float* va = pa + ((bi * h + y) * w + x) * c;
+            const float* vb = pp + ((bi * h + y2) * w + x + dx) * c;
+            float sum = 0.0f;
+            for (int64_t ch = 0; ch < c; ++ch) sum += va[ch] * vb[ch];
+            o[x] = sum * inv_c;
+          }
+        }
+      }
+    }
+  });
+  return out;
+}
+
+// SoftArgmaxFlow's numbers cell by cell: the softmax, its argmax and the 3x3 window around it.
+std::pair<torch::Tensor, torch::Tensor> SoftArgmaxKernel(const torch::Tensor& logits, int md) {
+  const int64_t b = logits.size(0), h = logits.size(2), w = logits.size(3), k = 2 * md + 1;
+  const int64_t n = k * k, plane = h * w;
+  const torch::Tensor l = logits.contiguous();
+  torch::Tensor flow = torch::empty({b, 2, h, w}, logits.options());
+  torch::Tensor mass = torch::empty({b, 1, h, w}, logits.options());
+  const float* pl = l.data_ptr<float>();
+  float* pf = flow.data_ptr<float>();
+  float* pm = mass.data_ptr<float>();
+  at::parallel_for(0, b * plane, 256, [&](int64_t begin, int64_t end) {
+    for (int64_t cell = begin; cell < end; ++cell) {
+      const int64_t bi = cell / plane, i = cell % plane;
+      const float* v = pl + bi * n * plane + i;
+      int64_t best = 0;
+      for (int64_t s = 1; s < n; ++s) {
+        if (v[s * plane] > v[best * plane]) best = s;
+      }
+      const float top = v[best * plane];
+      float denominator = 0.0f;
+      for (int64_t s = 0; s < n; ++s) denominator += std::exp(v[s * plane] - top);
+      const int64_t by = best / k, bx = best % k;
+      float m = 0.0f, sx = 0.0f, sy = 0.0f;
+      for (int64_t ny = std::max<int64_t>(0, by - 1); ny <= std::min(k - 1, by + 1); ++ny) {
+        for (int64_t nx = std::max<int64_t>(0, bx - 1); nx <= std::min(k - 1, bx + 1); ++nx) {
+          const float q = std::exp(v[(ny * k + nx) * plane] - top) / denominator;
+          m += q;
+          sx += q * static_cast<float>(nx - md);
+          sy += q * static_cast<float>(ny - md);
+        }
+      }
+      const float safe = std::max(m, 1e-12f);
+      pf[(bi * 2) * plane + i] = sx / safe;
+      pf[(bi * 2 + 1) * plane + i] = sy / safe;
+      pm[bi * plane + i] = m;
+    }
+  });
+  return {flow, mass};
+}
+
 }  // namespace
 
 PoseNetOptions PoseNetOptions::Preset(const std::string& name) {
@@ -38,6 +128,7 @@ PoseNetOptions PoseNetOptions::Preset(const std::string& name) {
   o.preset = name;
   if (name == "cpu") {
     o.flow_decoder = "match";  // the shipped model's (docs/training.md)
+    o.match_refine_displacement = 3;
     return o;
   }
   if (name == "paper") {
@@ -77,6 +168,8 @@ void PoseNetOptions::Check() const {
   CheckOneOf("flow_decoder", flow_decoder, {"latent", "coarse_to_fine", "match"});
   CheckInRange("match_displacement", match_displacement, 1, 16);
   CheckInRange("match_channels", match_channels, 1, 1024);
+  CheckInRange("match_refine_displacement", match_refine_displacement, 0, 16);
+  CheckInRange("match_refine_channels", match_refine_channels, 1, 1024);
 }
 
 std::string PoseNetOptions::Fingerprint() const {
@@ -91,6 +184,9 @@ std::string PoseNetOptions::Fingerprint() const {
   if (flow_decoder == "coarse_to_fine") os << " decoder c2f";
   if (flow_decoder == "match") {
     os << " decoder match r " << match_displacement << " mc " << match_channels;
+    if (match_refine_displacement > 0) {
+      os << " refine r " << match_refine_displacement << " mc " << match_refine_channels;
+    }
   }
   return os.str();
 }
@@ -98,6 +194,8 @@ std::string PoseNetOptions::Fingerprint() const {
 torch::Tensor CostVolume(const torch::Tensor& f1, const torch::Tensor& f2, int md) {
   const int64_t b = f1.size(0), c = f1.size(1), h = f1.size(2), w = f1.size(3);
   const int64_t k = 2 * md + 1;
+  // Inference: one fused loop (benchmarks/network_benchmark).
+  if (UseInferenceKernel(f1, f2)) return CostVolumeKernel(f1, f2, md);
   // Small volumes (the pyramid's coarse levels) in one batched product: LibTorch's per-op cost
   // dominates a loop of (2 md + 1)^2 small products there. Larger ones (the match decoder's)
   // shift by shift, which is also faster there (benchmarks/network_benchmark: 34 ms against
@@ -149,6 +247,7 @@ std::pair<torch::Tensor, torch::Tensor> SoftArgmaxFlow(const torch::Tensor& logi
     throw std::invalid_argument("SoftArgmaxFlow: expected [B, " + std::to_string(k * k) +
                                 ", h, w] logits");
   }
+  if (UseInferenceKernel(logits, logits)) return SoftArgmaxKernel(logits, md);
   const torch::Tensor prob = torch::softmax(logits, 1);
   const torch::Tensor best = prob.argmax(1, true);
   const torch::Tensor by = best.div(k, "floor"), bx = best.remainder(k);
@@ -245,16 +344,21 @@ PoseNetImpl::PoseNetImpl(const PoseNetOptions& options) : options_(options) {
   heat_conv5b_ = register_module("heat_conv5b", Conv(std::max(1, e / 2), e));
   if (options_.flow_decoder == "match") {
     // Descriptors at 1/8 for the matching volume, one small head per modality.
-    const int mc = options_.match_channels;
-    auto head = [&] {
+    auto head = [](int in, int mc) {
       torch::nn::Sequential s;
-      s->push_back(Conv(c[2], mc));
+      s->push_back(Conv(in, mc));
       s->push_back(torch::nn::LeakyReLU(torch::nn::LeakyReLUOptions().negative_slope(0.1)));
       s->push_back(Conv(mc, mc));
       return s;
     };
-    match_rgb_ = register_module("match_rgb", head());
-    match_depth_ = register_module("match_depth", head());
+    match_rgb_ = register_module("match_rgb", head(c[2], options_.match_channels));
+    match_depth_ = register_module("match_depth", head(c[2], options_.match_channels));
+    if (options_.match_refine_displacement > 0) {
+      // The fine level's descriptors at 1/4.
+      const int mc4 = options_.match_refine_channels;
+      match_rgb4_ = register_module("match_rgb4", head(c[1], mc4));
+      match_depth4_ = register_module("match_depth4", head(c[1], mc4));
+    }
   } else {
     const int fh = options_.flow_head_channels;
     flow_reduce_ = register_module("flow_reduce", Conv(e, fh));
@@ -293,7 +397,7 @@ std::vector<torch::Tensor> PoseNetImpl::EncodeImage(const torch::Tensor& rgb) {
 }
 
 PoseNetOutput PoseNetImpl::ForwardEncoded(const std::vector<torch::Tensor>& fr,
-                                          const torch::Tensor& depth) {
+                                          const torch::Tensor& depth, bool with_flow) {
   const int64_t h = depth.size(2), w = depth.size(3);
   if (h != options_.input_height || w != options_.input_width || fr.size() != 6 ||
       fr[0].size(2) != (h + 1) / 2 || fr[0].size(0) != depth.size(0)) {
@@ -359,16 +463,32 @@ PoseNetOutput PoseNetImpl::ForwardEncoded(const std::vector<torch::Tensor>& fr,
   out.embedding_heat = attention;
   out.w_x = w_x_;
   out.w_q = w_q_;
+  if (!with_flow) return out;
   if (options_.flow_decoder == "match") {
-    // The flow read off the 1/8 matching volume (cells of 8 input pixels), upsampled to pixels;
-    // the per-pixel weights are its confidence (the probability near the match).
+    // The flow read off the 1/8 matching volume (cells of 8 input pixels); the per-pixel weights
+    // are its confidence (the probability near the match).
     const int r = options_.match_displacement;
     out.match_logits = MatchLogits(match_depth_->forward(fd[2]), match_rgb_->forward(fr[2]), r);
-    const auto [cells, confidence] = SoftArgmaxFlow(out.match_logits, r);
-    const double cell = static_cast<double>(h) / static_cast<double>(fd[2].size(2));
+    auto [cells, confidence] = SoftArgmaxFlow(out.match_logits, r);
+    double cell = static_cast<double>(h) / static_cast<double>(fd[2].size(2));
+    const int r4 = options_.match_refine_displacement;
+    if (r4 > 0) {
+      // The fine level: at 1/4, the image descriptors warped by the (detached) 1/8 flow are
+      // matched again within r4 cells; the flow is the coarse one plus that residual, the
+      // confidence the product of both levels'.
+      const std::vector<int64_t> quarter = {fd[1].size(2), fd[1].size(3)};
+      const double cell4 = static_cast<double>(h) / static_cast<double>(quarter[0]);
+      const torch::Tensor base = Resize(cells * (cell / cell4), quarter).detach();  // 1/4 cells
+      out.fine_base_px = base * cell4;
+      out.fine_match_logits =
+          MatchLogits(match_depth4_->forward(fd[1]), Warp(match_rgb4_->forward(fr[1]), base), r4);
+      const auto [residual, fine_confidence] = SoftArgmaxFlow(out.fine_match_logits, r4);
+      cells = base + residual;
+      confidence = Resize(confidence, quarter) * fine_confidence;
+      cell = cell4;
+    }
     out.flow_px = Resize(cells * cell, {h, w});
-    const torch::Tensor full = Resize(confidence, {h, w}).clamp_min(0.0);
-    out.heat = full / full.sum({2, 3}, true).clamp_min(1e-12);
+    out.heat = NormalisedWeights(confidence, {h, w});
     return out;
   }
   // Added: per-pixel flow at 1/4 from E and both 1/4 feature maps, upsampled to pixels. With the
@@ -386,9 +506,7 @@ PoseNetOutput PoseNetImpl::ForwardEncoded(const std::vector<torch::Tensor>& fr,
     out.flow_px = Resize(flow_out_->forward(f) + base, {h, w}) * scale;
   }
   // Added: per-pixel heat weights, the channel-mean heat logits softmax-normalised over space.
-  const torch::Tensor pixel_heat = SpatialSoftmax(heat_logits.mean(1, true));
-  const torch::Tensor full = Resize(pixel_heat, {h, w}).clamp_min(0.0);
-  out.heat = full / full.sum({2, 3}, true).clamp_min(1e-12);
+  out.heat = NormalisedWeights(SpatialSoftmax(heat_logits.mean(1, true)), {h, w});
   return out;
 }
 

@@ -85,17 +85,17 @@ double Median(std::vector<double> v) {
 struct LogRow {
   int64_t step;
   int epoch;
-  double loss, l_t, l_q, epe, seconds, match;
+  double loss, l_t, l_q, epe, seconds, match, fine_match;
 };
 
 void WriteLog(const std::string& path, const std::vector<LogRow>& rows,
               const std::vector<ValidationResult>& validation) {
-  std::string csv = "step,epoch,loss,l_t,l_q,flow_epe_px,seconds,match_loss\n";
+  std::string csv = "step,epoch,loss,l_t,l_q,flow_epe_px,seconds,match_loss,fine_match_loss\n";
   char buf[256];
   for (const LogRow& r : rows) {
-    std::snprintf(buf, sizeof(buf), "%lld,%d,%.6f,%.6f,%.6f,%.6f,%.2f,%.6f\n",
+    std::snprintf(buf, sizeof(buf), "%lld,%d,%.6f,%.6f,%.6f,%.6f,%.2f,%.6f,%.6f\n",
                   static_cast<long long>(r.step), r.epoch, r.loss, r.l_t, r.l_q, r.epe, r.seconds,
-                  r.match);
+                  r.match, r.fine_match);
     csv += buf;
   }
   WriteTextFileAtomically(path + "/log.csv", csv);
@@ -269,7 +269,7 @@ TrainResult Train(const TrainOptions& o, const PoseNetOptions& network,
       if (o.max_minutes >= 0 && minutes() >= o.max_minutes) break;
       const Batch batch = build_batch(in_epoch, step, order, true);
       adam.zero_grad();
-      torch::Tensor loss, l_t, l_q, epe, match = torch::zeros({});
+      torch::Tensor loss, l_t, l_q, epe, match = torch::zeros({}), fine_match = torch::zeros({});
       if (mapping) {
         // Eq. LOSS_1 over both stages; L_t, L_q and the EPE logged for the final pose.
         const LHMapNetOutput out = lhmap_net->forward(batch.rgb, batch.depth, batch.gt_depth,
@@ -294,12 +294,18 @@ TrainResult Train(const TrainOptions& o, const PoseNetOptions& network,
           match = MatchLoss(out.match_logits, batch.flow, batch.mask, network.match_displacement);
           loss = loss + loss_options.match_weight * match;
         }
+        if (out.fine_match_logits.defined()) {
+          fine_match = MatchLoss(out.fine_match_logits, batch.flow, batch.mask,
+                                 network.match_refine_displacement, out.fine_base_px);
+          loss = loss + loss_options.match_weight * fine_match;
+        }
       }
       loss.backward();
       adam.step();
       ++step;
       rows.push_back({step, epoch, loss.item<double>(), l_t.item<double>(), l_q.item<double>(),
-                      epe.item<double>(), minutes() * 60.0, match.item<double>()});
+                      epe.item<double>(), minutes() * 60.0, match.item<double>(),
+                      fine_match.item<double>()});
       if (step == 1) result.first_loss = rows.back().loss;
       result.last_loss = rows.back().loss;
       char detail[64];

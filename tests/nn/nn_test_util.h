@@ -18,6 +18,7 @@ inline nn::PoseNetOptions TinyPoseNetOptions() {
   o.mlp_hidden = 32;
   o.flow_head_channels = 8;
   o.flow_decoder = "latent";
+  o.match_refine_displacement = 0;
   return o;
 }
 

@@ -96,6 +96,7 @@ PoseNetOptions Matching(PoseNetOptions o) {
   o.flow_decoder = "match";
   o.match_displacement = 3;
   o.match_channels = 8;
+  o.match_refine_displacement = 0;
   return o;
 }
 
@@ -119,6 +120,113 @@ TEST_F(NnTest, MatchDecoderHasAMatchingVolumeAndItsOwnFingerprint) {
   PoseNetOptions bad = Matching(TestOptions());
   bad.match_displacement = 0;
   EXPECT_THROW(bad.Check(), std::invalid_argument);
+}
+
+// A matching task for the tiny network: smooth random blobs (a 16x48 noise upsampled, so that a
+// cell's neighbourhood is distinctive) as the image, and its first channel moved `shift_px` to
+// the left as the depth: every depth pixel's match lies `shift_px` to the right.
+struct ShiftedPair {
+  torch::Tensor rgb, depth, flow_gt, mask;
+};
+ShiftedPair MakeShiftedPair(int64_t shift_px) {
+  ShiftedPair p;
+  p.rgb = torch::nn::functional::interpolate(torch::randn({2, 3, 16, 48}),
+                                             torch::nn::functional::InterpolateFuncOptions()
+                                                 .size(std::vector<int64_t>{64, 192})
+                                                 .mode(torch::kBilinear)
+                                                 .align_corners(false));
+  p.depth = torch::roll(p.rgb.slice(1, 0, 1), {-shift_px}, {3}).abs() * 0.2 + 0.05;
+  p.flow_gt = torch::zeros({2, 2, 64, 192});
+  p.flow_gt.select(1, 0).fill_(static_cast<double>(shift_px));
+  p.mask = torch::ones({2, 1, 64, 192});
+  return p;
+}
+
+PoseNetOptions Refining(PoseNetOptions o) {
+  o = Matching(o);
+  o.match_refine_displacement = 2;
+  o.match_refine_channels = 8;
+  return o;
+}
+
+TEST_F(NnTest, MatchDecoderFineLevelRefinesTheCoarseFlowWithinItsReach) {
+  ExpectShapes(Refining(TestOptions()));
+  PoseNet net(Refining(TestOptions()));
+  net->eval();
+  torch::NoGradGuard no_grad;
+  const torch::Tensor rgb = torch::randn({2, 3, 64, 192}), depth = torch::rand({2, 1, 64, 192});
+  const PoseNetOutput out = net->forward(rgb, depth);
+  EXPECT_EQ(out.match_logits.sizes(), (std::vector<int64_t>{2, 49, 8, 24}));
+  EXPECT_EQ(out.fine_match_logits.sizes(), (std::vector<int64_t>{2, 25, 16, 48}));
+  EXPECT_EQ(out.fine_base_px.sizes(), (std::vector<int64_t>{2, 2, 16, 48}));
+  // The base is the coarse reach (3 cells of 8 px) at most, the flow that plus 2 cells of 4 px.
+  EXPECT_LE(out.fine_base_px.abs().max().item<double>(), 3 * 8 + kTol);
+  EXPECT_LE(out.flow_px.abs().max().item<double>(), 3 * 8 + 2 * 4 + kTol);
+  const PoseNetOutput again = net->ForwardEncoded(net->EncodeImage(rgb), depth);
+  EXPECT_TRUE(out.flow_px.equal(again.flow_px));
+  EXPECT_TRUE(out.heat.equal(again.heat));
+  // Without the flow only the pose is computed, and it is the same.
+  const PoseNetOutput pose_only = net->ForwardEncoded(net->EncodeImage(rgb), depth, false);
+  EXPECT_TRUE(out.translation.equal(pose_only.translation));
+  EXPECT_TRUE(out.rotation_wxyz.equal(pose_only.rotation_wxyz));
+  EXPECT_FALSE(pose_only.flow_px.defined() || pose_only.heat.defined() ||
+               pose_only.match_logits.defined() || pose_only.fine_match_logits.defined());
+  // Without the fine level there are no fine outputs, and the fingerprints differ (checkpoints
+  // written before the option keep theirs).
+  EXPECT_FALSE(PoseNet(Matching(TestOptions()))->forward(rgb, depth).fine_match_logits.defined());
+  EXPECT_EQ(Matching(TestOptions()).Fingerprint().find("refine"), std::string::npos);
+  const std::string f = Refining(TestOptions()).Fingerprint();
+  EXPECT_NE(f.find("decoder match r 3 mc 8 refine r 2 mc 8"), std::string::npos) << f;
+  PoseNetOptions bad = Refining(TestOptions());
+  bad.match_refine_displacement = -1;
+  EXPECT_THROW(bad.Check(), std::invalid_argument);
+}
+
+TEST_F(NnTest, MatchLossWithABaseFlowScoresTheResidual) {
+  const int md = 2;
+  torch::manual_seed(5);
+  const torch::Tensor logits = torch::randn({2, 25, 4, 6});
+  const torch::Tensor flow = torch::rand({2, 2, 16, 24}) * 12.0 - 6.0;
+  const torch::Tensor mask = (torch::rand({2, 1, 16, 24}) > 0.3).to(torch::kFloat);
+  // A base of (4, -4) px everywhere: the loss is that of the flow minus the base.
+  torch::Tensor base = torch::zeros({2, 2, 4, 6});
+  base.select(1, 0).fill_(4.0);
+  base.select(1, 1).fill_(-4.0);
+  torch::Tensor base_full = torch::zeros_like(flow);
+  base_full.select(1, 0).fill_(4.0);
+  base_full.select(1, 1).fill_(-4.0);
+  const double with_base = MatchLoss(logits, flow, mask, md, base).item<double>();
+  EXPECT_GT(with_base, 0.0);
+  EXPECT_NEAR(with_base, MatchLoss(logits, flow - base_full, mask, md).item<double>(), kTol);
+  EXPECT_GT(std::abs(with_base - MatchLoss(logits, flow, mask, md).item<double>()), kTol);
+  EXPECT_THROW(MatchLoss(logits, flow, mask, md, torch::zeros({2, 2, 4, 5})),
+               std::invalid_argument);
+}
+
+TEST_F(NnTest, MatchDecoderFineLevelLearnsFromItsLoss) {
+  // The depth is the image's first channel moved 12 pixels (1.5 coarse cells, 3 fine cells) to
+  // the left. Trained with both matching losses, as `lhmap train` does, the fine level's loss
+  // (over the cells whose residual lies within its reach) must fall. It starts to once the
+  // coarse level has learnt the shift (~60 steps here): 3.15 -> 2.58 in 150 steps (log 25 =
+  // 3.22 is a flat volume).
+  PoseNet net(Refining(TestOptions()));
+  torch::optim::Adam adam(net->parameters(), torch::optim::AdamOptions(1e-3));
+  const ShiftedPair p = MakeShiftedPair(12);
+  auto losses = [&] {
+    const PoseNetOutput out = net->forward(p.rgb, p.depth);
+    return std::make_pair(MatchLoss(out.match_logits, p.flow_gt, p.mask, 3),
+                          MatchLoss(out.fine_match_logits, p.flow_gt, p.mask, 2, out.fine_base_px));
+  };
+  const double first = losses().second.item<double>();
+  EXPECT_GT(first, 0.0);
+  for (int step = 0; step < 150; ++step) {
+    adam.zero_grad();
+    const auto [coarse, fine] = losses();
+    (coarse + fine).backward();
+    adam.step();
+  }
+  const double last = losses().second.item<double>();
+  EXPECT_LT(last, 0.9 * first) << first << " -> " << last;
 }
 
 TEST_F(NnTest, MatchLogitsPeakAtAKnownShift) {
@@ -190,17 +298,10 @@ TEST_F(NnTest, MatchDecoderLearnsToMatchTheImageWithTheDepth) {
   // cell's match lies one cell to the right. The matching loss must fall.
   PoseNet net(Matching(TestOptions()));
   torch::optim::Adam adam(net->parameters(), torch::optim::AdamOptions(1e-3));
-  // Smooth random blobs (a 16x48 noise upsampled), so that a cell's neighbourhood is distinctive.
-  const torch::Tensor rgb = torch::nn::functional::interpolate(
-      torch::randn({2, 3, 16, 48}), torch::nn::functional::InterpolateFuncOptions()
-                                        .size(std::vector<int64_t>{64, 192})
-                                        .mode(torch::kBilinear)
-                                        .align_corners(false));
-  const torch::Tensor depth = torch::roll(rgb.slice(1, 0, 1), {-8}, {3}).abs() * 0.2 + 0.05;
-  torch::Tensor flow_gt = torch::zeros({2, 2, 64, 192});
-  flow_gt.select(1, 0).fill_(8.0);
-  const torch::Tensor mask = torch::ones({2, 1, 64, 192});
-  auto loss = [&] { return MatchLoss(net->forward(rgb, depth).match_logits, flow_gt, mask, 3); };
+  const ShiftedPair p = MakeShiftedPair(8);
+  auto loss = [&] {
+    return MatchLoss(net->forward(p.rgb, p.depth).match_logits, p.flow_gt, p.mask, 3);
+  };
   const double first = loss().item<double>();
   for (int step = 0; step < 60; ++step) {
     adam.zero_grad();
@@ -280,6 +381,34 @@ TEST_F(NnTest, EncodedImageGivesTheSameOutputsAsForward) {
   }
   EXPECT_THROW(net->ForwardEncoded({}, depth), std::invalid_argument);
   EXPECT_THROW(net->ForwardEncoded(features, torch::zeros({1, 1, 64, 128})), std::invalid_argument);
+}
+
+TEST_F(NnTest, InferenceKernelsGiveTheNumbersOfTheAutogradPath) {
+  // Without a gradient wanted, CostVolume and SoftArgmaxFlow run fused CPU loops; with one, the
+  // LibTorch expressions that training differentiates. Both must agree: the small volume
+  // (unfolded) and the large one (shift by shift), and the soft-argmax.
+  constexpr double kKernelTol = 1e-5;
+  for (const auto& [md, size] : {std::make_pair(2, 6), std::make_pair(6, 24)}) {
+    const torch::Tensor f1 = torch::randn({2, 8, size, size + 5}, torch::requires_grad());
+    const torch::Tensor f2 = torch::randn({2, 8, size, size + 5}, torch::requires_grad());
+    const torch::Tensor with_grad = CostVolume(f1, f2, md);
+    ASSERT_TRUE(with_grad.requires_grad());
+    torch::NoGradGuard no_grad;
+    const torch::Tensor fused = CostVolume(f1, f2, md);
+    ASSERT_FALSE(fused.requires_grad());
+    EXPECT_EQ(fused.sizes(), with_grad.sizes());
+    EXPECT_NEAR((fused - with_grad).abs().max().item<double>(), 0.0, kKernelTol) << md;
+  }
+  // Logits with a peak at the border of the candidate grid, and random ones.
+  torch::Tensor logits = torch::randn({2, 49, 5, 7}) * 3.0;
+  logits.select(1, 0).narrow(1, 0, 2).add_(20.0);
+  const torch::Tensor grad_logits = logits.clone().requires_grad_(true);
+  const auto [flow_grad, mass_grad] = SoftArgmaxFlow(grad_logits, 3);
+  ASSERT_TRUE(flow_grad.requires_grad());
+  torch::NoGradGuard no_grad;
+  const auto [flow, mass] = SoftArgmaxFlow(logits, 3);
+  EXPECT_NEAR((flow - flow_grad).abs().max().item<double>(), 0.0, kKernelTol);
+  EXPECT_NEAR((mass - mass_grad).abs().max().item<double>(), 0.0, kKernelTol);
 }
 
 TEST_F(NnTest, CorrelationMatchesANaiveLoop) {

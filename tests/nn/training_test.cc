@@ -219,18 +219,22 @@ TEST_F(TinySequenceTest, FineTuningStartsFromAnotherDecodersWeightsWithZeroedHea
     EXPECT_LT((p.value() - reference).abs().max().item<double>(), 1e-9) << p.key();
   }
   // A network with added modules (the match decoder's descriptors) starts from the same weights
-  // and trains with its matching loss (log.csv's last column).
+  // and trains with its matching losses (log.csv's last two columns: the 1/8 and 1/4 levels).
   PoseNetOptions match = latent;
   match.flow_decoder = "match";
   match.match_displacement = 3;
+  match.match_refine_displacement = 2;
   t.out_dir = match_out.path();
   t.init_zero.clear();
   EXPECT_EQ(Train(t, match, LHMapNetOptions(), LossOptions(), s, runtime, false).steps, 2);
   const std::string log = ReadTextFile(match_out / "log.csv");
   EXPECT_EQ(log.substr(0, log.find('\n')),
-            "step,epoch,loss,l_t,l_q,flow_epe_px,seconds,match_loss");
+            "step,epoch,loss,l_t,l_q,flow_epe_px,seconds,match_loss,fine_match_loss");
   const std::string last_row = log.substr(log.rfind('\n', log.size() - 2) + 1);
-  EXPECT_GT(std::stod(last_row.substr(last_row.rfind(',') + 1)), 0.0) << log;
+  const size_t fine_column = last_row.rfind(',');
+  const size_t match_column = last_row.rfind(',', fine_column - 1);
+  EXPECT_GT(std::stod(last_row.substr(match_column + 1)), 0.0) << log;
+  EXPECT_GT(std::stod(last_row.substr(fine_column + 1)), 0.0) << log;
   // Bad fine-tune options are named.
   t.init_zero = {"no_such_module"};
   EXPECT_THROW(Train(t, c2f, LHMapNetOptions(), LossOptions(), s, runtime, false),

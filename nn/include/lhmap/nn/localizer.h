@@ -37,7 +37,7 @@ struct LocalizerOptions {
   int max_correspondences = 4000;  // more: every k-th is kept, evenly over the image (0: all)
   int min_projected_points = 100;  // fewer projected map points: the pass fails
   double max_pass_step_m = 5.0;    // a pass that moves the estimate further fails (divergence)
-  double min_inlier_ratio = 0.08;  // final solve: inliers / correspondences below this -> flagged
+  double min_inlier_ratio = 0.05;  // final solve: inliers / correspondences below this -> flagged
   CropOptions crop;
   ProjectionOptions projection;
   RefinerOptions refiner;

@@ -59,8 +59,11 @@ torch::Tensor CoarseFlowEpe(const std::vector<torch::Tensor>& coarse_flow_px,
 /// cross-entropy of softmax(logits) against the target's bilinear split over its four nearest
 /// candidate displacements; the mean over those cells (0 when there are none). logits [B,
 /// (2 md + 1)^2, h, w] (PoseNetOutput::match_logits), flow_gt [B, 2, H, W] in pixels, mask
-/// [B, 1, H, W], H / h = W / w.
+/// [B, 1, H, W], H / h = W / w. With `base_px` ([B, 2, h, w], pixels; the fine level's
+/// PoseNetOutput::fine_base_px) the candidates are relative to it: the target is the pooled flow
+/// minus the base.
 torch::Tensor MatchLoss(const torch::Tensor& logits, const torch::Tensor& flow_gt,
-                        const torch::Tensor& mask, int max_displacement);
+                        const torch::Tensor& mask, int max_displacement,
+                        const torch::Tensor& base_px = {});
 
 }  // namespace lhmap::nn

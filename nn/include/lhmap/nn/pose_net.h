@@ -29,6 +29,11 @@ struct PoseNetOutput {
   // W/8] with r = match_displacement, channel (dy + r)(2 r + 1) + (dx + r) for the image cell
   // (y + dy, x + dx) of depth cell (y, x) (supervised in training, MatchLoss).
   torch::Tensor match_logits;
+  // flow_decoder match with match_refine_displacement r4 > 0 only (else empty): the fine level's
+  // logits, [B, (2 r4 + 1)^2, H/4, W/4], candidates relative to fine_base_px, the 1/8 flow
+  // resized to that grid ([B, 2, H/4, W/4], input pixels, detached); the flow_px is that base
+  // plus the fine level's residual (supervised in training, MatchLoss with the base).
+  torch::Tensor fine_match_logits, fine_base_px;
   torch::Tensor heat;            // [B, 1, H, W], sums to 1 over H x W: per-pixel residual weights
   torch::Tensor embedding_heat;  // [B, C, h, w], softmax over h x w per channel (attention)
   torch::Tensor w_x, w_q;        // learned loss weights (paper Eq. LOSS_2)
@@ -70,9 +75,11 @@ class PoseNetImpl : public torch::nn::Module {
   /// The image's feature pyramid alone (levels 1/2 .. 1/64), which does not depend on the depth:
   /// the localizer computes it once per frame and reuses it in every pass.
   std::vector<torch::Tensor> EncodeImage(const torch::Tensor& rgb);
-  /// forward() with the image's pyramid from EncodeImage(); gives the same outputs.
+  /// forward() with the image's pyramid from EncodeImage(); gives the same outputs. Without
+  /// `with_flow` only the pose (rotation, translation, embedding_heat, w_x, w_q) is computed and
+  /// the flow outputs stay empty (a localizer pass that takes the MLP pose).
   PoseNetOutput ForwardEncoded(const std::vector<torch::Tensor>& image_features,
-                               const torch::Tensor& depth);
+                               const torch::Tensor& depth, bool with_flow = true);
   const PoseNetOptions& options() const { return options_; }
 
  private:
@@ -88,7 +95,8 @@ class PoseNetImpl : public torch::nn::Module {
   torch::nn::ConvTranspose2d heat_up6_{nullptr}, heat_up5_{nullptr};
   torch::nn::Conv2d heat_conv6_{nullptr}, heat_conv5a_{nullptr}, heat_conv5b_{nullptr};
   torch::nn::Conv2d flow_reduce_{nullptr}, flow_fuse_{nullptr}, flow_out_{nullptr};
-  torch::nn::Sequential match_rgb_{nullptr}, match_depth_{nullptr};  // flow_decoder match
+  torch::nn::Sequential match_rgb_{nullptr}, match_depth_{nullptr};    // flow_decoder match
+  torch::nn::Sequential match_rgb4_{nullptr}, match_depth4_{nullptr};  // its fine level
   torch::nn::Linear fc_{nullptr}, fc_t1_{nullptr}, fc_t2_{nullptr}, fc_q1_{nullptr},
       fc_q2_{nullptr};
   torch::Tensor w_x_, w_q_;

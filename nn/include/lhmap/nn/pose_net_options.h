@@ -30,6 +30,11 @@ struct PoseNetOptions {
   std::string flow_decoder = "latent";
   int match_displacement = 6;  // `match`: the volume's reach in 1/8 cells, (2 r + 1)^2 candidates
   int match_channels = 32;     // `match`: descriptor channels
+  // `match`: the reach in 1/4 cells of a second, finer matching level that refines the 1/8 flow
+  // (its image descriptors warped by that flow, PWC-Net style; 0: no fine level), and its
+  // descriptor channels.
+  int match_refine_displacement = 0;
+  int match_refine_channels = 16;
 
   /// The named preset's values (throws std::invalid_argument for an unknown name).
   static PoseNetOptions Preset(const std::string& name);
@@ -49,6 +54,8 @@ struct PoseNetOptions {
     v("flow_decoder", flow_decoder);
     v("match_displacement", match_displacement);
     v("match_channels", match_channels);
+    v("match_refine_displacement", match_refine_displacement);
+    v("match_refine_channels", match_refine_channels);
   }
   void Check() const;
   /// A text that identifies the architecture; checkpoints store it and loading compares it.
