@@ -15,7 +15,7 @@ localizer:
   max_pass_step_m: 5.0
   min_inlier_ratio: 0.05   # inliers within refiner.loss_scale_px (docs/localizer.md)
 network:
-  preset: cpu             # flow_decoder: match (the shipped model's)
+  preset: cpu             # flow_decoder: match with match_refine_displacement: 3 (the shipped model's)
 torch:
   num_threads: 2
   device: cpu
