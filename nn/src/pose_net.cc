@@ -196,11 +196,12 @@ torch::Tensor CostVolume(const torch::Tensor& f1, const torch::Tensor& f2, int m
   const int64_t k = 2 * md + 1;
   // Inference: one fused loop (benchmarks/network_benchmark).
   if (UseInferenceKernel(f1, f2)) return CostVolumeKernel(f1, f2, md);
-  // Small volumes (the pyramid's coarse levels) in one batched product: LibTorch's per-op cost
-  // dominates a loop of (2 md + 1)^2 small products there. Larger ones (the match decoder's)
-  // shift by shift, which is also faster there (benchmarks/network_benchmark: 34 ms against
-  // 194 ms unfolded for the cpu preset's match decoder), and keeps the memory of the unfolded
-  // [B, C, k^2, H, W] tensor bounded. Both give the same numbers up to float summation order.
+  // Training (differentiable). Small volumes (the pyramid's coarse levels) in one batched
+  // product: LibTorch's per-op cost dominates a loop of (2 md + 1)^2 small products there. Larger
+  // ones (the match decoder's) shift by shift, which was also faster there before the fused loop
+  // (benchmarks/network_benchmark: 34 ms against 194 ms unfolded for a pass of the cpu preset's
+  // match decoder), and keeps the memory of the unfolded [B, C, k^2, H, W] tensor bounded. All
+  // three give the same numbers up to float summation order.
   constexpr int64_t kMaxUnfoldedElements = int64_t{1} << 22;
   if (b * c * k * k * h * w <= kMaxUnfoldedElements) {
     const torch::Tensor shifted =
