@@ -49,11 +49,10 @@ void Run(const TrainArgs& args) {
   effective.Save(train.out_dir + "/train.yaml");
   std::printf("trained %lld steps: loss %.4f -> %.4f\n", static_cast<long long>(r.steps),
               r.first_loss, r.last_loss);
-  for (size_t e = 0; e < r.validation.size(); ++e) {
-    if (r.validation[e].frames > 0) {
-      std::printf("epoch %zu validation: median %.3f m, %.3f deg over %d frames\n", e,
-                  r.validation[e].median_translation_m, r.validation[e].median_rotation_deg,
-                  r.validation[e].frames);
+  for (const nn::ValidationResult& v : r.validation) {
+    if (v.frames > 0) {
+      std::printf("epoch %d validation: median %.3f m, %.3f deg over %d frames\n", v.epoch,
+                  v.median_translation_m, v.median_rotation_deg, v.frames);
     }
   }
   std::printf("wrote %s, %s/log.csv, %s/validation.csv, %s/loss.png\n", r.checkpoint.c_str(),

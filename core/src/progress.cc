@@ -6,11 +6,13 @@
 
 namespace lhmap {
 
-ProgressBar::ProgressBar(std::string label, size_t total, bool enabled)
+ProgressBar::ProgressBar(std::string label, size_t total, bool enabled, size_t start)
     : label_(std::move(label)),
       total_(total),
       enabled_(enabled),
       tty_(::isatty(STDERR_FILENO) != 0),
+      start_count_(start),
+      done_(start),
       start_(std::chrono::steady_clock::now()) {}
 
 void ProgressBar::Update(size_t done, const std::string& detail) {
@@ -19,7 +21,11 @@ void ProgressBar::Update(size_t done, const std::string& detail) {
   const double elapsed =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
   const double fraction = static_cast<double>(done) / static_cast<double>(total_);
-  const double eta = done > 0 ? elapsed * (1.0 - fraction) / fraction : 0.0;
+  // This run's rate: items done before it (a resumed job) took none of its time.
+  const double this_run = static_cast<double>(done > start_count_ ? done - start_count_ : 0);
+  const double eta =
+      this_run > 0.0 ? elapsed * static_cast<double>(total_ > done ? total_ - done : 0) / this_run
+                     : 0.0;
   if (tty_) {
     constexpr int kWidth = 30;
     const int filled = static_cast<int>(fraction * kWidth);
@@ -42,11 +48,13 @@ void ProgressBar::Finish() {
   const double elapsed =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
   if (tty_) std::fprintf(stderr, "\n");
+  char resumed[64] = "";
+  if (start_count_ > 0) std::snprintf(resumed, sizeof(resumed), " (resumed at %zu)", start_count_);
   if (done_ >= total_) {
-    std::fprintf(stderr, "%s done: %zu in %.1f s\n", label_.c_str(), total_, elapsed);
+    std::fprintf(stderr, "%s done: %zu%s in %.1f s\n", label_.c_str(), total_, resumed, elapsed);
   } else {
-    std::fprintf(stderr, "%s stopped: %zu of %zu in %.1f s\n", label_.c_str(), done_, total_,
-                 elapsed);
+    std::fprintf(stderr, "%s stopped: %zu of %zu%s in %.1f s\n", label_.c_str(), done_, total_,
+                 resumed, elapsed);
   }
 }
 

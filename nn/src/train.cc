@@ -4,11 +4,13 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <numeric>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <random>
+#include <sstream>
 #include <thread>
 
 #include "lhmap/core/config.h"
@@ -88,6 +90,75 @@ struct LogRow {
   double loss, l_t, l_q, epe, seconds, match, fine_match;
 };
 
+// Parses one CSV file that WriteLog wrote into rows of doubles keyed by its header's column
+// names; a column the header lacks (an older log) reads as 0. Throws FileError naming the file and
+// line for a row that does not parse.
+std::vector<std::vector<double>> ReadCsvColumns(const std::string& file,
+                                                const std::vector<std::string>& columns) {
+  const std::vector<std::string> lines = SplitLines(ReadTextFile(file));
+  if (lines.empty()) return {};
+  std::vector<std::string> header;
+  std::stringstream hs(lines[0]);
+  for (std::string name; std::getline(hs, name, ',');) header.push_back(name);
+  std::vector<int> at;
+  for (const std::string& c : columns) {
+    const auto it = std::find(header.begin(), header.end(), c);
+    at.push_back(it == header.end() ? -1 : static_cast<int>(it - header.begin()));
+  }
+  std::vector<std::vector<double>> out;
+  for (size_t l = 1; l < lines.size(); ++l) {
+    if (lines[l].empty()) continue;
+    std::vector<double> fields;
+    std::stringstream ls(lines[l]);
+    for (std::string f; std::getline(ls, f, ',');) {
+      char* end = nullptr;
+      fields.push_back(std::strtod(f.c_str(), &end));
+      if (f.empty() || *end != '\0') {
+        throw FileError(file + ":" + std::to_string(l + 1) + ": expected a number, got '" + f +
+                        "' (move the file aside to resume without the earlier history)");
+      }
+    }
+    if (fields.size() != header.size()) {
+      throw FileError(file + ":" + std::to_string(l + 1) + ": expected " +
+                      std::to_string(header.size()) + " fields as in the header, got " +
+                      std::to_string(fields.size()));
+    }
+    std::vector<double> row;
+    for (int k : at) row.push_back(k < 0 ? 0.0 : fields[k]);
+    out.push_back(std::move(row));
+  }
+  return out;
+}
+
+// The earlier run's log rows up to the resumed step and its validations of the epochs before the
+// resumed one (that epoch is validated again when it ends), so that a resumed run's files hold the
+// whole history.
+void ReadEarlierLog(const std::string& dir, int64_t step, int epoch, std::vector<LogRow>* rows,
+                    std::vector<ValidationResult>* validation) {
+  if (std::filesystem::exists(dir + "/log.csv")) {
+    for (const auto& r :
+         ReadCsvColumns(dir + "/log.csv", {"step", "epoch", "loss", "l_t", "l_q", "flow_epe_px",
+                                           "seconds", "match_loss", "fine_match_loss"})) {
+      if (static_cast<int64_t>(r[0]) > step) continue;
+      rows->push_back({static_cast<int64_t>(r[0]), static_cast<int>(r[1]), r[2], r[3], r[4], r[5],
+                       r[6], r[7], r[8]});
+    }
+  }
+  if (std::filesystem::exists(dir + "/validation.csv")) {
+    for (const auto& r :
+         ReadCsvColumns(dir + "/validation.csv",
+                        {"epoch", "frames", "median_translation_m", "median_rotation_deg"})) {
+      if (static_cast<int>(r[0]) >= epoch) continue;
+      ValidationResult v;
+      v.epoch = static_cast<int>(r[0]);
+      v.frames = static_cast<int>(r[1]);
+      v.median_translation_m = r[2];
+      v.median_rotation_deg = r[3];
+      validation->push_back(v);
+    }
+  }
+}
+
 void WriteLog(const std::string& path, const std::vector<LogRow>& rows,
               const std::vector<ValidationResult>& validation) {
   std::string csv = "step,epoch,loss,l_t,l_q,flow_epe_px,seconds,match_loss,fine_match_loss\n";
@@ -100,9 +171,9 @@ void WriteLog(const std::string& path, const std::vector<LogRow>& rows,
   }
   WriteTextFileAtomically(path + "/log.csv", csv);
   std::string val = "epoch,frames,median_translation_m,median_rotation_deg\n";
-  for (size_t e = 0; e < validation.size(); ++e) {
-    std::snprintf(buf, sizeof(buf), "%zu,%d,%.6f,%.6f\n", e, validation[e].frames,
-                  validation[e].median_translation_m, validation[e].median_rotation_deg);
+  for (const ValidationResult& v : validation) {
+    std::snprintf(buf, sizeof(buf), "%d,%d,%.6f,%.6f\n", v.epoch, v.frames, v.median_translation_m,
+                  v.median_rotation_deg);
     val += buf;
   }
   WriteTextFileAtomically(path + "/validation.csv", val);
@@ -197,6 +268,14 @@ TrainResult Train(const TrainOptions& o, const PoseNetOptions& network,
   int64_t step = 0;
   if (o.resume && std::filesystem::exists(checkpoint)) {
     step = LoadModuleCheckpoint(checkpoint, module, identity, &adam);
+    // The config's learning rate and weight decay apply to the resumed run (it may go on at
+    // another rate). LibTorch 1.13 restores only the moments, not the saved options; setting them
+    // here keeps that true should a later LibTorch restore them (as PyTorch's load_state_dict).
+    for (auto& group : adam.param_groups()) {
+      auto& adam_options = static_cast<torch::optim::AdamOptions&>(group.options());
+      adam_options.lr(o.learning_rate);
+      adam_options.weight_decay(o.weight_decay);
+    }
   } else if (!o.init_from.empty()) {
     std::vector<std::string> missing;
     LoadModuleWeights(o.init_from, module, identity, &missing);
@@ -229,8 +308,13 @@ TrainResult Train(const TrainOptions& o, const PoseNetOptions& network,
   auto minutes = [&] {
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() / 60.0;
   };
+  const int64_t resumed_at = step;
+  int epoch = static_cast<int>(step / per_epoch);
   std::vector<LogRow> rows;
-  ProgressBar bar("train", static_cast<size_t>(total), progress);
+  if (step > 0) ReadEarlierLog(o.out_dir, step, epoch, &rows, &result.validation);
+  // log.csv's seconds count on from the earlier runs' training time.
+  const double earlier_seconds = rows.empty() ? 0.0 : rows.back().seconds;
+  ProgressBar bar("train", static_cast<size_t>(total), progress, static_cast<size_t>(step));
 
   // Builds the batch of `step` in worker threads; every sample draws from its own seeded stream,
   // so batches do not depend on the number of workers.
@@ -257,7 +341,6 @@ TrainResult Train(const TrainOptions& o, const PoseNetOptions& network,
                    : MakeBatch(std::move(out), device);
   };
 
-  int epoch = static_cast<int>(step / per_epoch);
   while (step < total && (o.max_minutes < 0 || minutes() < o.max_minutes)) {
     // Seeded shuffle of this epoch's order.
     std::vector<size_t> order(items.size());
@@ -304,9 +387,9 @@ TrainResult Train(const TrainOptions& o, const PoseNetOptions& network,
       adam.step();
       ++step;
       rows.push_back({step, epoch, loss.item<double>(), l_t.item<double>(), l_q.item<double>(),
-                      epe.item<double>(), minutes() * 60.0, match.item<double>(),
+                      epe.item<double>(), earlier_seconds + minutes() * 60.0, match.item<double>(),
                       fine_match.item<double>()});
-      if (step == 1) result.first_loss = rows.back().loss;
+      if (step == resumed_at + 1) result.first_loss = rows.back().loss;  // this run's first
       result.last_loss = rows.back().loss;
       char detail[64];
       std::snprintf(detail, sizeof(detail), "loss %.4f", rows.back().loss);
@@ -314,6 +397,7 @@ TrainResult Train(const TrainOptions& o, const PoseNetOptions& network,
     }
     // Validation: fixed, seeded perturbations of evenly spread frames, no augmentation.
     ValidationResult v;
+    v.epoch = epoch;
     if (val) {
       torch::NoGradGuard no_grad;
       module.eval();

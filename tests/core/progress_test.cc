@@ -31,6 +31,17 @@ TEST(ProgressBar, ALinePerTenthAndAnHonestSummary) {
   EXPECT_NE(stopped.find("job stopped: 7 of 20 in"), std::string::npos) << stopped;
   EXPECT_EQ(stopped.find("done"), std::string::npos) << stopped;
 
+  // Resumed at 12 (a training run from its checkpoint): the summary says where this run started.
+  testing::internal::CaptureStderr();
+  {
+    ProgressBar bar("job", 20, true, 12);
+    for (size_t i = 13; i <= 16; ++i) bar.Update(i);
+    bar.Finish();
+  }
+  const std::string resumed = testing::internal::GetCapturedStderr();
+  EXPECT_NE(resumed.find("job 13/20 (65%)"), std::string::npos) << resumed;
+  EXPECT_NE(resumed.find("job stopped: 16 of 20 (resumed at 12) in"), std::string::npos) << resumed;
+
   // Disabled: nothing at all.
   testing::internal::CaptureStderr();
   {

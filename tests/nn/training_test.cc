@@ -1,8 +1,12 @@
 // Training data and the training loop on the tiny simulated sequence.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <random>
+#include <sstream>
+#include <string>
+#include <vector>
 
 #include "lhmap/core/config.h"
 #include "lhmap/core/io.h"
@@ -166,6 +170,55 @@ TEST_F(TinySequenceTest, TrainingWritesCheckpointLogsAndResumes) {
   t.resume = true;
   const TrainResult second = Train(t, n, LHMapNetOptions(), LossOptions(), s, runtime, false);
   EXPECT_EQ(second.steps, 4);  // continued from step 2
+  // The resumed run's files hold the whole history: steps 1 to 4, seconds counting on, and both
+  // epochs' validations.
+  const std::vector<std::string> log = SplitLines(ReadTextFile(out / "log.csv"));
+  ASSERT_EQ(log.size(), 5u);  // header + 4 steps
+  double last_seconds = 0.0;
+  for (int k = 1; k <= 4; ++k) {
+    EXPECT_EQ(log[k].rfind(std::to_string(k) + ",", 0), 0u) << log[k];
+    std::vector<std::string> fields;
+    std::stringstream ls(log[k]);
+    for (std::string f; std::getline(ls, f, ',');) fields.push_back(f);
+    ASSERT_EQ(fields.size(), 9u) << log[k];
+    EXPECT_GE(std::stod(fields[6]), last_seconds) << log[k];
+    last_seconds = std::stod(fields[6]);
+  }
+  ASSERT_EQ(second.validation.size(), 2u);
+  EXPECT_EQ(second.validation[0].epoch, 0);
+  EXPECT_EQ(second.validation[1].epoch, 1);
+  constexpr double kCsvRounding = 1e-6;  // validation.csv keeps 6 decimals
+  EXPECT_NEAR(second.validation[0].median_translation_m, first.validation[0].median_translation_m,
+              kCsvRounding);
+  const std::vector<std::string> val = SplitLines(ReadTextFile(out / "validation.csv"));
+  ASSERT_EQ(val.size(), 3u);
+  EXPECT_EQ(val[1].rfind("0,2,", 0), 0u) << val[1];
+  EXPECT_EQ(val[2].rfind("1,2,", 0), 0u) << val[2];
+  // A resumed run takes the config's learning rate, not the one in the checkpoint's optimizer
+  // state: at a negligible rate two more steps leave the weights as they were.
+  PoseNet before(n), after(n);
+  LoadCheckpoint(out / "model.ckpt", before);
+  t.epochs = 3;
+  t.learning_rate = 1e-12;
+  EXPECT_EQ(Train(t, n, LHMapNetOptions(), LossOptions(), s, runtime, false).steps, 6);
+  LoadCheckpoint(out / "model.ckpt", after);
+  constexpr double kNoStep = 1e-8;  // Adam's steps are about the learning rate: 1e-4 by default
+  double moved = 0.0;
+  for (const auto& p : before->named_parameters()) {
+    moved = std::max(moved,
+                     (p.value() - after->named_parameters()[p.key()]).abs().max().item<double>());
+  }
+  EXPECT_LT(moved, kNoStep);
+  t.learning_rate = TrainOptions().learning_rate;
+  // A damaged earlier log is named, with its line, instead of being overwritten.
+  WriteTextFileAtomically(out / "log.csv", ReadTextFile(out / "log.csv") + "7,3,x,0,0,0,0,0,0\n");
+  t.epochs = 4;
+  try {
+    Train(t, n, LHMapNetOptions(), LossOptions(), s, runtime, false);
+    ADD_FAILURE() << "a damaged log.csv was accepted";
+  } catch (const FileError& e) {
+    EXPECT_NE(std::string(e.what()).find("log.csv:8"), std::string::npos) << e.what();
+  }
   // The LHMap generation network trains through the same loop, with shared-weight noise levels.
   test::TempDir lhmap_out;
   t.model = "lhmap";

@@ -67,6 +67,7 @@ struct TrainOptions {
 };
 
 struct ValidationResult {
+  int epoch = 0;
   double median_translation_m = 0.0, median_rotation_deg = 0.0;
   int frames = 0;
 };
@@ -74,7 +75,7 @@ struct ValidationResult {
 struct TrainResult {
   int64_t steps = 0;
   double first_loss = 0.0, last_loss = 0.0;
-  std::vector<ValidationResult> validation;  // one per epoch
+  std::vector<ValidationResult> validation;  // one per epoch, earlier runs' ones included on resume
   std::string checkpoint;
 };
 
