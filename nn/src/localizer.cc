@@ -64,7 +64,8 @@ struct Localizer::Impl {
   LocalizerOptions options;
   PoseNetOptions network;
   std::string device;
-  std::vector<PoseNet> nets;  // one per checkpoint
+  std::vector<PoseNet> nets;        // one per distinct checkpoint
+  std::vector<size_t> net_of_pass;  // per pass: its network in `nets`
   PointMap map;
   std::unique_ptr<MapIndex> index;
   Rigid3d cam_from_velo;
@@ -79,12 +80,22 @@ Localizer::Localizer(const LocalizerOptions& options, const PoseNetOptions& netw
   impl_->options = options;
   impl_->network = network;
   impl_->device = ConfigureTorchRuntime(runtime);
-  for (const std::string& path : options.models) {
+  // A checkpoint named for several passes is loaded once and shared by them.
+  std::vector<std::string> loaded;
+  for (int pass = 0; pass < options.passes; ++pass) {
+    const std::string& path = options.models[options.models.size() == 1 ? 0 : pass];
+    const auto it = std::find(loaded.begin(), loaded.end(), path);
+    if (it != loaded.end()) {
+      impl_->net_of_pass.push_back(static_cast<size_t>(it - loaded.begin()));
+      continue;
+    }
     PoseNet net(network);
     LoadCheckpoint(path, net);
     net->to(torch::Device(impl_->device));
     net->eval();
+    impl_->net_of_pass.push_back(impl_->nets.size());
     impl_->nets.push_back(net);
+    loaded.push_back(path);
   }
   impl_->map = std::move(lhmap);
   impl_->index = std::make_unique<MapIndex>(impl_->map);
@@ -95,6 +106,7 @@ Localizer::~Localizer() = default;
 
 const LocalizerOptions& Localizer::options() const { return impl_->options; }
 size_t Localizer::map_size() const { return impl_->map.size(); }
+size_t Localizer::network_count() const { return impl_->nets.size(); }
 
 LocalizationResult Localizer::Localize(const cv::Mat& image_bgr, const PinholeCamera& camera,
                                        const Rigid3d& cam_from_map_prior) {
@@ -137,6 +149,7 @@ LocalizationResult Localizer::Localize(const cv::Mat& image_bgr, const PinholeCa
   std::vector<uint32_t> map_ids;
   std::vector<Correspondence> correspondences;
   std::vector<torch::Tensor> image_features;
+  size_t features_of = 0;  // the network whose image pyramid image_features holds
   for (int pass = 0; pass < o.passes; ++pass) {
     PassResult pr;
     const std::string label = "pass " + std::to_string(pass + 1) + ": ";
@@ -164,10 +177,14 @@ LocalizationResult Localizer::Localize(const cv::Mat& image_bgr, const PinholeCa
 
     // The network.
     t0 = std::chrono::steady_clock::now();
-    PoseNet& net = impl_->nets[impl_->nets.size() == 1 ? 0 : pass];
-    // The image's pyramid depends on the weights and the image only: computed once when the
-    // passes share one network (counted in the first pass's network time).
-    if (image_features.empty() || impl_->nets.size() > 1) image_features = net->EncodeImage(rgb);
+    const size_t which = impl_->net_of_pass[pass];
+    PoseNet& net = impl_->nets[which];
+    // The image's pyramid depends on the weights and the image only: computed again only when
+    // this pass's network differs from the one that computed it (counted in that pass's time).
+    if (image_features.empty() || which != features_of) {
+      image_features = net->EncodeImage(rgb);
+      features_of = which;
+    }
     // A pass that takes the MLP pose skips the flow decoder.
     const bool solve = o.mode != "mlp" && pass + 1 >= std::min(o.first_solver_pass, o.passes);
     const PoseNetOutput out = net->ForwardEncoded(image_features, depth_tensor, solve);

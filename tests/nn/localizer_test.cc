@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgproc.hpp>
+#include <random>
 
 #include "lhmap/core/io.h"
 #include "lhmap/core/kitti.h"
@@ -150,6 +151,61 @@ TEST_F(LocalizerTest, RunsEveryPassWithTimingsAndIsDeterministic) {
   EXPECT_LE(t.passes[0].correspondences, 50);
   one.first_solver_pass = 0;
   EXPECT_THROW(one.Check(), std::invalid_argument);
+}
+
+TEST_F(LocalizerTest, OneNetworkPerPass) {
+  // a: the shipped model; b: a copy with another image encoder and a shifted translation head.
+  const std::string a = kShippedModel, b = *dir_ / "shifted.ckpt";
+  {
+    PoseNet net(PoseNetOptions::Preset("cpu"));
+    LoadCheckpoint(a, net);
+    torch::NoGradGuard no_grad;
+    for (auto& p : net->named_parameters()) {
+      if (p.key() == "fc_t2.bias") p.value().add_(0.3);
+      if (p.key().rfind("rgb_stem.", 0) == 0) p.value().mul_(1.1);
+    }
+    SaveCheckpoint(b, net, 0);
+  }
+  std::mt19937_64 rng(11);
+  const Rigid3d start = test::FixedSizePerturbation(rng, 0.5, 2.0) * sequence_->Cam2FromMap(1);
+  auto run = [&](const std::vector<std::string>& models, size_t* networks, int passes = 3,
+                 const Rigid3d& from = Rigid3d()) {
+    LocalizerOptions o = ShippedOptions("hybrid");
+    o.models = models;
+    o.passes = passes;
+    Localizer loc(o, PoseNetOptions::Preset("cpu"), TorchRuntimeOptions(), *map_,
+                  sequence_->calibration().Cam2FromVelo());
+    *networks = loc.network_count();
+    return loc.Localize(sequence_->ReadImage(1), sequence_->camera2(), passes == 3 ? start : from);
+  };
+  size_t n_shared = 0, n_same = 0, n_two = 0;
+  const LocalizationResult shared = run({a}, &n_shared);
+  const LocalizationResult same = run({a, a, a}, &n_same);
+  const LocalizationResult two = run({a, b, b}, &n_two);
+  // A checkpoint named for several passes is loaded once.
+  EXPECT_EQ(n_shared, 1u);
+  EXPECT_EQ(n_same, 1u);
+  EXPECT_EQ(n_two, 2u);
+  ASSERT_EQ(shared.passes.size(), 3u) << shared.reason;
+  ASSERT_EQ(same.passes.size(), 3u) << same.reason;
+  ASSERT_EQ(two.passes.size(), 3u) << two.reason;
+  constexpr double kSameRun = 1e-12;
+  for (int p = 0; p < 3; ++p) {
+    EXPECT_LT(TranslationDistance(same.passes[p].cam_from_map, shared.passes[p].cam_from_map),
+              kSameRun);
+  }
+  // Pass 1 runs a in both; pass 2 runs b, whose MLP pose is another one.
+  EXPECT_LT(TranslationDistance(two.passes[0].mlp_cam_from_map, shared.passes[0].mlp_cam_from_map),
+            kSameRun);
+  constexpr double kShifted = 0.05;  // m; the head's bias moved by 0.3 (in its output's units)
+  EXPECT_GT(TranslationDistance(two.passes[1].mlp_cam_from_map, shared.passes[1].mlp_cam_from_map),
+            kShifted);
+  // Pass 2 encodes the image with b's encoder: b alone from pass 1's estimate gives its MLP pose.
+  size_t n_b = 0;
+  const LocalizationResult b_alone = run({b}, &n_b, 1, two.passes[0].cam_from_map);
+  ASSERT_EQ(b_alone.passes.size(), 1u);
+  EXPECT_LT(TranslationDistance(b_alone.passes[0].mlp_cam_from_map, two.passes[1].mlp_cam_from_map),
+            kSameRun);
 }
 
 TEST_F(LocalizerTest, GreyImagesReachTheNetwork) {

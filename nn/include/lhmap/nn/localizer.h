@@ -114,6 +114,8 @@ class Localizer {
 
   const LocalizerOptions& options() const;
   size_t map_size() const;
+  /// The networks loaded: one per distinct checkpoint in options.models.
+  size_t network_count() const;
 
  private:
   struct Impl;
