@@ -4,7 +4,8 @@
 # latent flow decoder from scratch, then the match decoder from its weights, then the match
 # decoder's fine level from those) and copies the final weights (no optimizer state) to models/.
 # Resumable: rerun it and training continues from the stage's checkpoint. About 10 min of data
-# preparation and 75 + 70 + 80 min of training on 2 cores.
+# preparation and 75 + 70 + 80 min of training on 2 cores; stage 3 stops at 3900 steps, which took
+# a second run of this script (50 more minutes) on 2 cores.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 BUILD_DIR=${BUILD_DIR:-build}

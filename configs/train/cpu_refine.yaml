@@ -2,7 +2,8 @@
 # with its fine 1/4 level (match_refine_displacement 3: the image descriptors warped by the 1/8
 # flow and matched again within +-3 cells of 4 px, trained with a second matching loss), started
 # from stage 2's weights (configs/train/cpu_match.yaml; the fine level's descriptor heads start
-# from their initialisation). Same data, ranges and batch as stages 1 and 2.
+# from their initialisation). Same data, ranges and batch as stages 1 and 2. On 2 cores it takes
+# two runs (the second resumes the first's checkpoint).
 train:
   dataset: data/sim_train
   train_sequences: ["03", "05", "06", "07"]
@@ -14,7 +15,8 @@ train:
   batch_size: 8
   learning_rate: 2.0e-4
   epochs: 40
-  max_minutes: 80
+  max_steps: 3900        # what the shipped model ran (26 epochs), over two runs of 80 and 50 min
+  max_minutes: 80        # per run: scripts/train_model.sh resumes where the last run stopped
   out_dir: out/train/cpu_refine
   init_from: out/train/cpu_match/model.ckpt
 network:
