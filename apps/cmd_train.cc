@@ -46,9 +46,21 @@ void Run(const TrainArgs& args) {
   effective.Store("torch", runtime);
   if (MaybePrintConfig(args.config, effective)) return;
   const nn::TrainResult r = nn::Train(train, network, lhmap, loss, samples, runtime, !args.quiet);
+  if (r.steps == r.start_step) {
+    // Resumed at the end: no file was touched.
+    std::printf("nothing to train: %s is at step %lld, where train.epochs / train.max_steps end\n",
+                r.checkpoint.c_str(), static_cast<long long>(r.steps));
+    return;
+  }
   effective.Save(train.out_dir + "/train.yaml");
-  std::printf("trained %lld steps: loss %.4f -> %.4f\n", static_cast<long long>(r.steps),
-              r.first_loss, r.last_loss);
+  if (r.start_step > 0) {
+    std::printf("trained steps %lld to %lld (resumed): loss %.4f -> %.4f\n",
+                static_cast<long long>(r.start_step + 1), static_cast<long long>(r.steps),
+                r.first_loss, r.last_loss);
+  } else {
+    std::printf("trained %lld steps: loss %.4f -> %.4f\n", static_cast<long long>(r.steps),
+                r.first_loss, r.last_loss);
+  }
   for (const nn::ValidationResult& v : r.validation) {
     if (v.frames > 0) {
       std::printf("epoch %d validation: median %.3f m, %.3f deg over %d frames\n", v.epoch,

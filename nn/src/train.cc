@@ -309,6 +309,7 @@ TrainResult Train(const TrainOptions& o, const PoseNetOptions& network,
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() / 60.0;
   };
   const int64_t resumed_at = step;
+  result.start_step = step;
   int epoch = static_cast<int>(step / per_epoch);
   std::vector<LogRow> rows;
   if (step > 0) ReadEarlierLog(o.out_dir, step, epoch, &rows, &result.validation);

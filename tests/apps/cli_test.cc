@@ -162,6 +162,17 @@ TEST(Cli, TrainWritesCheckpointAndLogs) {
   for (const char* f : {"checkpoint.ckpt", "log.csv", "validation.csv", "loss.png", "train.yaml"}) {
     EXPECT_TRUE(std::filesystem::exists(dir / "out" + "/" + f)) << f;
   }
+  // Resumed: this run's steps; resumed at the end: nothing to train and no file touched.
+  r = RunCli("train --config " + dir / "train.yaml" +
+             " --max-steps 2 --set train.resume=true --quiet");
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  EXPECT_NE(r.out.find("trained steps 2 to 2 (resumed)"), std::string::npos) << r.out;
+  const std::string log = ReadTextFile(dir / "out" + "/log.csv");
+  r = RunCli("train --config " + dir / "train.yaml" +
+             " --max-steps 2 --set train.resume=true --quiet");
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  EXPECT_NE(r.out.find("nothing to train"), std::string::npos) << r.out;
+  EXPECT_EQ(ReadTextFile(dir / "out" + "/log.csv"), log);
   r = RunCli("train --config " + dir / "train.yaml" + " --set network.preset=gpu");
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_NE(r.out.find("network.preset must be one of {paper, cpu}"), std::string::npos) << r.out;

@@ -170,6 +170,14 @@ TEST_F(TinySequenceTest, TrainingWritesCheckpointLogsAndResumes) {
   t.resume = true;
   const TrainResult second = Train(t, n, LHMapNetOptions(), LossOptions(), s, runtime, false);
   EXPECT_EQ(second.steps, 4);  // continued from step 2
+  EXPECT_EQ(first.start_step, 0);
+  EXPECT_EQ(second.start_step, 2);
+  // Resumed at the end: nothing to train, the files stay as they were.
+  const std::string log_before = ReadTextFile(out / "log.csv");
+  const TrainResult done = Train(t, n, LHMapNetOptions(), LossOptions(), s, runtime, false);
+  EXPECT_EQ(done.steps, 4);
+  EXPECT_EQ(done.start_step, 4);
+  EXPECT_EQ(ReadTextFile(out / "log.csv"), log_before);
   // The resumed run's files hold the whole history: steps 1 to 4, seconds counting on, and both
   // epochs' validations.
   const std::vector<std::string> log = SplitLines(ReadTextFile(out / "log.csv"));

@@ -73,8 +73,9 @@ struct ValidationResult {
 };
 
 struct TrainResult {
-  int64_t steps = 0;
-  double first_loss = 0.0, last_loss = 0.0;
+  int64_t steps = 0;                         // the step reached
+  int64_t start_step = 0;                    // the checkpoint's step when resuming (0 otherwise)
+  double first_loss = 0.0, last_loss = 0.0;  // this run's first and last (0 when it ran no step)
   std::vector<ValidationResult> validation;  // one per epoch, earlier runs' ones included on resume
   std::string checkpoint;
 };
