@@ -4,7 +4,6 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <cstdlib>
 #include <filesystem>
 #include <numeric>
 #include <opencv2/imgcodecs.hpp>
@@ -108,20 +107,14 @@ std::vector<std::vector<double>> ReadCsvColumns(const std::string& file,
   std::vector<std::vector<double>> out;
   for (size_t l = 1; l < lines.size(); ++l) {
     if (lines[l].empty()) continue;
+    std::string spaced = lines[l];
+    std::replace(spaced.begin(), spaced.end(), ',', ' ');
     std::vector<double> fields;
-    std::stringstream ls(lines[l]);
-    for (std::string f; std::getline(ls, f, ',');) {
-      char* end = nullptr;
-      fields.push_back(std::strtod(f.c_str(), &end));
-      if (f.empty() || *end != '\0') {
-        throw FileError(file + ":" + std::to_string(l + 1) + ": expected a number, got '" + f +
-                        "' (move the file aside to resume without the earlier history)");
-      }
-    }
-    if (fields.size() != header.size()) {
+    if (!ParseNumbers(spaced, &fields) || fields.size() != header.size()) {
       throw FileError(file + ":" + std::to_string(l + 1) + ": expected " +
-                      std::to_string(header.size()) + " fields as in the header, got " +
-                      std::to_string(fields.size()));
+                      std::to_string(header.size()) +
+                      " comma-separated numbers as in the header (move the file aside to resume "
+                      "without the earlier history)");
     }
     std::vector<double> row;
     for (int k : at) row.push_back(k < 0 ? 0.0 : fields[k]);
