@@ -203,6 +203,13 @@ void TrainOptions::Check() const {
   CheckInRange("val_frames", val_frames, 0, 1e6);
   CheckInRange("batch_size", batch_size, 1, 1024);
   CheckPositive("learning_rate", learning_rate);
+  if (final_learning_rate != -1.0) {
+    CheckInRange("final_learning_rate", final_learning_rate, 0.0, learning_rate);
+    if (max_steps <= 0) {
+      throw std::invalid_argument(
+          "final_learning_rate needs max_steps > 0 (the step the decay ends at)");
+    }
+  }
   CheckInRange("weight_decay", weight_decay, 0.0, 1.0);
   CheckInRange("epochs", epochs, 1, 1e6);
   CheckInRange("max_steps", max_steps, -1, 1e9);
@@ -211,6 +218,13 @@ void TrainOptions::Check() const {
   if (!init_zero.empty() && init_from.empty()) {
     throw std::invalid_argument("init_zero needs init_from");
   }
+}
+
+double TrainOptions::LearningRateAt(int64_t step) const {
+  if (final_learning_rate < 0.0 || max_steps <= 0) return learning_rate;
+  const double progress = std::clamp(static_cast<double>(step) / max_steps, 0.0, 1.0);
+  return final_learning_rate +
+         0.5 * (learning_rate - final_learning_rate) * (1.0 + std::cos(M_PI * progress));
 }
 
 TrainResult Train(const TrainOptions& o, const PoseNetOptions& network,
@@ -345,6 +359,11 @@ TrainResult Train(const TrainOptions& o, const PoseNetOptions& network,
     for (int64_t in_epoch = step % per_epoch; in_epoch < per_epoch && step < total; ++in_epoch) {
       if (o.max_minutes >= 0 && minutes() >= o.max_minutes) break;
       const Batch batch = build_batch(in_epoch, step, order, true);
+      if (o.final_learning_rate >= 0.0) {
+        for (auto& group : adam.param_groups()) {
+          static_cast<torch::optim::AdamOptions&>(group.options()).lr(o.LearningRateAt(step));
+        }
+      }
       adam.zero_grad();
       torch::Tensor loss, l_t, l_q, epe, match = torch::zeros({}), fine_match = torch::zeros({});
       if (mapping) {

@@ -115,6 +115,22 @@ class TinySequenceTest : public ::testing::Test {
     test::SimulateTiny(dir_->path());
   }
   static void TearDownTestSuite() { delete dir_; }
+  // One epoch of two batches of 2 over the tiny sequence, without validation.
+  static TrainOptions TinyTraining() {
+    TrainOptions t;
+    t.dataset = dir_->path();
+    t.train_sequences = {"00"};
+    t.val_frames = 0;
+    t.batch_size = 2;
+    t.epochs = 1;
+    return t;
+  }
+  // Samples at the tiny network's scale.
+  static SampleOptions TinySamples() {
+    SampleOptions s;
+    s.resize_scale = 0.3;
+    return s;
+  }
   static test::TempDir* dir_;
 };
 test::TempDir* TinySequenceTest::dir_ = nullptr;
@@ -147,17 +163,12 @@ TEST_F(TinySequenceTest, SamplesHaveTheInputSizeAndAConsistentTarget) {
 
 TEST_F(TinySequenceTest, TrainingWritesCheckpointLogsAndResumes) {
   test::TempDir out;
-  TrainOptions t;
-  t.dataset = dir_->path();
-  t.train_sequences = {"00"};
+  TrainOptions t = TinyTraining();
   t.val_sequence = "00";
   t.val_frames = 2;
-  t.batch_size = 2;
-  t.epochs = 1;
   t.out_dir = out.path();
   const PoseNetOptions n = test::TinyPoseNetOptions();
-  SampleOptions s;
-  s.resize_scale = 0.3;
+  SampleOptions s = TinySamples();
   TorchRuntimeOptions runtime;
   const TrainResult first = Train(t, n, LHMapNetOptions(), LossOptions(), s, runtime, false);
   EXPECT_EQ(first.steps, 2);  // 5 frames / batch 2
@@ -248,17 +259,60 @@ TEST_F(TinySequenceTest, TrainingWritesCheckpointLogsAndResumes) {
   EXPECT_THROW(Train(t, n, l, LossOptions(), s, runtime, false), std::invalid_argument);
 }
 
+TEST(TrainOptions, CosineDecayOfTheLearningRate) {
+  TrainOptions t;
+  t.dataset = "data";
+  t.learning_rate = 1e-3;
+  EXPECT_DOUBLE_EQ(t.LearningRateAt(500), 1e-3);  // constant by default
+  t.final_learning_rate = 1e-5;
+  EXPECT_THROW(t.Check(), std::invalid_argument);  // the decay needs max_steps
+  t.max_steps = 1000;
+  EXPECT_NO_THROW(t.Check());
+  EXPECT_DOUBLE_EQ(t.LearningRateAt(0), 1e-3);
+  EXPECT_DOUBLE_EQ(t.LearningRateAt(500), 0.5 * (1e-3 + 1e-5));
+  EXPECT_DOUBLE_EQ(t.LearningRateAt(1000), 1e-5);
+  EXPECT_DOUBLE_EQ(t.LearningRateAt(2000), 1e-5);
+  EXPECT_GT(t.LearningRateAt(250), t.LearningRateAt(251));
+  t.final_learning_rate = 2e-3;  // above learning_rate
+  EXPECT_THROW(t.Check(), std::invalid_argument);
+}
+
+// Adam's update is its learning rate times a term of the gradients alone, so two runs that share
+// their first step and batches move in their second step in proportion to its learning rate.
+TEST_F(TinySequenceTest, TheDecayedLearningRateIsTheOneTheStepsUse) {
+  TrainOptions t = TinyTraining();
+  t.learning_rate = 1e-3;
+  const PoseNetOptions n = test::TinyPoseNetOptions();
+  const SampleOptions s = TinySamples();
+  TorchRuntimeOptions runtime;
+  auto weights_after = [&](int max_steps, double final_learning_rate) {
+    test::TempDir out;
+    t.out_dir = out.path();
+    t.max_steps = max_steps;
+    t.final_learning_rate = final_learning_rate;
+    EXPECT_EQ(Train(t, n, LHMapNetOptions(), LossOptions(), s, runtime, false).steps, max_steps);
+    PoseNet net(n);
+    LoadCheckpoint(out / "model.ckpt", net);
+    std::vector<torch::Tensor> flat;
+    for (const auto& p : net->parameters()) flat.push_back(p.detach().flatten());
+    return torch::cat(flat);
+  };
+  const torch::Tensor first = weights_after(1, -1.0);
+  const torch::Tensor constant = weights_after(2, -1.0);
+  const torch::Tensor decayed = weights_after(2, 0.0);  // step 2 at half the rate
+  const torch::Tensor to_constant = constant - first, to_decayed = decayed - first;
+  ASSERT_GT(to_constant.abs().max().item<double>(), 1e-5);
+  const double ratio = (to_decayed * to_constant).sum().item<double>() /
+                       (to_constant * to_constant).sum().item<double>();
+  constexpr double kRatioTolerance = 1e-3;  // float sums in another order
+  EXPECT_NEAR(ratio, 0.5, kRatioTolerance);
+}
+
 TEST_F(TinySequenceTest, FineTuningStartsFromAnotherDecodersWeightsWithZeroedHeads) {
   test::TempDir base_out, tuned_out, match_out;
-  TrainOptions t;
-  t.dataset = dir_->path();
-  t.train_sequences = {"00"};
-  t.val_frames = 0;
-  t.batch_size = 2;
-  t.epochs = 1;
+  TrainOptions t = TinyTraining();
   t.out_dir = base_out.path();
-  SampleOptions s;
-  s.resize_scale = 0.3;
+  const SampleOptions s = TinySamples();
   TorchRuntimeOptions runtime;
   const PoseNetOptions latent = test::TinyPoseNetOptions();
   Train(t, latent, LHMapNetOptions(), LossOptions(), s, runtime, false);

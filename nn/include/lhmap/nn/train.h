@@ -21,7 +21,10 @@ struct TrainOptions {
   std::string val_map;
   int val_frames = 50;  // evenly spread validation frames
   int batch_size = 8;
-  double learning_rate = 1e-4;  // Adam, constant (as the authors' runs)
+  double learning_rate = 1e-4;  // Adam, constant (as the authors' runs) unless decayed
+  // >= 0: the learning rate decays along a half cosine from learning_rate at step 0 to this at
+  // max_steps (which must then be set); -1: constant.
+  double final_learning_rate = -1.0;
   double weight_decay = 5e-6;
   int epochs = 10;
   int max_steps = -1;  // stop early (-1: no limit)
@@ -52,6 +55,7 @@ struct TrainOptions {
     v("val_frames", val_frames);
     v("batch_size", batch_size);
     v("learning_rate", learning_rate);
+    v("final_learning_rate", final_learning_rate);
     v("weight_decay", weight_decay);
     v("epochs", epochs);
     v("max_steps", max_steps);
@@ -64,6 +68,8 @@ struct TrainOptions {
     v("init_zero", init_zero);
   }
   void Check() const;
+  // The learning rate of the step that starts at `step` (steps done before it).
+  double LearningRateAt(int64_t step) const;
 };
 
 struct ValidationResult {
