@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <initializer_list>
 #include <sstream>
 #include <stdexcept>
 
@@ -38,12 +39,14 @@ torch::Tensor NormalisedWeights(const torch::Tensor& weights, std::vector<int64_
   return full / full.sum({2, 3}, true).clamp_min(1e-12);
 }
 
-// Whether the fused inference kernels below can stand in for the LibTorch expressions: float
-// tensors on the CPU, and no gradient wanted (they do not record autograd history).
-bool UseInferenceKernel(const torch::Tensor& a, const torch::Tensor& b) {
-  const bool grad = torch::GradMode::is_enabled() && (a.requires_grad() || b.requires_grad());
-  return !grad && a.device().is_cpu() && b.device().is_cpu() && a.scalar_type() == torch::kFloat &&
-         b.scalar_type() == torch::kFloat;
+// Whether the fused inference kernels below can stand in for the LibTorch expressions on these
+// inputs: float tensors on the CPU, and no gradient wanted (they do not record autograd history).
+bool UseInferenceKernel(std::initializer_list<const torch::Tensor*> inputs) {
+  for (const torch::Tensor* t : inputs) {
+    const bool grad = torch::GradMode::is_enabled() && t->requires_grad();
+    if (grad || !t->device().is_cpu() || t->scalar_type() != torch::kFloat) return false;
+  }
+  return true;
 }
 
 // CostVolume's numbers in one pass over channels-last copies of the features: one dot product
@@ -195,7 +198,7 @@ torch::Tensor CostVolume(const torch::Tensor& f1, const torch::Tensor& f2, int m
   const int64_t b = f1.size(0), c = f1.size(1), h = f1.size(2), w = f1.size(3);
   const int64_t k = 2 * md + 1;
   // Inference: one fused loop (benchmarks/network_benchmark).
-  if (UseInferenceKernel(f1, f2)) return CostVolumeKernel(f1, f2, md);
+  if (UseInferenceKernel({&f1, &f2})) return CostVolumeKernel(f1, f2, md);
   // Training (differentiable). Small volumes (the pyramid's coarse levels) in one batched
   // product: LibTorch's per-op cost dominates a loop of (2 md + 1)^2 small products there. Larger
   // ones (the match decoder's) shift by shift, which was also faster there before the fused loop
@@ -248,7 +251,7 @@ std::pair<torch::Tensor, torch::Tensor> SoftArgmaxFlow(const torch::Tensor& logi
     throw std::invalid_argument("SoftArgmaxFlow: expected [B, " + std::to_string(k * k) +
                                 ", h, w] logits");
   }
-  if (UseInferenceKernel(logits, logits)) return SoftArgmaxKernel(logits, md);
+  if (UseInferenceKernel({&logits})) return SoftArgmaxKernel(logits, md);
   const torch::Tensor prob = torch::softmax(logits, 1);
   const torch::Tensor best = prob.argmax(1, true);
   const torch::Tensor by = best.div(k, "floor"), bx = best.remainder(k);
