@@ -275,13 +275,12 @@ TrainResult Train(const TrainOptions& o, const PoseNetOptions& network,
   int64_t step = 0;
   if (o.resume && std::filesystem::exists(checkpoint)) {
     step = LoadModuleCheckpoint(checkpoint, module, identity, &adam);
-    // The config's learning rate and weight decay apply to the resumed run (it may go on at
-    // another rate). LibTorch 1.13 restores only the moments, not the saved options; setting them
-    // here keeps that true should a later LibTorch restore them (as PyTorch's load_state_dict).
+    // The config's weight decay applies to the resumed run, and its learning rate is set before
+    // every step (below), so that a run may go on at another rate. LibTorch 1.13 restores only
+    // the moments, not the saved options; setting them keeps that true should a later LibTorch
+    // restore them (as PyTorch's load_state_dict).
     for (auto& group : adam.param_groups()) {
-      auto& adam_options = static_cast<torch::optim::AdamOptions&>(group.options());
-      adam_options.lr(o.learning_rate);
-      adam_options.weight_decay(o.weight_decay);
+      static_cast<torch::optim::AdamOptions&>(group.options()).weight_decay(o.weight_decay);
     }
   } else if (!o.init_from.empty()) {
     std::vector<std::string> missing;
@@ -359,10 +358,8 @@ TrainResult Train(const TrainOptions& o, const PoseNetOptions& network,
     for (int64_t in_epoch = step % per_epoch; in_epoch < per_epoch && step < total; ++in_epoch) {
       if (o.max_minutes >= 0 && minutes() >= o.max_minutes) break;
       const Batch batch = build_batch(in_epoch, step, order, true);
-      if (o.final_learning_rate >= 0.0) {
-        for (auto& group : adam.param_groups()) {
-          static_cast<torch::optim::AdamOptions&>(group.options()).lr(o.LearningRateAt(step));
-        }
+      for (auto& group : adam.param_groups()) {
+        static_cast<torch::optim::AdamOptions&>(group.options()).lr(o.LearningRateAt(step));
       }
       adam.zero_grad();
       torch::Tensor loss, l_t, l_q, epe, match = torch::zeros({}), fine_match = torch::zeros({});
