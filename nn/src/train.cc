@@ -214,6 +214,7 @@ void TrainOptions::Check() const {
   CheckInRange("epochs", epochs, 1, 1e6);
   CheckInRange("max_steps", max_steps, -1, 1e9);
   CheckInRange("workers", workers, 1, 64);
+  CheckInRange("val_seed", static_cast<double>(val_seed), -1.0, 9.0e15);
   if (out_dir.empty()) throw std::invalid_argument("out_dir must not be empty");
   if (!init_zero.empty() && init_from.empty()) {
     throw std::invalid_argument("init_zero needs init_from");
@@ -409,13 +410,14 @@ TrainResult Train(const TrainOptions& o, const PoseNetOptions& network,
     ValidationResult v;
     v.epoch = epoch;
     if (val) {
+      const int64_t val_seed = o.val_seed >= 0 ? o.val_seed : int64_t{o.seed} + 7919;
       torch::NoGradGuard no_grad;
       module.eval();
       std::vector<double> t_err, r_err;
       const size_t n = std::min<size_t>(o.val_frames, val->size());
       for (size_t k = 0; k < n; ++k) {
         const size_t frame = k * val->size() / n;
-        std::mt19937_64 rng(SampleSeed(o.seed + 7919, static_cast<int64_t>(frame), 0));
+        std::mt19937_64 rng(SampleSeed(val_seed, static_cast<int64_t>(frame), 0));
         PoseNetOutput out;
         Batch b;
         if (mapping) {

@@ -259,6 +259,37 @@ TEST_F(TinySequenceTest, TrainingWritesCheckpointLogsAndResumes) {
   EXPECT_THROW(Train(t, n, l, LossOptions(), s, runtime, false), std::invalid_argument);
 }
 
+TEST_F(TinySequenceTest, TheValidationSeedFixesTheValidationPerturbations) {
+  // Two runs of other sample seeds from the same weights, at a negligible learning rate: they
+  // validate on the same perturbations (the same medians) only when val_seed is set.
+  test::TempDir base_out, run_out;
+  TrainOptions t = TinyTraining();
+  t.out_dir = base_out.path();
+  const PoseNetOptions n = test::TinyPoseNetOptions();
+  const SampleOptions s = TinySamples();
+  TorchRuntimeOptions runtime;
+  Train(t, n, LHMapNetOptions(), LossOptions(), s, runtime, false);
+  t.init_from = base_out / "model.ckpt";
+  t.learning_rate = 1e-12;
+  t.val_sequence = "00";
+  t.val_frames = 2;
+  t.out_dir = run_out.path();
+  auto validation_median = [&](int seed, int64_t val_seed) {
+    t.seed = seed;
+    t.val_seed = val_seed;
+    const TrainResult r = Train(t, n, LHMapNetOptions(), LossOptions(), s, runtime, false);
+    EXPECT_EQ(r.validation.size(), 1u);
+    return r.validation.empty() ? 0.0 : r.validation[0].median_translation_m;
+  };
+  constexpr double kSameWeights = 1e-6;  // the steps move the weights by ~1e-12
+  constexpr double kOtherDraws = 1e-3;   // other perturbations of 2 frames
+  EXPECT_NEAR(validation_median(1, 11), validation_median(2, 11), kSameWeights);
+  EXPECT_GT(std::abs(validation_median(1, -1) - validation_median(2, -1)), kOtherDraws);
+  t.val_seed = -2;
+  EXPECT_THROW(Train(t, n, LHMapNetOptions(), LossOptions(), s, runtime, false),
+               std::invalid_argument);
+}
+
 TEST(TrainOptions, CosineDecayOfTheLearningRate) {
   TrainOptions t;
   t.dataset = "data";

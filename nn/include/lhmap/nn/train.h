@@ -31,6 +31,9 @@ struct TrainOptions {
   double max_minutes = -1.0;
   int workers = 2;  // sample-building threads
   int seed = 1;
+  // Seed of the validation perturbations; -1: seed + 7919 (so they change with the sample seed).
+  // Set it to compare validation medians across runs of different seeds.
+  int64_t val_seed = -1;
   std::string out_dir = "out/train";  // checkpoint.ckpt, model.ckpt, log.csv, loss.png
   bool resume = false;
   // Initial weights (a fine-tune): a checkpoint of the same network kind, of any architecture
@@ -62,6 +65,7 @@ struct TrainOptions {
     v("max_minutes", max_minutes);
     v("workers", workers);
     v("seed", seed);
+    v("val_seed", val_seed);
     v("out_dir", out_dir);
     v("resume", resume);
     v("init_from", init_from);
