@@ -116,4 +116,12 @@ BENCHMARK(BM_TrainStepCpuPresetBatch8)->Unit(benchmark::kMillisecond)->UseRealTi
 }  // namespace
 }  // namespace lhmap::nn
 
-BENCHMARK_MAIN();
+// Google Benchmark's main, with the library that serves LibTorch's sgemm_ in the context lines.
+int main(int argc, char** argv) {
+  benchmark::AddCustomContext("blas", lhmap::nn::BlasLibrary());
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}

@@ -14,6 +14,14 @@ lhmap_require(Eigen3_FOUND "Eigen3" "libeigen3-dev")
 find_package(Ceres QUIET)
 lhmap_require(Ceres_FOUND "Ceres Solver" "libceres-dev")
 
+# The BLAS that serves the whole process. Debian's Ceres links ATLAS's libf77blas, and the first
+# library in the link order that defines sgemm_ serves every caller in the process, LibTorch's
+# convolutions included. lhmap_solver links the system's libblas.so.3 ahead of Ceres, so that it
+# serves them instead: Debian's alternative picks OpenBLAS (libopenblas0-openmp, which shares
+# LibTorch's OpenMP threads; scripts/install_deps.sh installs it) or else ATLAS's generic build.
+find_library(LHMAP_BLAS_LIBRARY NAMES libblas.so.3 blas)
+lhmap_require(LHMAP_BLAS_LIBRARY "BLAS (libblas.so.3)" "libopenblas0-openmp")
+
 find_package(OpenCV QUIET COMPONENTS core imgproc imgcodecs calib3d)
 lhmap_require(OpenCV_FOUND "OpenCV (core imgproc imgcodecs calib3d)"
   "libopencv-dev")

@@ -15,6 +15,10 @@ add_library(lhmap_nn
   src/training_data.cc
 )
 add_library(lhmap::nn ALIAS lhmap_nn)
+# The fused inference kernels' loops vectorise only when the compiler may assume that float
+# operations do not trap (they never test the FP exception flags): their selects stay branches
+# otherwise. It changes no result.
+set_source_files_properties(src/pose_net.cc PROPERTIES COMPILE_OPTIONS -fno-trapping-math)
 set_target_properties(lhmap_nn PROPERTIES EXPORT_NAME nn OUTPUT_NAME lhmap_nn)
 target_include_directories(lhmap_nn PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>

@@ -7,6 +7,7 @@ PACKAGES=(
   build-essential cmake pkg-config
   libeigen3-dev
   libceres-dev
+  libopenblas0-openmp
   libsuitesparse-dev
   libopencv-dev
   libpcl-dev

@@ -12,7 +12,10 @@ set_target_properties(lhmap_solver PROPERTIES EXPORT_NAME solver OUTPUT_NAME lhm
 target_include_directories(lhmap_solver PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
-target_link_libraries(lhmap_solver PUBLIC lhmap_core Ceres::ceres)
+# The system BLAS ahead of Ceres' ATLAS (cmake/LhmapDependencies.cmake), kept although nothing
+# before it calls it (Debian's compilers link --as-needed): one item, so that CMake keeps it whole.
+target_link_libraries(lhmap_solver PUBLIC lhmap_core
+  "-Wl,--push-state,--no-as-needed,${LHMAP_BLAS_LIBRARY},--pop-state" Ceres::ceres)
 lhmap_target_warnings(lhmap_solver)
 
 install(TARGETS lhmap_solver EXPORT lhmapTargets

@@ -4,8 +4,10 @@
 #include <ATen/Parallel.h>
 #include <ATen/core/Tensor.h>
 #include <c10/core/Device.h>
+#include <dlfcn.h>
 #include <torch/csrc/api/include/torch/version.h>
 
+#include <filesystem>
 #include <stdexcept>
 #include <thread>
 
@@ -37,5 +39,16 @@ int TorchNumThreads() { return at::get_num_threads(); }
 std::string TorchVersion() { return TORCH_VERSION; }
 
 bool CudaAvailable() { return at::hasCUDA(); }
+
+std::string BlasLibrary() {
+  // What the dynamic linker binds LibTorch's undefined sgemm_ to: the first definition in the
+  // process's global scope, which RTLD_DEFAULT searches in the same order.
+  void* sgemm = dlsym(RTLD_DEFAULT, "sgemm_");
+  Dl_info info{};
+  if (sgemm == nullptr || dladdr(sgemm, &info) == 0 || info.dli_fname == nullptr) return "";
+  std::error_code error;
+  const std::filesystem::path resolved = std::filesystem::canonical(info.dli_fname, error);
+  return error ? std::string(info.dli_fname) : resolved.string();
+}
 
 }  // namespace lhmap::nn

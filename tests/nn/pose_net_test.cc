@@ -10,6 +10,7 @@
 #include <filesystem>
 #include <fstream>
 #include <random>
+#include <tuple>
 
 #include "lhmap/core/checkpoint_file.h"
 #include "lhmap/core/io.h"
@@ -386,11 +387,13 @@ TEST_F(NnTest, EncodedImageGivesTheSameOutputsAsForward) {
 TEST_F(NnTest, InferenceKernelsGiveTheNumbersOfTheAutogradPath) {
   // Without a gradient wanted, CostVolume and SoftArgmaxFlow run fused CPU loops; with one, the
   // LibTorch expressions that training differentiates. Both must agree: the small volume
-  // (unfolded) and the large one (shift by shift), and the soft-argmax.
+  // (unfolded) and the large one (shift by shift), with an even and an odd channel count (the
+  // kernel sums two channels per sweep), and the soft-argmax.
   constexpr double kKernelTol = 1e-5;
-  for (const auto& [md, size] : {std::make_pair(2, 6), std::make_pair(6, 24)}) {
-    const torch::Tensor f1 = torch::randn({2, 8, size, size + 5}, torch::requires_grad());
-    const torch::Tensor f2 = torch::randn({2, 8, size, size + 5}, torch::requires_grad());
+  for (const auto& [md, size, channels] :
+       {std::make_tuple(2, 6, 8), std::make_tuple(6, 24, 8), std::make_tuple(3, 9, 7)}) {
+    const torch::Tensor f1 = torch::randn({2, channels, size, size + 5}, torch::requires_grad());
+    const torch::Tensor f2 = torch::randn({2, channels, size, size + 5}, torch::requires_grad());
     const torch::Tensor with_grad = CostVolume(f1, f2, md);
     ASSERT_TRUE(with_grad.requires_grad());
     torch::NoGradGuard no_grad;
@@ -398,6 +401,23 @@ TEST_F(NnTest, InferenceKernelsGiveTheNumbersOfTheAutogradPath) {
     ASSERT_FALSE(fused.requires_grad());
     EXPECT_EQ(fused.sizes(), with_grad.sizes());
     EXPECT_NEAR((fused - with_grad).abs().max().item<double>(), 0.0, kKernelTol) << md;
+    // MatchLogits: cosines over the temperature, -1e4 outside the image, with a cell whose
+    // features are all zero (F::normalize's eps) in each map.
+    torch::Tensor g1 = f1.detach().clone(), g2 = f2.detach().clone();
+    g1.select(0, 1).select(1, 2).select(1, 3).zero_();
+    g2.select(0, 0).select(1, 1).select(1, 1).zero_();
+    torch::Tensor logits_grad;
+    {
+      torch::AutoGradMode grad(true);
+      logits_grad = MatchLogits(g1.requires_grad_(true), g2.requires_grad_(true), md);
+      ASSERT_TRUE(logits_grad.requires_grad());
+    }
+    const torch::Tensor logits_fused = MatchLogits(g1, g2, md);
+    ASSERT_FALSE(logits_fused.requires_grad());
+    EXPECT_EQ(logits_fused.sizes(), logits_grad.sizes());
+    constexpr double kLogitTol = 1e-4;  // logits reach 1 / kMatchTemperature = 10
+    EXPECT_NEAR((logits_fused - logits_grad).abs().max().item<double>(), 0.0, kLogitTol) << md;
+    EXPECT_TRUE(torch::equal(logits_fused.lt(-1e3), logits_grad.lt(-1e3))) << md;
   }
   // Logits with a peak at the border of the candidate grid, and random ones.
   torch::Tensor logits = torch::randn({2, 49, 5, 7}) * 3.0;

@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <filesystem>
+
 namespace lhmap::nn {
 namespace {
 
@@ -14,6 +16,14 @@ TEST(TorchRuntime, SetsThreadsExplicitly) {
   ConfigureTorchRuntime(o);
   EXPECT_EQ(TorchNumThreads(), 1);
   EXPECT_FALSE(TorchVersion().empty());
+}
+
+TEST(TorchRuntime, TheSystemBlasServesLibTorch) {
+  // Not ATLAS's libf77blas.so.3, which Debian's Ceres links (and which served LibTorch's sgemm_
+  // before the build linked libblas.so.3 ahead of it), but the system's alternative: OpenBLAS
+  // where libopenblas0-openmp is installed (scripts/install_deps.sh), else ATLAS's libblas.so.3.
+  const std::string blas = BlasLibrary();
+  EXPECT_EQ(std::filesystem::path(blas).filename(), "libblas.so.3") << blas;
 }
 
 TEST(TorchRuntime, RejectsBadOptions) {

@@ -27,5 +27,10 @@ int TorchNumThreads();
 /// LibTorch's version string, e.g. "1.13.1".
 std::string TorchVersion();
 bool CudaAvailable();
+/// The file of the library that serves `sgemm_` (LibTorch's convolutions and linear layers) in
+/// this process, symlinks resolved, e.g. /usr/lib/x86_64-linux-gnu/openblas-openmp/libblas.so.3;
+/// "" when no library defines it. The build links the system's libblas.so.3 ahead of the ATLAS
+/// that Debian's Ceres brings (cmake/LhmapDependencies.cmake).
+std::string BlasLibrary();
 
 }  // namespace lhmap::nn
