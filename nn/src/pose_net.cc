@@ -103,6 +103,7 @@ torch::Tensor VolumeKernel(const torch::Tensor& f1, const torch::Tensor& f2, int
         for (int64_t dx = -md; dx <= md; ++dx) {
           // Cells x in [x0, x0 + n) have their candidate x + dx inside the row.
           const int64_t x0 = std::max<int64_t>(0, -dx), n = std::min(w, w - dx) - x0;
+          if (n <= 0) continue;  // a reach beyond the row's width
           float* __restrict o = po + ((bi * k * k + (dy + md) * k + (dx + md)) * h + y) * w + x0;
           for (int64_t x = 0; x < n; ++x) o[x] = 0.0f;
           const float* first_a = row_a + x0;
@@ -172,7 +173,7 @@ std::pair<torch::Tensor, torch::Tensor> SoftArgmaxKernel(const torch::Tensor& lo
   const int64_t blocks_per_plane = (plane + kBlock - 1) / kBlock;
   at::parallel_for(0, b * blocks_per_plane, 4, [&](int64_t begin, int64_t end) {
     float top[kBlock], denominator[kBlock];
-    int32_t best[kBlock] = {};
+    int32_t best[kBlock];
     for (int64_t block = begin; block < end; ++block) {
       const int64_t bi = block / blocks_per_plane;
       const int64_t i0 = (block % blocks_per_plane) * kBlock;
@@ -180,6 +181,7 @@ std::pair<torch::Tensor, torch::Tensor> SoftArgmaxKernel(const torch::Tensor& lo
       const float* v = pl + bi * n * plane + i0;  // candidate s of cell i0 + j at v[s * plane + j]
       for (int64_t j = 0; j < m; ++j) {
         top[j] = v[j];
+        best[j] = 0;
         denominator[j] = 0.0f;
       }
       for (int64_t s = 1; s < n; ++s) {
