@@ -1,12 +1,13 @@
 #!/usr/bin/env bash
 # Trains the shipped localization model from scratch (docs/training.md): simulates the training
-# sequences, builds each one's map and random LHMap, trains the cpu preset in four stages (the
+# sequences, builds each one's map and random LHMap, trains the cpu preset in five stages (the
 # latent flow decoder from scratch, then the match decoder from its weights, then the match
-# decoder's fine level from those, then those weights with a decaying learning rate) and copies
-# the final weights (no optimizer state) to models/. Resumable: rerun it and training continues
-# from the stage's checkpoint. About 10 min of data preparation and 75 + 70 + 80 + 90 min of
-# training on 2 cores; stages 3 and 4 stop at 3900 and 3600 steps, which took a second run of this
-# script for each (50 and 2 more minutes) on 2 cores.
+# decoder's fine level from those, then those weights with a decaying learning rate, then a warm
+# restart of that decay) and copies the final weights (no optimizer state) to models/.
+# Resumable: rerun it and training continues from the stage's checkpoint. About 10 min of data
+# preparation and 75 + 70 + 80 + 90 + 90 min of training on 2 cores; stages 3, 4 and 5 stop at
+# 3900, 3600 and 3400 steps, which took a second run of this script for each (50, 2 and 6 more
+# minutes) on 2 cores.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 BUILD_DIR=${BUILD_DIR:-build}
@@ -44,8 +45,15 @@ if [[ ! -f out/train/cpu_anneal/checkpoint.ckpt ]]; then
   [[ -f out/train/cpu_refine/checkpoint.ckpt ]] && resume=(--set train.resume=true)
   "$LHMAP" train --config configs/train/cpu_refine.yaml "${resume[@]}"
 fi
-# Stage 4: stage 3's weights with the learning rate decaying to 1e-5.
+# Stage 4: stage 3's weights with the learning rate decaying to 1e-5 (skipped once stage 5 has
+# started).
+if [[ ! -f out/train/cpu_restart/checkpoint.ckpt ]]; then
+  resume=()
+  [[ -f out/train/cpu_anneal/checkpoint.ckpt ]] && resume=(--set train.resume=true)
+  "$LHMAP" train --config configs/train/cpu_anneal.yaml "${resume[@]}"
+fi
+# Stage 5: stage 4's weights, the learning rate back at 1.5e-4 and decaying to 5e-6.
 resume=()
-[[ -f out/train/cpu_anneal/checkpoint.ckpt ]] && resume=(--set train.resume=true)
-"$LHMAP" train --config configs/train/cpu_anneal.yaml "${resume[@]}"
-mkdir -p models && cp out/train/cpu_anneal/model.ckpt models/posenet_cpu.ckpt
+[[ -f out/train/cpu_restart/checkpoint.ckpt ]] && resume=(--set train.resume=true)
+"$LHMAP" train --config configs/train/cpu_restart.yaml "${resume[@]}"
+mkdir -p models && cp out/train/cpu_restart/model.ckpt models/posenet_cpu.ckpt
