@@ -21,9 +21,10 @@ TEST(TorchRuntime, SetsThreadsExplicitly) {
 TEST(TorchRuntime, TheSystemBlasServesLibTorch) {
   // Not ATLAS's libf77blas.so.3, which Debian's Ceres links (and which served LibTorch's sgemm_
   // before the build linked libblas.so.3 ahead of it), but the system's alternative: OpenBLAS
-  // where libopenblas0-openmp is installed (scripts/install_deps.sh), else ATLAS's libblas.so.3.
+  // where libopenblas0-openmp is installed (scripts/install_deps.sh), else ATLAS's libblas.so.3
+  // (a link to atlas/libblas.so.3.10.3, which BlasLibrary() resolves).
   const std::string blas = BlasLibrary();
-  EXPECT_EQ(std::filesystem::path(blas).filename(), "libblas.so.3") << blas;
+  EXPECT_EQ(std::filesystem::path(blas).filename().string().rfind("libblas.so.3", 0), 0u) << blas;
 }
 
 TEST(TorchRuntime, RejectsBadOptions) {
