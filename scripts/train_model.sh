@@ -26,34 +26,23 @@ for seq in 03 05 06 07 04; do
       --select random --points-per-frame "$POINTS_PER_FRAME" --out "$DATA/maps/$seq.lhmap"
   fi
 done
-# Stage 1: the latent decoder from scratch (skipped once stage 2 has started).
-if [[ ! -f out/train/cpu_match/checkpoint.ckpt ]]; then
-  resume=()
-  [[ -f out/train/cpu/checkpoint.ckpt ]] && resume=(--set train.resume=true)
-  "$LHMAP" train --config configs/train/cpu.yaml "${resume[@]}"
-fi
-# Stage 2: the match decoder from stage 1's weights (skipped once stage 3 has started).
-if [[ ! -f out/train/cpu_refine/checkpoint.ckpt ]]; then
-  resume=()
-  [[ -f out/train/cpu_match/checkpoint.ckpt ]] && resume=(--set train.resume=true)
-  "$LHMAP" train --config configs/train/cpu_match.yaml "${resume[@]}"
-fi
-# Stage 3: the match decoder's fine level, from stage 2's weights (skipped once stage 4 has
-# started).
-if [[ ! -f out/train/cpu_anneal/checkpoint.ckpt ]]; then
-  resume=()
-  [[ -f out/train/cpu_refine/checkpoint.ckpt ]] && resume=(--set train.resume=true)
-  "$LHMAP" train --config configs/train/cpu_refine.yaml "${resume[@]}"
-fi
-# Stage 4: stage 3's weights with the learning rate decaying to 1e-5 (skipped once stage 5 has
-# started).
-if [[ ! -f out/train/cpu_restart/checkpoint.ckpt ]]; then
-  resume=()
-  [[ -f out/train/cpu_anneal/checkpoint.ckpt ]] && resume=(--set train.resume=true)
-  "$LHMAP" train --config configs/train/cpu_anneal.yaml "${resume[@]}"
-fi
+# Trains one stage from its config, resuming from its checkpoint when there is one; skipped once
+# the next stage (its out_dir the third argument) has started.
+train_stage() {
+  local config=$1 out=$2 next=${3:-}
+  [[ -n "$next" && -f "$next/checkpoint.ckpt" ]] && return 0
+  local resume=()
+  [[ -f "$out/checkpoint.ckpt" ]] && resume=(--set train.resume=true)
+  "$LHMAP" train --config "$config" "${resume[@]}"
+}
+# Stage 1: the latent decoder from scratch.
+train_stage configs/train/cpu.yaml out/train/cpu out/train/cpu_match
+# Stage 2: the match decoder from stage 1's weights.
+train_stage configs/train/cpu_match.yaml out/train/cpu_match out/train/cpu_refine
+# Stage 3: the match decoder's fine level, from stage 2's weights.
+train_stage configs/train/cpu_refine.yaml out/train/cpu_refine out/train/cpu_anneal
+# Stage 4: stage 3's weights with the learning rate decaying to 1e-5.
+train_stage configs/train/cpu_anneal.yaml out/train/cpu_anneal out/train/cpu_restart
 # Stage 5: stage 4's weights, the learning rate back at 1.5e-4 and decaying to 5e-6.
-resume=()
-[[ -f out/train/cpu_restart/checkpoint.ckpt ]] && resume=(--set train.resume=true)
-"$LHMAP" train --config configs/train/cpu_restart.yaml "${resume[@]}"
+train_stage configs/train/cpu_restart.yaml out/train/cpu_restart
 mkdir -p models && cp out/train/cpu_restart/model.ckpt models/posenet_cpu.ckpt
