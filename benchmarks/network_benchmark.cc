@@ -48,10 +48,10 @@ void ForwardEncoded(benchmark::State& state, const std::string& flow_decoder, in
   const torch::Tensor depth = torch::rand({1, 1, o.input_height, o.input_width});
   torch::NoGradGuard no_grad;
   const std::vector<torch::Tensor> features = net->EncodeImage(rgb);
-  for (int i = 0; i < 3; ++i) net->ForwardEncoded(features, depth, with_flow);  // warm-up
+  for (int i = 0; i < 3; ++i) net->ForwardEncoded(features, depth, {with_flow});  // warm-up
   for (auto _ : state) {
     benchmark::DoNotOptimize(
-        net->ForwardEncoded(features, depth, with_flow).translation.data_ptr());
+        net->ForwardEncoded(features, depth, {with_flow}).translation.data_ptr());
   }
 }
 void BM_ForwardEncodedCpuPreset(benchmark::State& state) {

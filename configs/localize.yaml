@@ -3,19 +3,24 @@
 localizer:
   mode: hybrid            # mlp | ceres | hybrid
   passes: 3
-  first_solver_pass: 2    # pass 1 takes the MLP pose alone (its flow's reach is 48 px)
+  first_solver_pass: 1    # every pass solves (2: pass 1 takes the MLP pose alone)
   models: [models/posenet_cpu.ckpt]   # one shared by all passes, or one per pass
+  match_displacement: []  # the 1/8 level's reach per pass (empty: the network's, 6 cells)
+  coarse_passes: 1        # pass 1 starts its flow at the 1/16 level (reach 96 + 48 + 12 px)
+  two_hypotheses: true    # pass 2 also runs from pass 1's MLP pose; the larger inlier ratio wins
+  two_hypotheses_min_distance_m: 1.5   # ... when pass 1's solve lies further than this from it
   resize_scale: 0.5       # as in training (cpu preset)
   prior_sigma_t_m: 0.3    # the MLP pose as prior, per axis
   prior_sigma_r_deg: 1.0
   use_heat: true
-  max_flow_px: 80
+  max_flow_px: 200
   max_correspondences: 4000   # evenly thinned beyond this (0: all)
   min_projected_points: 100
   max_pass_step_m: 5.0
   min_inlier_ratio: 0.05   # inliers within refiner.loss_scale_px (docs/localizer.md)
 network:
-  preset: cpu             # flow_decoder: match with match_refine_displacement: 3 (the shipped model's)
+  preset: cpu             # flow_decoder: match with match_refine_displacement: 3 and
+                          # match_coarse_displacement: 6 (the shipped model's)
 torch:
   num_threads: 2
   device: cpu

@@ -1,11 +1,11 @@
 #!/usr/bin/env bash
 # Trains the shipped localization model from scratch (docs/training.md): simulates the training
-# sequences, builds each one's map and random LHMap, trains the cpu preset in five stages (the
+# sequences, builds each one's map and random LHMap, trains the cpu preset in six stages (the
 # latent flow decoder from scratch, then the match decoder from its weights, then the match
 # decoder's fine level from those, then those weights with a decaying learning rate, then a warm
 # restart of that decay) and copies the final weights (no optimizer state) to models/.
 # Resumable: rerun it and training continues from the stage's checkpoint. About 10 min of data
-# preparation and 75 + 70 + 80 + 90 + 90 min of training on 2 cores; stages 3, 4 and 5 stop at
+# preparation and 75 + 70 + 80 + 90 + 90 + 55 min of training on 2 cores; stages 3, 4 and 5 stop at
 # 3900, 3600 and 3400 steps, which took a second run of this script for each (50, 2 and 6 more
 # minutes) on 2 cores.
 set -euo pipefail
@@ -44,5 +44,7 @@ train_stage configs/train/cpu_refine.yaml out/train/cpu_refine out/train/cpu_ann
 # Stage 4: stage 3's weights with the learning rate decaying to 1e-5.
 train_stage configs/train/cpu_anneal.yaml out/train/cpu_anneal out/train/cpu_restart
 # Stage 5: stage 4's weights, the learning rate back at 1.5e-4 and decaying to 5e-6.
-train_stage configs/train/cpu_restart.yaml out/train/cpu_restart
-mkdir -p models && cp out/train/cpu_restart/model.ckpt models/posenet_cpu.ckpt
+train_stage configs/train/cpu_restart.yaml out/train/cpu_restart out/train/cpu_coarse
+# Stage 6: stage 5's weights with a coarse 1/16 matching level, whose heads alone are trained.
+train_stage configs/train/cpu_coarse.yaml out/train/cpu_coarse
+mkdir -p models && cp out/train/cpu_coarse/model.ckpt models/posenet_cpu.ckpt

@@ -23,6 +23,7 @@ network:
   match_displacement: 6
   match_channels: 32
   match_refine_displacement: 0   # no fine level (stage 3 adds it)
+  match_coarse_displacement: 0   # no coarse level (stage 6 adds it)
 loss:
   learned_weights: true
   flow_weight: 0.2

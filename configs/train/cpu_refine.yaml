@@ -25,6 +25,7 @@ network:
   match_displacement: 6
   match_channels: 32
   match_refine_displacement: 3
+  match_coarse_displacement: 0   # no coarse level (stage 6 adds it)
   match_refine_channels: 16
 loss:
   learned_weights: true

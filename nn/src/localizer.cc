@@ -47,6 +47,17 @@ void LocalizerOptions::Check() const {
         "one per pass (" +
         std::to_string(passes) + "), got " + std::to_string(models.size()));
   }
+  if (match_displacement.size() > 1 && static_cast<int>(match_displacement.size()) != passes) {
+    throw std::invalid_argument(
+        "localizer.match_displacement must be empty (the network's), one value (every pass) or "
+        "one per pass (" +
+        std::to_string(passes) + "), got " + std::to_string(match_displacement.size()));
+  }
+  for (const int r : match_displacement) {
+    CheckInRange("localizer.match_displacement", r, 1, 32);
+  }
+  CheckInRange("localizer.coarse_passes", coarse_passes, 0, passes);
+  CheckInRange("localizer.two_hypotheses_min_distance_m", two_hypotheses_min_distance_m, 0.0, 1e4);
   CheckInRange("localizer.resize_scale", resize_scale, 0.05, 4.0);
   CheckInRange("localizer.prior_sigma_t_m", prior_sigma_t_m, 1e-4, 100.0);
   CheckInRange("localizer.prior_sigma_r_deg", prior_sigma_r_deg, 1e-3, 180.0);
@@ -77,6 +88,12 @@ Localizer::Localizer(const LocalizerOptions& options, const PoseNetOptions& netw
     : impl_(std::make_unique<Impl>()) {
   options.Check();
   network.Check();
+  if (options.coarse_passes > 0 &&
+      (network.flow_decoder != "match" || network.match_coarse_displacement <= 0)) {
+    throw std::invalid_argument(
+        "localizer.coarse_passes needs a network with a coarse matching level "
+        "(network.flow_decoder match and network.match_coarse_displacement > 0)");
+  }
   impl_->options = options;
   impl_->network = network;
   impl_->device = ConfigureTorchRuntime(runtime);
@@ -141,38 +158,43 @@ LocalizationResult Localizer::Localize(const cv::Mat& image_bgr, const PinholeCa
   DepthProjector projector(net_camera, o.projection);
   double image_s = SecondsSince(t0);
 
-  Rigid3d estimate = cam_from_map_prior;
-  Matrix6d covariance = Matrix6d::Zero();
-  bool last_solved = false;
-  int last_inliers = 0, last_correspondences = 0;
   std::vector<Eigen::Vector3f> points_in_cam;
   std::vector<uint32_t> map_ids;
   std::vector<Correspondence> correspondences;
   std::vector<torch::Tensor> image_features;
   size_t features_of = 0;  // the network whose image pyramid image_features holds
-  for (int pass = 0; pass < o.passes; ++pass) {
-    PassResult pr;
-    const std::string label = "pass " + std::to_string(pass + 1) + ": ";
 
+  // One pass from `from`: its PassResult (times included), the estimate it gives (`next`), and a
+  // failure status and reason when no map projects near `from`.
+  struct Pass {
+    PassResult pr;
+    Rigid3d next;
+    bool covariance_valid = false;
+    Matrix6d covariance = Matrix6d::Zero();
+    LocalizationStatus failure = LocalizationStatus::kOk;
+    std::string reason;
+  };
+  auto run_pass = [&](int pass, const Rigid3d& from) {
+    Pass r;
+    PassResult& pr = r.pr;
     // Pre-processing: the local map at the estimate, projected for the network.
-    t0 = std::chrono::steady_clock::now();
-    impl_->index->Crop(impl_->cam_from_velo.Inverse() * estimate, impl_->cam_from_velo, o.crop,
+    auto t0 = std::chrono::steady_clock::now();
+    impl_->index->Crop(impl_->cam_from_velo.Inverse() * from, impl_->cam_from_velo, o.crop,
                        &points_in_cam, &map_ids);
     const DepthImage& depth = projector.Project(points_in_cam);
     pr.projected_points = static_cast<int>(depth.occupied.size());
     cv::Mat depth_input;
     depth.depth_m.convertTo(depth_input, CV_32F, 1.0 / 100.0);
     const torch::Tensor depth_tensor = ImageToChw(depth_input).unsqueeze(0).to(device);
-    pr.times.preprocess_s = SecondsSince(t0) + image_s;
-    image_s = 0.0;
+    pr.times.preprocess_s = SecondsSince(t0);
     if (pr.projected_points < o.min_projected_points) {
-      result.status = LocalizationStatus::kNoMap;
-      result.reason = label + "only " + std::to_string(pr.projected_points) +
-                      " map points project into the image at the estimate (need " +
-                      std::to_string(o.min_projected_points) + "): no map near this pose";
-      pr.cam_from_map = pr.mlp_cam_from_map = estimate;
-      result.passes.push_back(pr);
-      break;
+      r.failure = LocalizationStatus::kNoMap;
+      r.reason = "pass " + std::to_string(pass + 1) + ": only " +
+                 std::to_string(pr.projected_points) +
+                 " map points project into the image at the estimate (need " +
+                 std::to_string(o.min_projected_points) + "): no map near this pose";
+      pr.cam_from_map = pr.mlp_cam_from_map = r.next = from;
+      return r;
     }
 
     // The network.
@@ -187,8 +209,13 @@ LocalizationResult Localizer::Localize(const cv::Mat& image_bgr, const PinholeCa
     }
     // A pass that takes the MLP pose skips the flow decoder.
     const bool solve = o.mode != "mlp" && pass + 1 >= std::min(o.first_solver_pass, o.passes);
-    const PoseNetOutput out = net->ForwardEncoded(image_features, depth_tensor, solve);
-    pr.mlp_cam_from_map = PredictedCorrection(out, 0) * estimate;
+    FlowRequest request;
+    request.flow = solve;
+    const std::vector<int>& reach = o.match_displacement;
+    request.match_displacement = reach.empty() ? 0 : reach[reach.size() == 1 ? 0 : pass];
+    request.from_coarse = pass < o.coarse_passes;
+    const PoseNetOutput out = net->ForwardEncoded(image_features, depth_tensor, request);
+    pr.mlp_cam_from_map = PredictedCorrection(out, 0) * from;
     torch::Tensor flow, heat;
     if (solve) {
       flow = out.flow_px[0].to(torch::kCPU).contiguous();  // [2, H, W]
@@ -198,8 +225,7 @@ LocalizationResult Localizer::Localize(const cv::Mat& image_bgr, const PinholeCa
 
     // Flow + heat -> correspondences, refined with the MLP pose as prior.
     t0 = std::chrono::steady_clock::now();
-    Rigid3d next = pr.mlp_cam_from_map;
-    last_solved = false;
+    r.next = pr.mlp_cam_from_map;
     if (solve) {
       const int64_t plane = static_cast<int64_t>(n.input_height) * n.input_width;
       FlowPlanes planes;
@@ -211,7 +237,7 @@ LocalizationResult Localizer::Localize(const cv::Mat& image_bgr, const PinholeCa
                           &correspondences);
       ThinOut(o.max_correspondences, &correspondences);
       PosePrior prior;
-      Rigid3d x = estimate;
+      Rigid3d x = from;
       if (o.mode == "hybrid") {
         prior.cam_from_map = pr.mlp_cam_from_map;
         prior.sqrt_information = PriorSigmas(o).cwiseInverse().asDiagonal();
@@ -225,28 +251,82 @@ LocalizationResult Localizer::Localize(const cv::Mat& image_bgr, const PinholeCa
       pr.correspondences = s.num_correspondences;
       pr.inliers = s.num_inliers;
       if (s.success && IsFinite(x)) {
-        next = x;
-        pr.solver_used = last_solved = true;
-        last_inliers = s.num_inliers;
-        last_correspondences = s.num_correspondences;
-        if (want_covariance) covariance = cov;
+        r.next = x;
+        pr.solver_used = true;
+        if (want_covariance) {
+          r.covariance = cov;
+          r.covariance_valid = true;
+        }
       }
     }
     pr.times.solver_s = SecondsSince(t0);
+    pr.cam_from_map = r.next;
+    return r;
+  };
+  // The share of a solved pass's correspondences that agree with its solution (0 unsolved).
+  auto inlier_ratio = [](const PassResult& pr) {
+    return pr.solver_used ? static_cast<double>(pr.inliers) / std::max(1, pr.correspondences) : 0.0;
+  };
 
-    const double step = ComputePoseError(next, estimate).translation_m;
-    pr.cam_from_map = next;
+  Rigid3d estimate = cam_from_map_prior;
+  Rigid3d second_start;  // two_hypotheses: pass 1's MLP pose, beside its solve
+  bool second_hypothesis = false;
+  Matrix6d covariance = Matrix6d::Zero();
+  bool last_solved = false;
+  int last_inliers = 0, last_correspondences = 0;
+  for (int pass = 0; pass < o.passes; ++pass) {
+    Pass p = run_pass(pass, estimate);
+    if (pass == 0) p.pr.times.preprocess_s += image_s;
+    if (second_hypothesis && p.failure == LocalizationStatus::kOk) {
+      // The other start (pass 1's MLP pose) through the same pass; the one whose solve agrees
+      // with more of its correspondences goes on. Both starts' time counts.
+      Pass q = run_pass(pass, second_start);
+      StageTimes both = p.pr.times;
+      both.preprocess_s += q.pr.times.preprocess_s;
+      both.network_s += q.pr.times.network_s;
+      both.solver_s += q.pr.times.solver_s;
+      const bool take_second =
+          q.failure == LocalizationStatus::kOk && inlier_ratio(q.pr) > inlier_ratio(p.pr);
+      if (take_second) {
+        p = q;
+        estimate = second_start;
+      }
+      p.pr.times = both;
+      p.pr.hypotheses = 2;
+      p.pr.took_mlp_hypothesis = take_second;
+      second_hypothesis = false;
+    }
+    PassResult& pr = p.pr;
     result.times.preprocess_s += pr.times.preprocess_s;
     result.times.network_s += pr.times.network_s;
     result.times.solver_s += pr.times.solver_s;
     result.passes.push_back(pr);
-    if (!IsFinite(next) || step > o.max_pass_step_m) {
-      result.status = LocalizationStatus::kDiverged;
-      result.reason = label + "the estimate moved " + std::to_string(step) + " m (max " +
-                      std::to_string(o.max_pass_step_m) + "): diverged";
+    if (p.failure != LocalizationStatus::kOk) {
+      result.status = p.failure;
+      result.reason = p.reason;
       break;
     }
-    estimate = next;
+    last_solved = pr.solver_used;
+    if (last_solved) {
+      last_inliers = pr.inliers;
+      last_correspondences = pr.correspondences;
+    }
+    if (p.covariance_valid) covariance = p.covariance;
+    const double step = ComputePoseError(p.next, estimate).translation_m;
+    if (!IsFinite(p.next) || step > o.max_pass_step_m) {
+      result.status = LocalizationStatus::kDiverged;
+      result.reason = "pass " + std::to_string(pass + 1) + ": the estimate moved " +
+                      std::to_string(step) + " m (max " + std::to_string(o.max_pass_step_m) +
+                      "): diverged";
+      break;
+    }
+    if (pass == 0 && o.two_hypotheses && pr.solver_used && o.passes > 1 &&
+        ComputePoseError(pr.cam_from_map, pr.mlp_cam_from_map).translation_m >
+            o.two_hypotheses_min_distance_m) {
+      second_start = pr.mlp_cam_from_map;
+      second_hypothesis = true;
+    }
+    estimate = p.next;
   }
   result.cam_from_map = estimate;
   if (!result.reason.empty()) return result;

@@ -227,6 +227,7 @@ PoseNetOptions PoseNetOptions::Preset(const std::string& name) {
   if (name == "cpu") {
     o.flow_decoder = "match";  // the shipped model's (docs/training.md)
     o.match_refine_displacement = 3;
+    o.match_coarse_displacement = 6;
     return o;
   }
   if (name == "paper") {
@@ -268,6 +269,8 @@ void PoseNetOptions::Check() const {
   CheckInRange("match_channels", match_channels, 1, 1024);
   CheckInRange("match_refine_displacement", match_refine_displacement, 0, 16);
   CheckInRange("match_refine_channels", match_refine_channels, 1, 1024);
+  CheckInRange("match_coarse_displacement", match_coarse_displacement, 0, 16);
+  CheckInRange("match_coarse_channels", match_coarse_channels, 1, 1024);
 }
 
 std::string PoseNetOptions::Fingerprint() const {
@@ -284,6 +287,9 @@ std::string PoseNetOptions::Fingerprint() const {
     os << " decoder match r " << match_displacement << " mc " << match_channels;
     if (match_refine_displacement > 0) {
       os << " refine r " << match_refine_displacement << " mc " << match_refine_channels;
+    }
+    if (match_coarse_displacement > 0) {
+      os << " coarse r " << match_coarse_displacement << " mc " << match_coarse_channels;
     }
   }
   return os.str();
@@ -460,6 +466,12 @@ PoseNetImpl::PoseNetImpl(const PoseNetOptions& options) : options_(options) {
       match_rgb4_ = register_module("match_rgb4", head(c[1], mc4));
       match_depth4_ = register_module("match_depth4", head(c[1], mc4));
     }
+    if (options_.match_coarse_displacement > 0) {
+      // The coarse level's descriptors at 1/16.
+      const int mc16 = options_.match_coarse_channels;
+      match_rgb16_ = register_module("match_rgb16", head(c[3], mc16));
+      match_depth16_ = register_module("match_depth16", head(c[3], mc16));
+    }
   } else {
     const int fh = options_.flow_head_channels;
     flow_reduce_ = register_module("flow_reduce", Conv(e, fh));
@@ -483,7 +495,7 @@ PoseNetOutput PoseNetImpl::forward(const torch::Tensor& rgb, const torch::Tensor
                                 std::to_string(options_.input_width) + " inputs, got rgb " +
                                 std::to_string(h) + "x" + std::to_string(w));
   }
-  return ForwardEncoded(EncodeImage(rgb), depth);
+  return ForwardEncoded(EncodeImage(rgb), depth, FlowRequest());
 }
 
 std::vector<torch::Tensor> PoseNetImpl::EncodeImage(const torch::Tensor& rgb) {
@@ -498,7 +510,7 @@ std::vector<torch::Tensor> PoseNetImpl::EncodeImage(const torch::Tensor& rgb) {
 }
 
 PoseNetOutput PoseNetImpl::ForwardEncoded(const std::vector<torch::Tensor>& fr,
-                                          const torch::Tensor& depth, bool with_flow) {
+                                          const torch::Tensor& depth, const FlowRequest& request) {
   const int64_t h = depth.size(2), w = depth.size(3);
   if (h != options_.input_height || w != options_.input_width || fr.size() != 6 ||
       fr[0].size(2) != (h + 1) / 2 || fr[0].size(0) != depth.size(0)) {
@@ -564,14 +576,40 @@ PoseNetOutput PoseNetImpl::ForwardEncoded(const std::vector<torch::Tensor>& fr,
   out.embedding_heat = attention;
   out.w_x = w_x_;
   out.w_q = w_q_;
-  if (!with_flow) return out;
+  if (!request.flow) return out;
   if (options_.flow_decoder == "match") {
     // The flow read off the 1/8 matching volume (cells of 8 input pixels); the per-pixel weights
     // are its confidence (the probability near the match).
-    const int r = options_.match_displacement;
-    out.match_logits = MatchLogits(match_depth_->forward(fd[2]), match_rgb_->forward(fr[2]), r);
+    const int r =
+        request.match_displacement > 0 ? request.match_displacement : options_.match_displacement;
+    const std::vector<int64_t> eighth = {fd[2].size(2), fd[2].size(3)};
+    double cell = static_cast<double>(h) / static_cast<double>(eighth[0]);
+    const int r16 = options_.match_coarse_displacement;
+    torch::Tensor coarse_base, coarse_confidence;  // 1/8 cells; from_coarse only
+    if (r16 > 0) {
+      // The coarse level (1/16): supervised in training; with from_coarse its flow, resized to the
+      // 1/8 grid and detached, warps the 1/8 image descriptors, as the 1/8 flow does the fine
+      // level's.
+      out.coarse_match_logits =
+          MatchLogits(match_depth16_->forward(fd[3]), match_rgb16_->forward(fr[3]), r16);
+      if (request.from_coarse) {
+        const auto [cells16, confidence16] = SoftArgmaxFlow(out.coarse_match_logits, r16);
+        const double cell16 = static_cast<double>(h) / static_cast<double>(fd[3].size(2));
+        coarse_base = Resize(cells16 * (cell16 / cell), eighth).detach();
+        coarse_confidence = Resize(confidence16, eighth);
+      }
+    } else if (request.from_coarse) {
+      throw std::invalid_argument(
+          "PoseNet: from_coarse needs a coarse matching level (match_coarse_displacement > 0)");
+    }
+    torch::Tensor rgb8 = match_rgb_->forward(fr[2]);
+    if (coarse_base.defined()) rgb8 = Warp(rgb8, coarse_base);
+    out.match_logits = MatchLogits(match_depth_->forward(fd[2]), rgb8, r);
     auto [cells, confidence] = SoftArgmaxFlow(out.match_logits, r);
-    double cell = static_cast<double>(h) / static_cast<double>(fd[2].size(2));
+    if (coarse_base.defined()) {
+      cells = coarse_base + cells;
+      confidence = coarse_confidence * confidence;
+    }
     const int r4 = options_.match_refine_displacement;
     if (r4 > 0) {
       // The fine level: at 1/4, the image descriptors warped by the (detached) 1/8 flow are

@@ -86,7 +86,7 @@ double Median(std::vector<double> v) {
 struct LogRow {
   int64_t step;
   int epoch;
-  double loss, l_t, l_q, epe, seconds, match, fine_match;
+  double loss, l_t, l_q, epe, seconds, match, fine_match, coarse_match;
 };
 
 // Parses one CSV file that WriteLog wrote into rows of doubles keyed by its header's column
@@ -129,12 +129,12 @@ std::vector<std::vector<double>> ReadCsvColumns(const std::string& file,
 void ReadEarlierLog(const std::string& dir, int64_t step, int epoch, std::vector<LogRow>* rows,
                     std::vector<ValidationResult>* validation) {
   if (std::filesystem::exists(dir + "/log.csv")) {
-    for (const auto& r :
-         ReadCsvColumns(dir + "/log.csv", {"step", "epoch", "loss", "l_t", "l_q", "flow_epe_px",
-                                           "seconds", "match_loss", "fine_match_loss"})) {
+    for (const auto& r : ReadCsvColumns(
+             dir + "/log.csv", {"step", "epoch", "loss", "l_t", "l_q", "flow_epe_px", "seconds",
+                                "match_loss", "fine_match_loss", "coarse_match_loss"})) {
       if (static_cast<int64_t>(r[0]) > step) continue;
       rows->push_back({static_cast<int64_t>(r[0]), static_cast<int>(r[1]), r[2], r[3], r[4], r[5],
-                       r[6], r[7], r[8]});
+                       r[6], r[7], r[8], r[9]});
     }
   }
   if (std::filesystem::exists(dir + "/validation.csv")) {
@@ -154,12 +154,13 @@ void ReadEarlierLog(const std::string& dir, int64_t step, int epoch, std::vector
 
 void WriteLog(const std::string& path, const std::vector<LogRow>& rows,
               const std::vector<ValidationResult>& validation) {
-  std::string csv = "step,epoch,loss,l_t,l_q,flow_epe_px,seconds,match_loss,fine_match_loss\n";
+  std::string csv =
+      "step,epoch,loss,l_t,l_q,flow_epe_px,seconds,match_loss,fine_match_loss,coarse_match_loss\n";
   char buf[256];
   for (const LogRow& r : rows) {
-    std::snprintf(buf, sizeof(buf), "%lld,%d,%.6f,%.6f,%.6f,%.6f,%.2f,%.6f,%.6f\n",
+    std::snprintf(buf, sizeof(buf), "%lld,%d,%.6f,%.6f,%.6f,%.6f,%.2f,%.6f,%.6f,%.6f\n",
                   static_cast<long long>(r.step), r.epoch, r.loss, r.l_t, r.l_q, r.epe, r.seconds,
-                  r.match, r.fine_match);
+                  r.match, r.fine_match, r.coarse_match);
     csv += buf;
   }
   WriteTextFileAtomically(path + "/log.csv", csv);
@@ -268,7 +269,26 @@ TrainResult Train(const TrainOptions& o, const PoseNetOptions& network,
   const CheckpointIdentity identity =
       mapping ? LHMapNetIdentity(lhmap, network) : PoseNetIdentity(network);
   module.to(device);
-  torch::optim::Adam adam(module.parameters(),
+  // train_only: the named modules' parameters alone are optimised; the rest is frozen.
+  std::vector<torch::Tensor> trained;
+  for (const std::string& name : o.train_only) {
+    bool found = false;
+    for (auto& p : module.named_parameters()) {
+      if (p.key().rfind(name + ".", 0) == 0) found = true;
+    }
+    if (!found) {
+      throw std::invalid_argument("train.train_only: the network has no module '" + name + "'");
+    }
+  }
+  for (auto& p : module.named_parameters()) {
+    const bool kept = o.train_only.empty() || std::any_of(o.train_only.begin(), o.train_only.end(),
+                                                          [&](const std::string& n) {
+                                                            return p.key().rfind(n + ".", 0) == 0;
+                                                          });
+    p.value().set_requires_grad(kept);
+    if (kept) trained.push_back(p.value());
+  }
+  torch::optim::Adam adam(trained,
                           torch::optim::AdamOptions(o.learning_rate).weight_decay(o.weight_decay));
   const std::string checkpoint = o.out_dir + "/checkpoint.ckpt";
   TrainResult result;
@@ -363,7 +383,8 @@ TrainResult Train(const TrainOptions& o, const PoseNetOptions& network,
         static_cast<torch::optim::AdamOptions&>(group.options()).lr(o.LearningRateAt(step));
       }
       adam.zero_grad();
-      torch::Tensor loss, l_t, l_q, epe, match = torch::zeros({}), fine_match = torch::zeros({});
+      torch::Tensor loss, l_t, l_q, epe, match = torch::zeros({}), fine_match = torch::zeros({}),
+                                         coarse_match = torch::zeros({});
       if (mapping) {
         // Eq. LOSS_1 over both stages; L_t, L_q and the EPE logged for the final pose.
         const LHMapNetOutput out = lhmap_net->forward(batch.rgb, batch.depth, batch.gt_depth,
@@ -393,13 +414,18 @@ TrainResult Train(const TrainOptions& o, const PoseNetOptions& network,
                                  network.match_refine_displacement, out.fine_base_px);
           loss = loss + loss_options.match_weight * fine_match;
         }
+        if (out.coarse_match_logits.defined()) {
+          coarse_match = MatchLoss(out.coarse_match_logits, batch.flow, batch.mask,
+                                   network.match_coarse_displacement);
+          loss = loss + loss_options.match_weight * coarse_match;
+        }
       }
       loss.backward();
       adam.step();
       ++step;
       rows.push_back({step, epoch, loss.item<double>(), l_t.item<double>(), l_q.item<double>(),
                       epe.item<double>(), earlier_seconds + minutes() * 60.0, match.item<double>(),
-                      fine_match.item<double>()});
+                      fine_match.item<double>(), coarse_match.item<double>()});
       if (step == resumed_at + 1) result.first_loss = rows.back().loss;  // this run's first
       result.last_loss = rows.back().loss;
       char detail[64];

@@ -53,6 +53,7 @@ class LocalizerTest : public ::testing::Test {
     LocalizerOptions o;
     o.mode = mode;
     o.first_solver_pass = first_solver_pass;
+    o.coarse_passes = 0;  // the tiny network has no coarse matching level
     o.models = {ckpt};
     o.resize_scale = 0.3;
     return std::make_unique<Localizer>(o, test::TinyPoseNetOptions(), TorchRuntimeOptions(), *map_,
@@ -88,6 +89,21 @@ TEST_F(LocalizerTest, OptionsAreChecked) {
   o.passes = 0;
   EXPECT_THROW(o.Check(), std::invalid_argument);
   o = LocalizerOptions();
+  o.match_displacement = {12, 6};  // neither one nor one per pass
+  EXPECT_THROW(o.Check(), std::invalid_argument);
+  o.match_displacement = {12, 6, 0};
+  EXPECT_THROW(o.Check(), std::invalid_argument);
+  o.match_displacement = {12, 6, 4};
+  EXPECT_NO_THROW(o.Check());
+  o.coarse_passes = 4;  // more than the passes
+  EXPECT_THROW(o.Check(), std::invalid_argument);
+  // The coarse level's passes need a network that has one (the tiny one has not).
+  o.coarse_passes = 1;
+  EXPECT_NO_THROW(o.Check());
+  EXPECT_THROW(Localizer(o, test::TinyPoseNetOptions(), TorchRuntimeOptions(), *map_, Rigid3d()),
+               std::invalid_argument);
+  o = LocalizerOptions();
+  o.coarse_passes = 0;
   o.models = {*dir_ / "missing.ckpt"};
   EXPECT_THROW(Localizer(o, test::TinyPoseNetOptions(), TorchRuntimeOptions(), *map_, Rigid3d()),
                FileError);
@@ -118,7 +134,7 @@ TEST_F(LocalizerTest, RunsEveryPassWithTimingsAndIsDeterministic) {
       // mlp: the estimate is the network's pose of each pass.
       EXPECT_EQ(a.passes[0].cam_from_map.translation, a.passes[0].mlp_cam_from_map.translation);
     } else {
-      // By default the first pass takes the network's pose alone (first_solver_pass 2).
+      // With first_solver_pass 2 the first pass takes the network's pose alone.
       EXPECT_FALSE(a.passes[0].solver_used);
       EXPECT_EQ(a.passes[0].correspondences, 0);
       EXPECT_EQ(a.passes[0].cam_from_map.translation, a.passes[0].mlp_cam_from_map.translation);
@@ -133,6 +149,7 @@ TEST_F(LocalizerTest, RunsEveryPassWithTimingsAndIsDeterministic) {
   one.mode = "hybrid";
   one.passes = 1;
   one.first_solver_pass = 3;
+  one.coarse_passes = 0;
   one.models = {*dir_ / "tiny.ckpt"};
   one.resize_scale = 0.3;
   auto localize_frame_1 = [&](const LocalizerOptions& options) {
@@ -200,9 +217,12 @@ TEST_F(LocalizerTest, OneNetworkPerPass) {
   constexpr double kShifted = 0.05;  // m; the head's bias moved by 0.3 (in its output's units)
   EXPECT_GT(TranslationDistance(two.passes[1].mlp_cam_from_map, shared.passes[1].mlp_cam_from_map),
             kShifted);
-  // Pass 2 encodes the image with b's encoder: b alone from pass 1's estimate gives its MLP pose.
+  // Pass 2 encodes the image with b's encoder: b alone from pass 2's start (pass 1's estimate, or
+  // its MLP pose where localizer.two_hypotheses took that) gives its MLP pose.
   size_t n_b = 0;
-  const LocalizationResult b_alone = run({b}, &n_b, 1, two.passes[0].cam_from_map);
+  const Rigid3d pass2_start = two.passes[1].took_mlp_hypothesis ? two.passes[0].mlp_cam_from_map
+                                                                : two.passes[0].cam_from_map;
+  const LocalizationResult b_alone = run({b}, &n_b, 1, pass2_start);
   ASSERT_EQ(b_alone.passes.size(), 1u);
   EXPECT_LT(TranslationDistance(b_alone.passes[0].mlp_cam_from_map, two.passes[1].mlp_cam_from_map),
             kSameRun);
@@ -312,6 +332,65 @@ TEST_F(LocalizerTest, ShippedModelShrinksTheErrorOnTheTinySequence) {
     EXPECT_TRUE(r.result.covariance.allFinite());
     EXPECT_GT(r.result.covariance.diagonal().minCoeff(), 0.0);
   }
+}
+
+// localizer.two_hypotheses with the shipped model: pass 2 runs from pass 1's solve and from its
+// MLP pose, and keeps the run whose solve has the larger inlier ratio; each is what a one-pass
+// localizer from that start gives. Beyond the distance threshold only.
+TEST_F(LocalizerTest, TwoHypothesesKeepThePassTwoRunWithMoreInliers) {
+  ASSERT_TRUE(std::filesystem::exists(kShippedModel)) << kShippedModel;
+  auto localizer = [&](LocalizerOptions o) {
+    return std::make_unique<Localizer>(o, PoseNetOptions::Preset("cpu"), TorchRuntimeOptions(),
+                                       *map_, sequence_->calibration().Cam2FromVelo());
+  };
+  LocalizerOptions o = ShippedOptions("hybrid");
+  o.two_hypotheses_min_distance_m = 0.0;  // always both
+  auto both = localizer(o);
+  o.two_hypotheses = false;
+  auto solve_only = localizer(o);
+  o.two_hypotheses = true;
+  o.two_hypotheses_min_distance_m = 1e4;  // never both
+  auto never = localizer(o);
+  // Pass 2 alone: one solving pass without the coarse level.
+  o.passes = 1;
+  o.coarse_passes = 0;
+  o.two_hypotheses = false;
+  auto pass2 = localizer(o);
+  auto ratio = [](const PassResult& p) {
+    return static_cast<double>(p.inliers) / std::max(1, p.correspondences);
+  };
+  const std::vector<FramePerturbation> perturbations =
+      SamplePerturbations({0, 1, 2, 3}, 9, /*max_t_m=*/2.0, /*max_r_deg=*/10.0);
+  int mlp_taken = 0;
+  for (const FramePerturbation& fp : perturbations) {
+    SCOPED_TRACE(fp.frame);
+    const cv::Mat image = sequence_->ReadImage(fp.frame);
+    const Rigid3d start = fp.delta * sequence_->Cam2FromMap(fp.frame);
+    const LocalizationResult r = both->Localize(image, sequence_->camera2(), start);
+    const LocalizationResult a = solve_only->Localize(image, sequence_->camera2(), start);
+    const LocalizationResult n = never->Localize(image, sequence_->camera2(), start);
+    ASSERT_EQ(r.passes.size(), 3u) << r.reason;
+    ASSERT_EQ(a.passes.size(), 3u) << a.reason;
+    ASSERT_TRUE(r.passes[0].solver_used);
+    EXPECT_EQ(r.passes[0].hypotheses, 1);
+    EXPECT_EQ(r.passes[1].hypotheses, 2);
+    EXPECT_EQ(n.passes[1].hypotheses, 1);
+    EXPECT_EQ(n.cam_from_map.translation, a.cam_from_map.translation);
+    const LocalizationResult from_solve =
+        pass2->Localize(image, sequence_->camera2(), r.passes[0].cam_from_map);
+    const LocalizationResult from_mlp =
+        pass2->Localize(image, sequence_->camera2(), r.passes[0].mlp_cam_from_map);
+    const bool mlp_wins = ratio(from_mlp.passes[0]) > ratio(from_solve.passes[0]);
+    EXPECT_EQ(r.passes[1].took_mlp_hypothesis, mlp_wins);
+    const LocalizationResult& kept = mlp_wins ? from_mlp : from_solve;
+    EXPECT_EQ(r.passes[1].cam_from_map.translation, kept.passes[0].cam_from_map.translation);
+    EXPECT_EQ(r.passes[1].inliers, kept.passes[0].inliers);
+    if (!mlp_wins) {
+      EXPECT_EQ(r.cam_from_map.translation, a.cam_from_map.translation);
+    }
+    mlp_taken += mlp_wins;
+  }
+  std::printf("pass 2 took pass 1's MLP pose in %d of 4 frames\n", mlp_taken);
 }
 
 TEST_F(LocalizerTest, EvaluateWritesParsableReportsAndAPerturbationFileReproducesIt) {

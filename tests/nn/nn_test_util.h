@@ -19,6 +19,7 @@ inline nn::PoseNetOptions TinyPoseNetOptions() {
   o.flow_head_channels = 8;
   o.flow_decoder = "latent";
   o.match_refine_displacement = 0;
+  o.match_coarse_displacement = 0;
   return o;
 }
 

@@ -167,7 +167,7 @@ TEST_F(NnTest, MatchDecoderFineLevelRefinesTheCoarseFlowWithinItsReach) {
   EXPECT_TRUE(out.flow_px.equal(again.flow_px));
   EXPECT_TRUE(out.heat.equal(again.heat));
   // Without the flow only the pose is computed, and it is the same.
-  const PoseNetOutput pose_only = net->ForwardEncoded(net->EncodeImage(rgb), depth, false);
+  const PoseNetOutput pose_only = net->ForwardEncoded(net->EncodeImage(rgb), depth, {false});
   EXPECT_TRUE(out.translation.equal(pose_only.translation));
   EXPECT_TRUE(out.rotation_wxyz.equal(pose_only.rotation_wxyz));
   EXPECT_FALSE(pose_only.flow_px.defined() || pose_only.heat.defined() ||
@@ -181,6 +181,97 @@ TEST_F(NnTest, MatchDecoderFineLevelRefinesTheCoarseFlowWithinItsReach) {
   PoseNetOptions bad = Refining(TestOptions());
   bad.match_refine_displacement = -1;
   EXPECT_THROW(bad.Check(), std::invalid_argument);
+}
+
+PoseNetOptions WithCoarseLevel(PoseNetOptions o, int r16 = 2) {
+  o = Refining(o);
+  o.match_coarse_displacement = r16;
+  o.match_coarse_channels = 8;
+  return o;
+}
+
+TEST_F(NnTest, MatchDecoderCoarseLevelLeavesTheDefaultFlowAndStartsTheFlowThatAsksForIt) {
+  ExpectShapes(WithCoarseLevel(TestOptions()));
+  PoseNet plain(Refining(TestOptions())), coarse(WithCoarseLevel(TestOptions()));
+  torch::NoGradGuard no_grad;
+  // The coarse network with the plain one's weights in the modules both have.
+  const auto plain_parameters = plain->named_parameters();
+  for (auto& p : coarse->named_parameters()) {
+    if (const torch::Tensor* v = plain_parameters.find(p.key())) p.value().copy_(*v);
+  }
+  plain->eval();
+  coarse->eval();
+  const torch::Tensor rgb = torch::randn({2, 3, 64, 192}), depth = torch::rand({2, 1, 64, 192});
+  const PoseNetOutput a = plain->forward(rgb, depth), b = coarse->forward(rgb, depth);
+  EXPECT_FALSE(a.coarse_match_logits.defined());
+  EXPECT_EQ(b.coarse_match_logits.sizes(), (std::vector<int64_t>{2, 25, 4, 12}));
+  // The default request does not use the coarse level: the same flow, heat and pose.
+  EXPECT_TRUE(a.flow_px.equal(b.flow_px));
+  EXPECT_TRUE(a.heat.equal(b.heat));
+  EXPECT_TRUE(a.match_logits.equal(b.match_logits));
+  EXPECT_TRUE(a.translation.equal(b.translation));
+  // from_coarse: the 1/8 level matches around the coarse flow, so the flow reaches 2 cells of 16
+  // px, plus 3 of 8 px, plus the fine level's 2 of 4 px.
+  FlowRequest from_coarse;
+  from_coarse.from_coarse = true;
+  const PoseNetOutput c = coarse->ForwardEncoded(coarse->EncodeImage(rgb), depth, from_coarse);
+  EXPECT_TRUE(c.translation.equal(b.translation));
+  EXPECT_FALSE(c.flow_px.equal(b.flow_px));
+  EXPECT_LE(c.flow_px.abs().max().item<double>(), 2 * 16 + 3 * 8 + 2 * 4 + kTol);
+  EXPECT_NEAR(c.heat.sum({2, 3}).sub(1).abs().max().item<double>(), 0.0, 1e-4);
+  EXPECT_THROW(plain->ForwardEncoded(plain->EncodeImage(rgb), depth, from_coarse),
+               std::invalid_argument);
+  // A request's 1/8 reach replaces the options' for that call; the options' own gives the default.
+  FlowRequest wider;
+  wider.match_displacement = 5;
+  const PoseNetOutput d = plain->ForwardEncoded(plain->EncodeImage(rgb), depth, wider);
+  EXPECT_EQ(d.match_logits.size(1), 121);
+  EXPECT_LE(d.flow_px.abs().max().item<double>(), 5 * 8 + 2 * 4 + kTol);
+  EXPECT_FALSE(d.flow_px.equal(a.flow_px));
+  FlowRequest same;
+  same.match_displacement = 3;
+  EXPECT_TRUE(plain->ForwardEncoded(plain->EncodeImage(rgb), depth, same).flow_px.equal(a.flow_px));
+  // The fingerprints differ; one without the level keeps what checkpoints had before it.
+  EXPECT_EQ(Refining(TestOptions()).Fingerprint().find("coarse"), std::string::npos);
+  const std::string f = WithCoarseLevel(TestOptions()).Fingerprint();
+  EXPECT_NE(f.find("refine r 2 mc 8 coarse r 2 mc 8"), std::string::npos) << f;
+  PoseNetOptions bad = WithCoarseLevel(TestOptions());
+  bad.match_coarse_displacement = -1;
+  EXPECT_THROW(bad.Check(), std::invalid_argument);
+}
+
+TEST_F(NnTest, MatchDecoderCoarseLevelReachesShiftsBeyondTheEighthLevel) {
+  // Two matching tasks: the depth moved 12 px (within the 1/8 level's reach of 3 cells of 8 px)
+  // and 40 px (beyond it and the fine level's 8 px, within the coarse level's 3 cells of 16 px).
+  // Trained with the three matching losses, as `lhmap train` does, the flow that starts at the
+  // coarse level finds the long shift; the default flow cannot reach it.
+  PoseNet net(WithCoarseLevel(TestOptions(), 3));
+  torch::optim::Adam adam(net->parameters(), torch::optim::AdamOptions(1e-3));
+  const ShiftedPair pairs[] = {MakeShiftedPair(12), MakeShiftedPair(40)};
+  for (int step = 0; step < 200; ++step) {
+    const ShiftedPair& p = pairs[step % 2];
+    adam.zero_grad();
+    const PoseNetOutput out = net->forward(p.rgb, p.depth);
+    (MatchLoss(out.match_logits, p.flow_gt, p.mask, 3) +
+     MatchLoss(out.fine_match_logits, p.flow_gt, p.mask, 2, out.fine_base_px) +
+     MatchLoss(out.coarse_match_logits, p.flow_gt, p.mask, 3))
+        .backward();
+    adam.step();
+  }
+  net->eval();
+  torch::NoGradGuard no_grad;
+  const ShiftedPair& p = pairs[1];
+  FlowRequest from_coarse;
+  from_coarse.from_coarse = true;
+  const auto features = net->EncodeImage(p.rgb);
+  const double coarse_x = net->ForwardEncoded(features, p.depth, from_coarse)
+                              .flow_px.select(1, 0)
+                              .median()
+                              .item<double>();
+  const double default_x =
+      net->forward(p.rgb, p.depth).flow_px.select(1, 0).median().item<double>();
+  EXPECT_NEAR(coarse_x, 40.0, 6.0) << "default flow: " << default_x;
+  EXPECT_LT(default_x, 3 * 8 + 2 * 4 + kTol);
 }
 
 TEST_F(NnTest, MatchLossWithABaseFlowScoresTheResidual) {

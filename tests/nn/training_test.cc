@@ -108,6 +108,15 @@ TEST(TrainingData, TheFlowTargetAsTheLocalizersCorrespondencesGivesTheTruePose) 
   }
 }
 
+// The numbers of the last row of a log.csv.
+std::vector<double> LastLogRow(const std::string& path) {
+  const std::string log = ReadTextFile(path);
+  std::stringstream row(log.substr(log.rfind('\n', log.size() - 2) + 1));
+  std::vector<double> fields;
+  for (std::string field; std::getline(row, field, ',');) fields.push_back(std::stod(field));
+  return fields;
+}
+
 class TinySequenceTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
@@ -199,7 +208,7 @@ TEST_F(TinySequenceTest, TrainingWritesCheckpointLogsAndResumes) {
     std::vector<std::string> fields;
     std::stringstream ls(log[k]);
     for (std::string f; std::getline(ls, f, ',');) fields.push_back(f);
-    ASSERT_EQ(fields.size(), 9u) << log[k];
+    ASSERT_EQ(fields.size(), 10u) << log[k];
     EXPECT_GE(std::stod(fields[6]), last_seconds) << log[k];
     last_seconds = std::stod(fields[6]);
   }
@@ -375,12 +384,51 @@ TEST_F(TinySequenceTest, FineTuningStartsFromAnotherDecodersWeightsWithZeroedHea
   EXPECT_EQ(Train(t, match, LHMapNetOptions(), LossOptions(), s, runtime, false).steps, 2);
   const std::string log = ReadTextFile(match_out / "log.csv");
   EXPECT_EQ(log.substr(0, log.find('\n')),
-            "step,epoch,loss,l_t,l_q,flow_epe_px,seconds,match_loss,fine_match_loss");
-  const std::string last_row = log.substr(log.rfind('\n', log.size() - 2) + 1);
-  const size_t fine_column = last_row.rfind(',');
-  const size_t match_column = last_row.rfind(',', fine_column - 1);
-  EXPECT_GT(std::stod(last_row.substr(match_column + 1)), 0.0) << log;
-  EXPECT_GT(std::stod(last_row.substr(fine_column + 1)), 0.0) << log;
+            "step,epoch,loss,l_t,l_q,flow_epe_px,seconds,match_loss,fine_match_loss,"
+            "coarse_match_loss");
+  std::vector<double> last = LastLogRow(match_out / "log.csv");
+  ASSERT_EQ(last.size(), 10u);
+  EXPECT_GT(last[7], 0.0) << log;  // the 1/8 level's matching loss
+  EXPECT_GT(last[8], 0.0) << log;  // the 1/4 level's
+  EXPECT_EQ(last[9], 0.0) << log;  // no coarse level
+  // train_only: a coarse level added to those weights learns alone; every other parameter keeps
+  // its value, bit for bit. The same run at a learning rate of ~0 gives the level's initial
+  // values (the same seed), from which the trained ones must have moved.
+  PoseNetOptions coarse = match;
+  coarse.match_coarse_displacement = 2;
+  coarse.match_coarse_channels = 8;
+  t.init_from = match_out / "model.ckpt";
+  t.train_only = {"match_rgb16", "match_depth16"};
+  t.learning_rate = 1e-2;
+  test::TempDir only_out, still_out;
+  t.out_dir = only_out.path();
+  EXPECT_EQ(Train(t, coarse, LHMapNetOptions(), LossOptions(), s, runtime, false).steps, 2);
+  t.out_dir = still_out.path();
+  t.learning_rate = 1e-12;
+  EXPECT_EQ(Train(t, coarse, LHMapNetOptions(), LossOptions(), s, runtime, false).steps, 2);
+  last = LastLogRow(only_out / "log.csv");
+  ASSERT_EQ(last.size(), 10u);
+  EXPECT_GT(last[9], 0.0);  // the coarse level's matching loss
+  PoseNet matched(match), trained(coarse), still(coarse);
+  LoadCheckpoint(match_out / "model.ckpt", matched);
+  LoadCheckpoint(only_out / "model.ckpt", trained);
+  LoadCheckpoint(still_out / "model.ckpt", still);
+  const auto m = matched->named_parameters(), st = still->named_parameters();
+  int moved = 0;
+  for (const auto& p : trained->named_parameters()) {
+    if (const torch::Tensor* v = m.find(p.key())) {
+      EXPECT_TRUE(p.value().equal(*v)) << p.key();
+    } else {
+      ASSERT_TRUE(p.key().rfind("match_rgb16.", 0) == 0 || p.key().rfind("match_depth16.", 0) == 0)
+          << p.key();
+      moved += (p.value() - *st.find(p.key())).abs().max().item<double>() > 1e-4;
+    }
+  }
+  EXPECT_EQ(moved, 8);  // two convs' weights and biases in each of the two heads
+  t.train_only = {"no_such_module"};
+  EXPECT_THROW(Train(t, coarse, LHMapNetOptions(), LossOptions(), s, runtime, false),
+               std::invalid_argument);
+  t.train_only.clear();
   // Bad fine-tune options are named.
   t.init_zero = {"no_such_module"};
   EXPECT_THROW(Train(t, c2f, LHMapNetOptions(), LossOptions(), s, runtime, false),

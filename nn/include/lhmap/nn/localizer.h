@@ -25,15 +25,27 @@ struct LocalizerOptions {
   std::string mode = "hybrid";  // mlp: the network's pose only | ceres: flow + heat correspondences
                                 // without the MLP prior | hybrid: both
   int passes = 3;
-  int first_solver_pass = 2;  // ceres / hybrid: earlier passes take the network's pose alone
+  int first_solver_pass = 1;  // ceres / hybrid: earlier passes take the network's pose alone
                               // (the last pass always solves)
   /// PoseNet checkpoints: one shared by all passes, or one per pass.
   std::vector<std::string> models = {"models/posenet_cpu.ckpt"};
+  /// The `match` decoder's 1/8 reach in cells per pass at inference: empty keeps the network's
+  /// (`network.match_displacement`), one value serves every pass, else one per pass.
+  std::vector<int> match_displacement;
+  /// The first this many passes start the 1/8 match at the network's 1/16 matching level's flow
+  /// (network.match_coarse_displacement > 0), for displacements beyond the 1/8 level's reach.
+  int coarse_passes = 1;
+  /// When pass 1 solves and its solve lies more than two_hypotheses_min_distance_m from its MLP
+  /// pose: pass 2 runs from both, and the start whose pass-2 solve agrees with the larger share
+  /// of its correspondences goes on (a solve that locked onto a wrong match, e.g. the next of a
+  /// row of trees, loses to the MLP pose). Nearer, the solve goes on alone.
+  bool two_hypotheses = true;
+  double two_hypotheses_min_distance_m = 1.5;
   double resize_scale = 0.5;     // image and intrinsics before the network (the training value)
   double prior_sigma_t_m = 0.3;  // the MLP pose as a prior: standard deviation per axis
   double prior_sigma_r_deg = 1.0;
   bool use_heat = true;            // weight correspondences by the network's per-pixel heat
-  double max_flow_px = 80.0;       // correspondences whose flow is longer are dropped
+  double max_flow_px = 200.0;      // correspondences whose flow is longer are dropped
   int max_correspondences = 4000;  // more: every k-th is kept, evenly over the image (0: all)
   int min_projected_points = 100;  // fewer projected map points: the pass fails
   double max_pass_step_m = 5.0;    // a pass that moves the estimate further fails (divergence)
@@ -48,6 +60,10 @@ struct LocalizerOptions {
     v("passes", passes);
     v("first_solver_pass", first_solver_pass);
     v("models", models);
+    v("match_displacement", match_displacement);
+    v("coarse_passes", coarse_passes);
+    v("two_hypotheses", two_hypotheses);
+    v("two_hypotheses_min_distance_m", two_hypotheses_min_distance_m);
     v("resize_scale", resize_scale);
     v("prior_sigma_t_m", prior_sigma_t_m);
     v("prior_sigma_r_deg", prior_sigma_r_deg);
@@ -76,7 +92,9 @@ struct PassResult {
   int correspondences = 0;
   int inliers = 0;
   bool solver_used = false;  // false in mode mlp or when the solve failed (the MLP pose is kept)
-  StageTimes times;
+  int hypotheses = 1;        // starts this pass ran from (2: localizer.two_hypotheses' pass 2)
+  bool took_mlp_hypothesis = false;  // of 2: the previous pass's MLP pose won (else its solve)
+  StageTimes times;                  // both starts' time with 2
 };
 
 /// Why a localization is not successful. kNoMap and kBadPrior mean the input cannot be localized

@@ -34,6 +34,11 @@ struct PoseNetOutput {
   // resized to that grid ([B, 2, H/4, W/4], input pixels, detached); the flow_px is that base
   // plus the fine level's residual (supervised in training, MatchLoss with the base).
   torch::Tensor fine_match_logits, fine_base_px;
+  // flow_decoder match with match_coarse_displacement r16 > 0 only (else empty): the coarse
+  // level's logits, [B, (2 r16 + 1)^2, H/16, W/16], candidates as match_logits' (supervised in
+  // training, MatchLoss). With FlowRequest::from_coarse, match_logits' candidates are relative to
+  // this level's flow.
+  torch::Tensor coarse_match_logits;
   torch::Tensor heat;            // [B, 1, H, W], sums to 1 over H x W: per-pixel residual weights
   torch::Tensor embedding_heat;  // [B, C, h, w], softmax over h x w per channel (attention)
   torch::Tensor w_x, w_q;        // learned loss weights (paper Eq. LOSS_2)
@@ -66,6 +71,16 @@ torch::Tensor Warp(const torch::Tensor& features, const torch::Tensor& flow);
 /// Softmax over the spatial positions of each channel: [B, C, H, W] -> same shape.
 torch::Tensor SpatialSoftmax(const torch::Tensor& logits);
 
+/// What PoseNetImpl::ForwardEncoded computes beyond the pose.
+struct FlowRequest {
+  bool flow = true;            // false: the pose alone; the flow outputs stay empty
+  int match_displacement = 0;  // > 0: the 1/8 volume's reach for this call (0: the options'); it
+                               // has no parameters, so any reach runs the same weights
+  bool from_coarse = false;    // the 1/8 level matches around the 1/16 level's flow (needs
+                               // match_coarse_displacement > 0): a reach of (r16 * 2 + r) 1/8
+                               // cells for displacements beyond the 1/8 level's own
+};
+
 class PoseNetImpl : public torch::nn::Module {
  public:
   explicit PoseNetImpl(const PoseNetOptions& options);
@@ -75,11 +90,12 @@ class PoseNetImpl : public torch::nn::Module {
   /// The image's feature pyramid alone (levels 1/2 .. 1/64), which does not depend on the depth:
   /// the localizer computes it once per frame and reuses it in every pass.
   std::vector<torch::Tensor> EncodeImage(const torch::Tensor& rgb);
-  /// forward() with the image's pyramid from EncodeImage(); gives the same outputs. Without
-  /// `with_flow` only the pose (rotation, translation, embedding_heat, w_x, w_q) is computed and
-  /// the flow outputs stay empty (a localizer pass that takes the MLP pose).
+  /// forward() with the image's pyramid from EncodeImage(); with the default request it gives the
+  /// same outputs. Without `request.flow` only the pose (rotation, translation, embedding_heat,
+  /// w_x, w_q) is computed (a localizer pass that takes the MLP pose).
   PoseNetOutput ForwardEncoded(const std::vector<torch::Tensor>& image_features,
-                               const torch::Tensor& depth, bool with_flow = true);
+                               const torch::Tensor& depth,
+                               const FlowRequest& request = FlowRequest());
   const PoseNetOptions& options() const { return options_; }
 
  private:
@@ -95,8 +111,9 @@ class PoseNetImpl : public torch::nn::Module {
   torch::nn::ConvTranspose2d heat_up6_{nullptr}, heat_up5_{nullptr};
   torch::nn::Conv2d heat_conv6_{nullptr}, heat_conv5a_{nullptr}, heat_conv5b_{nullptr};
   torch::nn::Conv2d flow_reduce_{nullptr}, flow_fuse_{nullptr}, flow_out_{nullptr};
-  torch::nn::Sequential match_rgb_{nullptr}, match_depth_{nullptr};    // flow_decoder match
-  torch::nn::Sequential match_rgb4_{nullptr}, match_depth4_{nullptr};  // its fine level
+  torch::nn::Sequential match_rgb_{nullptr}, match_depth_{nullptr};      // flow_decoder match
+  torch::nn::Sequential match_rgb4_{nullptr}, match_depth4_{nullptr};    // its fine level
+  torch::nn::Sequential match_rgb16_{nullptr}, match_depth16_{nullptr};  // its coarse level
   torch::nn::Linear fc_{nullptr}, fc_t1_{nullptr}, fc_t2_{nullptr}, fc_q1_{nullptr},
       fc_q2_{nullptr};
   torch::Tensor w_x_, w_q_;

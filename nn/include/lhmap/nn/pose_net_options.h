@@ -35,6 +35,12 @@ struct PoseNetOptions {
   // descriptor channels.
   int match_refine_displacement = 0;
   int match_refine_channels = 16;
+  // `match`: the reach in 1/16 cells of a coarser matching level (0: none), and its descriptor
+  // channels. Its flow is where the 1/8 level starts matching in the calls that ask for it
+  // (FlowRequest::from_coarse: the localizer's first passes, whose displacements exceed the 1/8
+  // level's reach).
+  int match_coarse_displacement = 0;
+  int match_coarse_channels = 32;
 
   /// The named preset's values (throws std::invalid_argument for an unknown name).
   static PoseNetOptions Preset(const std::string& name);
@@ -56,6 +62,8 @@ struct PoseNetOptions {
     v("match_channels", match_channels);
     v("match_refine_displacement", match_refine_displacement);
     v("match_refine_channels", match_refine_channels);
+    v("match_coarse_displacement", match_coarse_displacement);
+    v("match_coarse_channels", match_coarse_channels);
   }
   void Check() const;
   /// A text that identifies the architecture; checkpoints store it and loading compares it.

@@ -46,6 +46,10 @@ struct TrainOptions {
   // the checkpoint, e.g. predict_flow6): heads whose output means something else in the new
   // network start from a zero output instead of a wrong one.
   std::vector<std::string> init_zero;
+  // Modules (names as in the checkpoint, e.g. match_rgb16) whose parameters alone are trained; the
+  // others stay as they are (empty: all are trained). A head added to trained weights learns
+  // without changing what the rest of the network gives.
+  std::vector<std::string> train_only;
 
   template <typename Visitor>
   void VisitFields(Visitor& v) {
@@ -70,6 +74,7 @@ struct TrainOptions {
     v("resume", resume);
     v("init_from", init_from);
     v("init_zero", init_zero);
+    v("train_only", train_only);
   }
   void Check() const;
   // The learning rate of the step that starts at `step` (steps done before it).
