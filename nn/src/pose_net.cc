@@ -577,6 +577,12 @@ PoseNetOutput PoseNetImpl::ForwardEncoded(const std::vector<torch::Tensor>& fr,
   out.w_x = w_x_;
   out.w_q = w_q_;
   if (!request.flow) return out;
+  if (request.from_coarse &&
+      (options_.flow_decoder != "match" || options_.match_coarse_displacement <= 0)) {
+    throw std::invalid_argument(
+        "PoseNet: from_coarse needs a coarse matching level (flow_decoder match and "
+        "match_coarse_displacement > 0)");
+  }
   if (options_.flow_decoder == "match") {
     // The flow read off the 1/8 matching volume (cells of 8 input pixels); the per-pixel weights
     // are its confidence (the probability near the match).
@@ -598,9 +604,6 @@ PoseNetOutput PoseNetImpl::ForwardEncoded(const std::vector<torch::Tensor>& fr,
         coarse_base = Resize(cells16 * (cell16 / cell), eighth).detach();
         coarse_confidence = Resize(confidence16, eighth);
       }
-    } else if (request.from_coarse) {
-      throw std::invalid_argument(
-          "PoseNet: from_coarse needs a coarse matching level (match_coarse_displacement > 0)");
     }
     torch::Tensor rgb8 = match_rgb_->forward(fr[2]);
     if (coarse_base.defined()) rgb8 = Warp(rgb8, coarse_base);

@@ -221,6 +221,9 @@ TEST_F(NnTest, MatchDecoderCoarseLevelLeavesTheDefaultFlowAndStartsTheFlowThatAs
   EXPECT_NEAR(c.heat.sum({2, 3}).sub(1).abs().max().item<double>(), 0.0, 1e-4);
   EXPECT_THROW(plain->ForwardEncoded(plain->EncodeImage(rgb), depth, from_coarse),
                std::invalid_argument);
+  PoseNet latent(TestOptions());
+  EXPECT_THROW(latent->ForwardEncoded(latent->EncodeImage(rgb), depth, from_coarse),
+               std::invalid_argument);
   // A request's 1/8 reach replaces the options' for that call; the options' own gives the default.
   FlowRequest wider;
   wider.match_displacement = 5;
