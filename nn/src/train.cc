@@ -83,6 +83,12 @@ double Median(std::vector<double> v) {
   return v[v.size() / 2];
 }
 
+// Whether the parameter named `key` belongs to the module `module` (names as in checkpoints,
+// e.g. "match_rgb16" holds "match_rgb16.0.weight").
+bool InModule(const std::string& key, const std::string& module) {
+  return key.rfind(module + ".", 0) == 0;
+}
+
 struct LogRow {
   int64_t step;
   int epoch;
@@ -271,20 +277,17 @@ TrainResult Train(const TrainOptions& o, const PoseNetOptions& network,
   module.to(device);
   // train_only: the named modules' parameters alone are optimised; the rest is frozen.
   std::vector<torch::Tensor> trained;
+  const auto parameters = module.named_parameters();
   for (const std::string& name : o.train_only) {
-    bool found = false;
-    for (auto& p : module.named_parameters()) {
-      if (p.key().rfind(name + ".", 0) == 0) found = true;
-    }
-    if (!found) {
+    if (std::none_of(parameters.begin(), parameters.end(),
+                     [&](const auto& p) { return InModule(p.key(), name); })) {
       throw std::invalid_argument("train.train_only: the network has no module '" + name + "'");
     }
   }
   for (auto& p : module.named_parameters()) {
-    const bool kept = o.train_only.empty() || std::any_of(o.train_only.begin(), o.train_only.end(),
-                                                          [&](const std::string& n) {
-                                                            return p.key().rfind(n + ".", 0) == 0;
-                                                          });
+    const bool kept = o.train_only.empty() ||
+                      std::any_of(o.train_only.begin(), o.train_only.end(),
+                                  [&](const std::string& name) { return InModule(p.key(), name); });
     p.value().set_requires_grad(kept);
     if (kept) trained.push_back(p.value());
   }
@@ -317,7 +320,7 @@ TrainResult Train(const TrainOptions& o, const PoseNetOptions& network,
     for (const std::string& name : o.init_zero) {
       bool found = false;
       for (auto& p : module.named_parameters()) {
-        if (p.key().rfind(name + ".", 0) == 0) {
+        if (InModule(p.key(), name)) {
           p.value().zero_();
           found = true;
         }
