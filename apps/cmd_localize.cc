@@ -13,7 +13,7 @@
 namespace lhmap::cli {
 namespace {
 
-// The localizer's sections: localizer, crop, projection, refiner, network, torch.
+// The localizer's sections: localizer, crop, projection, refiner, edge_alignment, network, torch.
 struct LocalizerConfig {
   nn::LocalizerOptions localizer;
   nn::PoseNetOptions network;
@@ -25,6 +25,7 @@ struct LocalizerConfig {
     config.Load("crop", &localizer.crop);
     config.Load("projection", &localizer.projection);
     config.Load("refiner", &localizer.refiner);
+    config.Load("edge_alignment", &localizer.edge_alignment);
     config.Load("network", &network);
     config.Load("torch", &runtime);
   }
@@ -33,6 +34,7 @@ struct LocalizerConfig {
     effective.Store("crop", localizer.crop);
     effective.Store("projection", localizer.projection);
     effective.Store("refiner", localizer.refiner);
+    effective.Store("edge_alignment", localizer.edge_alignment);
     effective.Store("network", network);
     effective.Store("torch", runtime);
   }
@@ -140,8 +142,9 @@ void RunEvaluate(const EvaluateArgs& args) {
   const nn::EvalReport report =
       nn::Evaluate(eval, lc.localizer, lc.network, lc.runtime, !args.quiet);
   effective.Save(eval.out_dir + "/eval.yaml");
-  std::printf("%s\n%s\n%s\nwrote %s, %s and %s\n", report.table_markdown.c_str(),
+  std::printf("%s\n%s\n%s%s%s\nwrote %s, %s and %s\n", report.table_markdown.c_str(),
               report.axes_markdown.c_str(), report.timing_markdown.c_str(),
+              report.edge_note.empty() ? "" : "\n", report.edge_note.c_str(),
               report.report_path.c_str(), report.json_path.c_str(),
               report.perturbations_path.c_str());
 }

@@ -7,6 +7,10 @@ add_executable(refine_residuals_benchmark refine_residuals_benchmark.cc)
 target_link_libraries(refine_residuals_benchmark PRIVATE lhmap_solver benchmark::benchmark)
 lhmap_target_warnings(refine_residuals_benchmark)
 
+add_executable(edge_align_benchmark edge_align_benchmark.cc)
+target_link_libraries(edge_align_benchmark PRIVATE lhmap_solver benchmark::benchmark)
+lhmap_target_warnings(edge_align_benchmark)
+
 add_executable(projection_benchmark projection_benchmark.cc)
 target_link_libraries(projection_benchmark PRIVATE lhmap_core benchmark::benchmark)
 lhmap_target_warnings(projection_benchmark)

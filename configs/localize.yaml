@@ -1,5 +1,6 @@
 # The localizer (docs/localizer.md): 3 passes of crop + project the LHMap at the estimate, PoseNet
-# (MLP pose, per-pixel flow and heat), Ceres on the flow correspondences with the MLP pose as prior.
+# (MLP pose, per-pixel flow and heat), Ceres on the flow correspondences with the MLP pose as prior;
+# then the last estimate aligned to the image's edges.
 localizer:
   mode: hybrid            # mlp | ceres | hybrid
   passes: 3
@@ -18,6 +19,16 @@ localizer:
   min_projected_points: 100
   max_pass_step_m: 5.0
   min_inlier_ratio: 0.05   # inliers within refiner.loss_scale_px (docs/localizer.md)
+# After the last pass's solve: the estimate aligned to the camera image's edges (docs/solver.md,
+# "Edge alignment"; every key: lhmap localize --print-config).
+edge_alignment:
+  enabled: true
+  truncate_px: 5.0        # the edge distance field's cap: the basin
+  blur_sigmas_px: [1.0]   # one solve per entry
+  pixel_sigma_px: 5.0     # against the solve's pose as a prior, shaped by the solve's covariance
+  prior_from_covariance: true   # (scaled to 0.3 m per axis; false: 0.3 m, 1 deg per axis)
+  intensity_step: 0.15    # LiDAR intensity span that makes a map point an edge point
+  max_points: 2000
 network:
   preset: cpu             # flow_decoder: match with match_refine_displacement: 3 and
                           # match_coarse_displacement: 6 (the shipped model's)

@@ -1,5 +1,7 @@
-# lhmap::solver — Ceres residuals, heat-weighted refinement, covariance, relocalization factor.
+# lhmap::solver — Ceres residuals, heat-weighted refinement, edge alignment, covariance,
+# relocalization factor.
 add_library(lhmap_solver
+  src/edge_align.cc
   src/reprojection_normal_cost.cc
   src/posegraph_demo.cc
   src/refine.cc
@@ -15,7 +17,8 @@ target_include_directories(lhmap_solver PUBLIC
 # The system BLAS ahead of Ceres' ATLAS (cmake/LhmapDependencies.cmake), kept although nothing
 # before it calls it (Debian's compilers link --as-needed): one item, so that CMake keeps it whole.
 target_link_libraries(lhmap_solver PUBLIC lhmap_core
-  "-Wl,--push-state,--no-as-needed,${LHMAP_BLAS_LIBRARY},--pop-state" Ceres::ceres)
+  "-Wl,--push-state,--no-as-needed,${LHMAP_BLAS_LIBRARY},--pop-state" Ceres::ceres
+  PRIVATE opencv_imgproc)
 lhmap_target_warnings(lhmap_solver)
 
 install(TARGETS lhmap_solver EXPORT lhmapTargets

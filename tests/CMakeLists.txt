@@ -29,10 +29,12 @@ lhmap_add_test_binary(core_tests
 target_link_libraries(core_tests PRIVATE opencv_imgproc)
 
 lhmap_add_test_binary(solver_tests
+  solver/edge_align_test.cc
   solver/refine_test.cc
   solver/reprojection_normal_cost_test.cc
   solver/residuals_test.cc
 )
+target_link_libraries(solver_tests PRIVATE opencv_imgproc)
 
 if(LHMAP_WITH_TORCH)
   lhmap_add_test_binary(cli_tests apps/cli_test.cc)

@@ -271,12 +271,18 @@ void EvalOptions::Check() const {
   if (out_dir.empty()) throw std::invalid_argument("eval.out_dir must not be empty");
 }
 
-PassStats ComputePassStats(const std::vector<FrameRun>& frames, int pass) {
+PassStats ComputePassStats(const std::vector<FrameRun>& frames, int pass,
+                           bool before_edge_alignment) {
   PassStats s;
   std::vector<double> t, r;
   std::array<std::vector<double>, 3> t_axis, r_axis;
   for (const FrameRun& f : frames) {
-    const Rigid3d estimate = PoseAfter(f, pass);
+    Rigid3d estimate = PoseAfter(f, pass);
+    const auto& passes = f.result.passes;
+    if (before_edge_alignment && pass > 0 && static_cast<size_t>(pass) == passes.size() &&
+        passes.back().edge_alignment_ran) {
+      estimate = passes.back().before_edge_alignment;
+    }
     const PoseError e = ComputePoseError(estimate, f.gt_cam_from_map);
     t.push_back(e.translation_m);
     r.push_back(e.rotation_deg);
@@ -359,6 +365,17 @@ EvalReport Evaluate(const EvalOptions& eval, const LocalizerOptions& localizer,
     run->success_rate = std::count_if(run->frames.begin(), run->frames.end(),
                                       [](const FrameRun& f) { return f.result.success; }) /
                         static_cast<double>(run->frames.size());
+    int aligned = 0;
+    std::vector<double> edge_ms;
+    for (const FrameRun& f : run->frames) {
+      if (f.result.passes.empty() || !f.result.passes.back().edge_alignment_ran) continue;
+      edge_ms.push_back(1000.0 * f.result.passes.back().edge_alignment_s);
+      aligned += f.result.passes.back().edge_aligned;
+    }
+    run->has_edge_alignment = !edge_ms.empty();
+    run->edge_alignment_ms = {Quantile(edge_ms, 0.5), Quantile(edge_ms, 0.95)};
+    run->before_edge_alignment = ComputePassStats(run->frames, localizer.passes, true);
+    run->edge_aligned_rate = aligned / static_cast<double>(run->frames.size());
   };
   // Each map is read once; every run's Localizer gets its own copy.
   const PointMap map = ReadLocalizationMap(eval.map);
@@ -458,15 +475,20 @@ EvalReport Evaluate(const EvalOptions& eval, const LocalizerOptions& localizer,
   std::string table =
       "| run | iteration | mean transl. (m) | median transl. (m) | mean rot. (deg) | median rot. "
       "(deg) | fail > 4 m | fail > 3 m |\n|---|---|---|---|---|---|---|---|\n";
+  auto table_row = [](const std::string& run, const std::string& iteration, const PassStats& s) {
+    return "| " + run + " | " + iteration + " | " + Format("%.3f", s.mean_t_m) + " | " +
+           Format("%.3f", s.median_t_m) + " | " + Format("%.3f", s.mean_r_deg) + " | " +
+           Format("%.3f", s.median_r_deg) + " | " + Format("%.1f%%", 100 * s.failure_4m) + " | " +
+           Format("%.1f%%", 100 * s.failure_3m) + " |\n";
+  };
   for (const EvalRun& run : report.runs) {
     for (size_t pass = 0; pass < run.passes.size(); ++pass) {
-      const PassStats& s = run.passes[pass];
-      table += "| " + run.name + " | " +
-               (pass == 0 ? std::string("initial") : std::to_string(pass)) + " | " +
-               Format("%.3f", s.mean_t_m) + " | " + Format("%.3f", s.median_t_m) + " | " +
-               Format("%.3f", s.mean_r_deg) + " | " + Format("%.3f", s.median_r_deg) + " | " +
-               Format("%.1f%%", 100 * s.failure_4m) + " | " + Format("%.1f%%", 100 * s.failure_3m) +
-               " |\n";
+      if (pass + 1 == run.passes.size() && pass > 0 && run.has_edge_alignment) {
+        table += table_row(run.name, std::to_string(pass) + ", before edge alignment",
+                           run.before_edge_alignment);
+      }
+      table += table_row(run.name, pass == 0 ? std::string("initial") : std::to_string(pass),
+                         run.passes[pass]);
     }
   }
   std::string timing =
@@ -481,6 +503,15 @@ EvalReport Evaluate(const EvalOptions& eval, const LocalizerOptions& localizer,
               std::to_string(run.map_points) + " | " + q(run.preprocess_ms) + " | " +
               q(run.network_ms) + " | " + q(run.solver_ms) + " | " + q(run.total_ms) + " | " +
               Format("%.1f%%", 100 * run.success_rate) + " |\n";
+  }
+  std::string edge_note;  // a sentence per run with edge alignment, below the timing table
+  for (const EvalRun& run : report.runs) {
+    if (!run.has_edge_alignment || run.name.find("same frames") != std::string::npos) continue;
+    edge_note += std::string(edge_note.empty() ? "" : " ") + run.name +
+                 ": edge alignment (in the solver time) " +
+                 Format("%.1f", run.edge_alignment_ms.median) + " / " +
+                 Format("%.1f", run.edge_alignment_ms.p95) + " ms; it moved the estimate in " +
+                 Format("%.1f%%", 100 * run.edge_aligned_rate) + " of the frames.";
   }
   // Per axis, initial and last pass: which directions the localizer corrects.
   std::string axes =
@@ -500,6 +531,7 @@ EvalReport Evaluate(const EvalOptions& eval, const LocalizerOptions& localizer,
   }
   report.table_markdown = table;
   report.timing_markdown = timing;
+  report.edge_note = edge_note;
   report.axes_markdown = axes;
   const std::string intro =
       "Sequence " + eval.sequence + " of " + eval.dataset + ", " +
@@ -517,7 +549,7 @@ EvalReport Evaluate(const EvalOptions& eval, const LocalizerOptions& localizer,
     report.report_path = eval.out_dir + "/report.md";
     std::string md = "# lhmap evaluation\n\n" + intro + "\n\n## Errors\n\n" + table +
                      "\n## Errors per axis (camera frame)\n\n" + axes + "\n## Time per stage\n\n" +
-                     timing +
+                     timing + (edge_note.empty() ? "" : "\n" + edge_note + "\n") +
                      "\n## Error CDFs\n\n![translation](cdf_translation.png)\n"
                      "![rotation](cdf_rotation.png)\n\n## Overlays (ground truth, initial, "
                      "estimate)\n\n";
@@ -548,7 +580,7 @@ EvalReport Evaluate(const EvalOptions& eval, const LocalizerOptions& localizer,
         "evaluation</title></head><body>\n<h1>lhmap evaluation</h1>\n<p>" +
         intro + "</p>\n<h2>Errors</h2>\n" + to_html(table) +
         "<h2>Errors per axis (camera frame)</h2>\n" + to_html(axes) + "<h2>Time per stage</h2>\n" +
-        to_html(timing) +
+        to_html(timing) + (edge_note.empty() ? "" : "<p>" + edge_note + "</p>\n") +
         "<h2>Error CDFs</h2>\n<img src=\"cdf_translation.png\"> <img "
         "src=\"cdf_rotation.png\">\n<h2>Overlays (ground truth, initial, "
         "estimate)</h2>\n";
@@ -572,6 +604,8 @@ EvalReport Evaluate(const EvalOptions& eval, const LocalizerOptions& localizer,
             ", \"map_bytes\": " + std::to_string(run.map_points * 16) +
             ", \"frames\": " + std::to_string(run.frames.size()) +
             ", \"success_rate\": " + Num(run.success_rate) +
+            ", \"edge_aligned_rate\": " + Num(run.edge_aligned_rate) +
+            ", \"edge_alignment_ms\": " + QuantilesJson(run.edge_alignment_ms) +
             ",\n     \"time_ms\": {\"preprocess\": " + QuantilesJson(run.preprocess_ms) +
             ", \"network\": " + QuantilesJson(run.network_ms) +
             ", \"solver\": " + QuantilesJson(run.solver_ms) +
@@ -579,7 +613,11 @@ EvalReport Evaluate(const EvalOptions& eval, const LocalizerOptions& localizer,
     for (size_t p = 0; p < run.passes.size(); ++p) {
       json += std::string(p ? ", " : "") + "\n       " + PassStatsJson(run.passes[p]);
     }
-    json += "]}";
+    json += "]";
+    if (run.has_edge_alignment) {
+      json += ",\n     \"before_edge_alignment\": " + PassStatsJson(run.before_edge_alignment);
+    }
+    json += "}";
   }
   json += "\n  ]\n}\n";
   WriteTextFileAtomically(report.json_path, json);

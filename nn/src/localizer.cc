@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <opencv2/imgproc.hpp>
 #include <stdexcept>
 
 #include "lhmap/core/config.h"
@@ -69,6 +70,7 @@ void LocalizerOptions::Check() const {
   crop.Check();
   projection.Check();
   refiner.Check();
+  edge_alignment.Check();
 }
 
 struct Localizer::Impl {
@@ -272,6 +274,7 @@ LocalizationResult Localizer::Localize(const cv::Mat& image_bgr, const PinholeCa
   Rigid3d second_start;  // two_hypotheses: pass 1's MLP pose, beside its solve
   bool second_hypothesis = false;
   Matrix6d covariance = Matrix6d::Zero();
+  bool covariance_valid = false;  // the last pass's solve's
   bool last_solved = false;
   int last_inliers = 0, last_correspondences = 0;
   for (int pass = 0; pass < o.passes; ++pass) {
@@ -311,7 +314,10 @@ LocalizationResult Localizer::Localize(const cv::Mat& image_bgr, const PinholeCa
       last_inliers = pr.inliers;
       last_correspondences = pr.correspondences;
     }
-    if (p.covariance_valid) covariance = p.covariance;
+    if (p.covariance_valid) {
+      covariance = p.covariance;
+      covariance_valid = true;
+    }
     const double step = ComputePoseError(p.next, estimate).translation_m;
     if (!IsFinite(p.next) || step > o.max_pass_step_m) {
       result.status = LocalizationStatus::kDiverged;
@@ -328,6 +334,41 @@ LocalizationResult Localizer::Localize(const cv::Mat& image_bgr, const PinholeCa
     }
     estimate = p.next;
   }
+  // Edge alignment refines a last solve that passed the inlier check: a flagged solve is not
+  // within the few pixels the image's edges can pull from.
+  const bool enough_inliers =
+      last_inliers >= o.min_inlier_ratio * std::max(1, last_correspondences);
+  if (result.reason.empty() && o.mode != "mlp" && last_solved && enough_inliers &&
+      o.edge_alignment.enabled) {
+    // The solve's pose aligned to the image's edges, with the map at full resolution.
+    auto t0 = std::chrono::steady_clock::now();
+    impl_->index->Crop(impl_->cam_from_velo.Inverse() * estimate, impl_->cam_from_velo, o.crop,
+                       &points_in_cam, &map_ids);
+    std::vector<Eigen::Vector3f> local_points;
+    std::vector<float> local_intensity;
+    local_points.reserve(map_ids.size());
+    local_intensity.reserve(map_ids.size());
+    const bool has_intensity = impl_->map.intensity.size() == impl_->map.points.size();
+    for (uint32_t id : map_ids) {
+      local_points.push_back(impl_->map.points[id]);
+      local_intensity.push_back(has_intensity ? impl_->map.intensity[id] : 0.0f);
+    }
+    cv::Mat grey;
+    cv::cvtColor(image_bgr, grey, cv::COLOR_BGR2GRAY);
+    PassResult& last = result.passes.back();
+    last.before_edge_alignment = estimate;
+    const EdgeAlignSummary s =
+        AlignToImageEdges(o.edge_alignment, camera, grey, local_points, local_intensity, &estimate,
+                          covariance_valid ? &covariance : nullptr);
+    last.edge_alignment_ran = true;
+    last.edge_aligned = s.aligned;
+    last.edge_points = s.num_points;
+    last.cam_from_map = estimate;
+    const double seconds = SecondsSince(t0);
+    last.edge_alignment_s = seconds;
+    last.times.solver_s += seconds;
+    result.times.solver_s += seconds;
+  }
   result.cam_from_map = estimate;
   if (!result.reason.empty()) return result;
 
@@ -341,7 +382,7 @@ LocalizationResult Localizer::Localize(const cv::Mat& image_bgr, const PinholeCa
     result.reason = "the last pass's solve failed; the estimate is the network's pose alone";
     return result;
   }
-  if (o.mode != "mlp" && last_inliers < o.min_inlier_ratio * std::max(1, last_correspondences)) {
+  if (o.mode != "mlp" && !enough_inliers) {
     result.status = LocalizationStatus::kLowInliers;
     result.reason = "only " + std::to_string(last_inliers) + " of " +
                     std::to_string(last_correspondences) +

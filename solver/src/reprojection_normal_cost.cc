@@ -8,6 +8,49 @@
 
 namespace lhmap {
 
+void RobustResidualScale(double s, double w, const double rho[3], double* g, double* dg_ds) {
+  if (s > 1e-16) {
+    *g = std::sqrt(w * rho[0] / s);
+    *dg_ds = *g > 0.0 ? w * (rho[1] * s - rho[0]) / (2.0 * *g * s * s) : 0.0;
+  } else {  // rho(s) = s + O(s^2) for Ceres' losses
+    *g = std::sqrt(w * rho[1]);
+    *dg_ds = 0.0;
+  }
+}
+
+void WriteReducedResidual(const Matrix6d& h, const Vector6d& b, double cost2,
+                          const double* pose_block, double* residuals, double* jacobian) {
+  Eigen::Map<Eigen::Matrix<double, 7, 1>> e(residuals);
+  if (jacobian == nullptr) {
+    e.setZero();
+    e[6] = std::sqrt(cost2);
+    return;
+  }
+  // H = V D V^T = R^T R with R = D^1/2 V^T (also for a rank-deficient H), and R^T y = b.
+  Eigen::SelfAdjointEigenSolver<Matrix6d> eig(h);
+  const Vector6d d = eig.eigenvalues().cwiseMax(0.0);
+  const Matrix6d& vecs = eig.eigenvectors();
+  const double tiny = 1e-12 * std::max(1.0, d.maxCoeff());
+  Matrix6d r_factor;
+  Vector6d y;
+  const Vector6d vt_b = vecs.transpose() * b;
+  for (int k = 0; k < 6; ++k) {
+    const double sqrt_d = std::sqrt(d[k]);
+    r_factor.row(k) = sqrt_d * vecs.col(k).transpose();
+    y[k] = d[k] > tiny ? vt_b[k] / sqrt_d : 0.0;
+  }
+  e.head<6>() = y;
+  e[6] = std::sqrt(std::max(0.0, cost2 - y.squaredNorm()));
+  // Ceres multiplies the ambient Jacobian by the manifold's PlusJacobian P (7x6); returning
+  // [R; 0] * M with M = MinusJacobian (6x7, M * P = I) hands it exactly [R; 0].
+  static const PoseManifold manifold;
+  Eigen::Matrix<double, 6, 7, Eigen::RowMajor> minus_jacobian;
+  manifold.MinusJacobian(pose_block, minus_jacobian.data());
+  Eigen::Map<Eigen::Matrix<double, 7, 7, Eigen::RowMajor>> jac(jacobian);
+  jac.topRows<6>() = r_factor * minus_jacobian;
+  jac.row(6).setZero();
+}
+
 ReprojectionNormalCost::ReprojectionNormalCost(const PinholeCamera& camera, double sigma_px,
                                                std::vector<Eigen::Vector3d> points_in_map,
                                                std::vector<Eigen::Vector2d> targets_px,
@@ -43,13 +86,7 @@ bool ReprojectionNormalCost::Evaluate(double const* const* parameters, double* r
     if (!want_jacobian) continue;
     // rt = g(s) r with g = sqrt(w rho(s) / s); d rt = (g I + 2 g'(s) r r^T) d r.
     double g, dg_ds;
-    if (s > 1e-16) {
-      g = std::sqrt(w * rho[0] / s);
-      dg_ds = g > 0.0 ? w * (rho[1] * s - rho[0]) / (2.0 * g * s * s) : 0.0;
-    } else {  // rho(s) = s + O(s^2) for Ceres' losses
-      g = std::sqrt(w * rho[1]);
-      dg_ds = 0.0;
-    }
+    RobustResidualScale(s, w, rho, &g, &dg_ds);
     // d r / d delta for Plus(x, delta) = [Exp(dtheta) | dt] x, where dp = -[p]x dtheta + dt.
     const double a = fx * inv_z, c = fy * inv_z;
     const double u = p.x() * inv_z, v = p.y() * inv_z;
@@ -62,35 +99,8 @@ bool ReprojectionNormalCost::Evaluate(double const* const* parameters, double* r
     h.noalias() += jt.transpose() * jt;
     b.noalias() += jt.transpose() * (g * r);
   }
-  Eigen::Map<Eigen::Matrix<double, 7, 1>> e(residuals);
-  if (!want_jacobian) {
-    e.setZero();
-    e[6] = std::sqrt(cost2);
-    return true;
-  }
-  // H = V D V^T = R^T R with R = D^1/2 V^T (also for a rank-deficient H), and R^T y = b.
-  Eigen::SelfAdjointEigenSolver<Matrix6d> eig(h);
-  const Vector6d d = eig.eigenvalues().cwiseMax(0.0);
-  const Matrix6d& vecs = eig.eigenvectors();
-  const double tiny = 1e-12 * std::max(1.0, d.maxCoeff());
-  Matrix6d r_factor;
-  Vector6d y;
-  const Vector6d vt_b = vecs.transpose() * b;
-  for (int k = 0; k < 6; ++k) {
-    const double sqrt_d = std::sqrt(d[k]);
-    r_factor.row(k) = sqrt_d * vecs.col(k).transpose();
-    y[k] = d[k] > tiny ? vt_b[k] / sqrt_d : 0.0;
-  }
-  e.head<6>() = y;
-  e[6] = std::sqrt(std::max(0.0, cost2 - y.squaredNorm()));
-  // Ceres multiplies the ambient Jacobian by the manifold's PlusJacobian P (7x6); returning
-  // [R; 0] * M with M = MinusJacobian (6x7, M * P = I) hands it exactly [R; 0].
-  static const PoseManifold manifold;
-  Eigen::Matrix<double, 6, 7, Eigen::RowMajor> minus_jacobian;
-  manifold.MinusJacobian(parameters[0], minus_jacobian.data());
-  Eigen::Map<Eigen::Matrix<double, 7, 7, Eigen::RowMajor>> jac(jacobians[0]);
-  jac.topRows<6>() = r_factor * minus_jacobian;
-  jac.row(6).setZero();
+  WriteReducedResidual(h, b, cost2, parameters[0], residuals,
+                       want_jacobian ? jacobians[0] : nullptr);
   return true;
 }
 

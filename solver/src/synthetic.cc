@@ -1,5 +1,7 @@
 #include "lhmap/solver/synthetic.h"
 
+#include <cmath>
+
 namespace lhmap {
 
 SyntheticProblem MakeSyntheticProblem(std::mt19937_64& rng, int num_points, double noise_px,
@@ -36,6 +38,67 @@ Rigid3d PerturbPose(std::mt19937_64& rng, const Rigid3d& gt_cam_from_map, double
   const Rigid3d delta = Rigid3d::FromEulerXYZ(Eigen::Vector3d(r(rng), r(rng), r(rng)) * k,
                                               Eigen::Vector3d(t(rng), t(rng), t(rng)));
   return delta * gt_cam_from_map;
+}
+
+namespace {
+
+constexpr double kRoadY = 1.6;   // camera frame, y down
+constexpr double kWallZ = 25.0;  // a wall facing the camera
+
+bool RoadPaint(double x, double z) {
+  return std::fmod(x + 30.0, 3.0) < 0.3 || std::fmod(z, 7.0) < 0.5;
+}
+bool WallPaint(double x, double y) {
+  return (std::fmod(x + 30.0, 2.3) < 0.8) != (std::fmod(y + 30.0, 1.7) < 0.6);
+}
+
+}  // namespace
+
+SyntheticEdgeScene MakeSyntheticEdgeScene(const PinholeCamera& camera, uint64_t seed) {
+  SyntheticEdgeScene s;
+  s.camera = camera;
+  s.gt_cam_from_map.rotation =
+      Eigen::AngleAxisd(0.05, Eigen::Vector3d(0.2, 1.0, 0.1).normalized()) *
+      Eigen::Quaterniond::Identity();
+  s.gt_cam_from_map.translation = Eigen::Vector3d(1.0, -0.5, 3.0);
+  const Rigid3d map_from_cam = s.gt_cam_from_map.Inverse();
+  auto add = [&](const Eigen::Vector3d& p_cam, bool paint) {
+    s.points.push_back((map_from_cam * p_cam).cast<float>());
+    s.intensity.push_back(paint ? 0.5f : 0.1f);
+  };
+  for (double x = -12.0; x <= 12.0; x += 0.1) {
+    for (double z = 4.0; z < kWallZ; z += 0.1) add({x, kRoadY, z}, RoadPaint(x, z));
+  }
+  for (double x = -15.0; x <= 15.0; x += 0.1) {
+    for (double y = -6.0; y <= kRoadY; y += 0.1) add({x, y, kWallZ}, WallPaint(x, y));
+  }
+  s.hidden_begin = s.points.size();
+  std::mt19937_64 rng(seed);
+  std::bernoulli_distribution coin(0.5);
+  for (double x = -3.0; x <= 3.0; x += 0.1) {
+    for (double y = -3.0; y <= 0.0; y += 0.1) add({x, y, kWallZ + 5.0}, coin(rng));
+  }
+  constexpr int kRays = 4;
+  s.grey.create(camera.height, camera.width, CV_8UC1);
+  for (int v = 0; v < camera.height; ++v) {
+    for (int u = 0; u < camera.width; ++u) {
+      int painted = 0;
+      for (int sv = 0; sv < kRays; ++sv) {
+        for (int su = 0; su < kRays; ++su) {
+          const double dx = (u - 0.5 + (su + 0.5) / kRays - camera.cx) / camera.fx;
+          const double dy = (v - 0.5 + (sv + 0.5) / kRays - camera.cy) / camera.fy;
+          if (dy > 0.0 && kRoadY / dy < kWallZ) {
+            const double t = kRoadY / dy;
+            painted += RoadPaint(dx * t, t);
+          } else {
+            painted += WallPaint(dx * kWallZ, dy * kWallZ);
+          }
+        }
+      }
+      s.grey.at<uint8_t>(v, u) = static_cast<uint8_t>(60 + 140 * painted / (kRays * kRays));
+    }
+  }
+  return s;
 }
 
 }  // namespace lhmap

@@ -4,6 +4,7 @@
 #include "lhmap/core/point_map.h"
 #include "lhmap/core/projection.h"
 #include "lhmap/core/sim_options.h"
+#include "lhmap/solver/edge_align.h"
 #include "lhmap/solver/posegraph_demo.h"
 #include "lhmap/solver/refine.h"
 
@@ -11,12 +12,14 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   return lhmap::fuzz::ReadAsFile(data, size, "config.yaml", [](const std::string& p) {
     lhmap::Config config = lhmap::Config::FromFile(p);
     lhmap::RefinerOptions refiner;
+    lhmap::EdgeAlignOptions edge_alignment;
     lhmap::PoseGraphDemoOptions posegraph;
     lhmap::SimOptions sim;
     lhmap::MapBuildOptions map;
     lhmap::CropOptions crop;
     lhmap::ProjectionOptions projection;
     config.Load("refiner", &refiner);
+    config.Load("edge_alignment", &edge_alignment);
     config.Load("posegraph", &posegraph);
     config.Load("sim", &sim);
     config.Load("map", &map);

@@ -344,6 +344,7 @@ TEST_F(LocalizerTest, TwoHypothesesKeepThePassTwoRunWithMoreInliers) {
                                        *map_, sequence_->calibration().Cam2FromVelo());
   };
   LocalizerOptions o = ShippedOptions("hybrid");
+  o.edge_alignment.enabled = false;       // pass 2 is compared with one-pass runs
   o.two_hypotheses_min_distance_m = 0.0;  // always both
   auto both = localizer(o);
   o.two_hypotheses = false;
@@ -393,6 +394,60 @@ TEST_F(LocalizerTest, TwoHypothesesKeepThePassTwoRunWithMoreInliers) {
   std::printf("pass 2 took pass 1's MLP pose in %d of 4 frames\n", mlp_taken);
 }
 
+// Edge alignment runs after the last pass's solve only, where that solve passed the inlier check:
+// that pass keeps the solve's pose as before_edge_alignment, exactly what the localizer without it
+// returns, and the result is the aligned pose (or the solve's where a guard kept it); mode mlp
+// never runs it.
+TEST_F(LocalizerTest, EdgeAlignmentFollowsTheLastSolveOnly) {
+  ASSERT_TRUE(std::filesystem::exists(kShippedModel)) << kShippedModel;
+  auto localizer = [&](const LocalizerOptions& o) {
+    return std::make_unique<Localizer>(o, PoseNetOptions::Preset("cpu"), TorchRuntimeOptions(),
+                                       *map_, sequence_->calibration().Cam2FromVelo());
+  };
+  LocalizerOptions o = ShippedOptions("hybrid");
+  ASSERT_TRUE(o.edge_alignment.enabled);  // the default
+  auto with = localizer(o);
+  o.edge_alignment.enabled = false;
+  auto without = localizer(o);
+  auto mlp = localizer(ShippedOptions("mlp"));
+  const std::vector<FramePerturbation> perturbations =
+      SamplePerturbations({0, 1, 2, 3}, 7, /*max_t_m=*/2.0, /*max_r_deg=*/10.0);
+  int aligned = 0;
+  for (const FramePerturbation& fp : perturbations) {
+    SCOPED_TRACE(fp.frame);
+    const cv::Mat image = sequence_->ReadImage(fp.frame);
+    const Rigid3d start = fp.delta * sequence_->Cam2FromMap(fp.frame);
+    const LocalizationResult r = with->Localize(image, sequence_->camera2(), start);
+    const LocalizationResult w = without->Localize(image, sequence_->camera2(), start);
+    ASSERT_EQ(r.passes.size(), 3u) << r.reason;
+    EXPECT_FALSE(r.passes[0].edge_alignment_ran);
+    EXPECT_FALSE(r.passes[1].edge_alignment_ran);
+    EXPECT_FALSE(w.passes.back().edge_alignment_ran);
+    const PassResult& last = r.passes.back();
+    if (w.status == LocalizationStatus::kLowInliers) {  // a flagged solve is not refined
+      EXPECT_FALSE(last.edge_alignment_ran);
+      EXPECT_EQ(r.cam_from_map.translation, w.cam_from_map.translation);
+      continue;
+    }
+    ASSERT_TRUE(last.edge_alignment_ran) << w.reason;
+    EXPECT_EQ(last.before_edge_alignment.translation, w.cam_from_map.translation);
+    EXPECT_EQ(r.cam_from_map.translation, last.cam_from_map.translation);
+    if (last.edge_aligned) {
+      ++aligned;
+      EXPECT_GE(last.edge_points, o.edge_alignment.min_points);
+      EXPECT_LE(ComputePoseError(r.cam_from_map, w.cam_from_map).translation_m,
+                o.edge_alignment.max_step_m);
+    } else {
+      EXPECT_EQ(r.cam_from_map.translation, w.cam_from_map.translation);
+    }
+    EXPECT_EQ(r.success, w.success);
+    EXPECT_EQ(r.covariance, w.covariance);
+    EXPECT_FALSE(
+        mlp->Localize(image, sequence_->camera2(), start).passes.back().edge_alignment_ran);
+  }
+  EXPECT_GT(aligned, 0);
+}
+
 TEST_F(LocalizerTest, EvaluateWritesParsableReportsAndAPerturbationFileReproducesIt) {
   EvalOptions e;
   e.dataset = dir_->path();
@@ -421,6 +476,13 @@ TEST_F(LocalizerTest, EvaluateWritesParsableReportsAndAPerturbationFileReproduce
             j["runs"][0]["time_ms"]["total"]["median"].get<double>());
   EXPECT_EQ(ReadKittiPoses(e.out_dir + "/hybrid_poses.txt").size(), 4u);
   EXPECT_EQ(ReadPerturbations(first.perturbations_path).size(), 4u);
+  // Edge alignment (hybrid only): the last pass before it, as a table row and in the JSON.
+  EXPECT_TRUE(j["runs"][0].contains("before_edge_alignment"));
+  EXPECT_FALSE(j["runs"][1].contains("before_edge_alignment"));
+  EXPECT_GE(j["runs"][0]["edge_aligned_rate"].get<double>(), 0.0);
+  EXPECT_LE(j["runs"][0]["edge_aligned_rate"].get<double>(), 1.0);
+  EXPECT_EQ(j["runs"][1]["edge_aligned_rate"].get<double>(), 0.0);
+  EXPECT_NE(first.table_markdown.find("| hybrid | 2, before edge alignment |"), std::string::npos);
   // Per-axis medians: three each, within the perturbation's range; the table has its header and
   // two rows per run (initial, last pass).
   const auto& initial = j["runs"][0]["iterations"][0];

@@ -104,6 +104,12 @@ struct EvalRun {
   std::string map_path;
   size_t map_points = 0;
   std::vector<PassStats> passes;  // [0] the initial poses, then one per pass
+  /// With edge alignment: the last pass before it (its solve's pose), and the share of frames it
+  /// moved (edge_alignment.* guards keep the others).
+  bool has_edge_alignment = false;
+  PassStats before_edge_alignment;
+  double edge_aligned_rate = 0;
+  Quantiles edge_alignment_ms;  // per frame where it ran (in solver_ms)
   Quantiles preprocess_ms, network_ms, solver_ms, total_ms;  // per frame, all passes
   double success_rate = 0;
   std::vector<FrameRun> frames;
@@ -113,6 +119,7 @@ struct EvalReport {
   std::string report_path, json_path, perturbations_path;
   std::string table_markdown, timing_markdown;  // what the report shows
   std::string axes_markdown;                    // initial and last pass, per axis
+  std::string edge_note;  // edge alignment's time and share of frames moved, per run ("" without)
 };
 
 /// The whole protocol: perturbation file (drawn and written, or read), every mode on the map (and
@@ -122,7 +129,9 @@ EvalReport Evaluate(const EvalOptions& eval, const LocalizerOptions& localizer,
                     const PoseNetOptions& network, const TorchRuntimeOptions& runtime,
                     bool progress);
 
-/// Statistics of pass `pass` (0: initial) over `frames`.
-PassStats ComputePassStats(const std::vector<FrameRun>& frames, int pass);
+/// Statistics of pass `pass` (0: initial) over `frames`; `before_edge_alignment`: the last pass's
+/// pose before its edge alignment where one ran.
+PassStats ComputePassStats(const std::vector<FrameRun>& frames, int pass,
+                           bool before_edge_alignment = false);
 
 }  // namespace lhmap::nn

@@ -15,12 +15,14 @@
 #include "lhmap/core/projection.h"
 #include "lhmap/nn/pose_net_options.h"
 #include "lhmap/nn/runtime.h"
+#include "lhmap/solver/edge_align.h"
 #include "lhmap/solver/refine.h"
 
 namespace lhmap::nn {
 
-/// YAML section `localizer`; the crop, projection and refiner options come from the sections of
-/// those names (they must match what the network was trained with: the defaults).
+/// YAML section `localizer`; the crop, projection, refiner and edge_alignment options come from the
+/// sections of those names (crop and projection must match what the network was trained with: the
+/// defaults).
 struct LocalizerOptions {
   std::string mode = "hybrid";  // mlp: the network's pose only | ceres: flow + heat correspondences
                                 // without the MLP prior | hybrid: both
@@ -53,6 +55,9 @@ struct LocalizerOptions {
   CropOptions crop;
   ProjectionOptions projection;
   RefinerOptions refiner;
+  /// After the last pass's solve (ceres / hybrid): the estimate aligned to the image's edges
+  /// (solver/edge_align.h), counted in that pass's pose and solver time.
+  EdgeAlignOptions edge_alignment;
 
   template <typename Visitor>
   void VisitFields(Visitor& v) {
@@ -94,7 +99,14 @@ struct PassResult {
   bool solver_used = false;  // false in mode mlp or when the solve failed (the MLP pose is kept)
   int hypotheses = 1;        // starts this pass ran from (2: localizer.two_hypotheses' pass 2)
   bool took_mlp_hypothesis = false;  // of 2: the previous pass's MLP pose won (else its solve)
-  StageTimes times;                  // both starts' time with 2
+  /// The last pass with edge_alignment enabled: whether the alignment ran (after a solve) and
+  /// moved the estimate (else the solve's pose is kept), its edge points, and the pose before it.
+  bool edge_alignment_ran = false;
+  bool edge_aligned = false;
+  int edge_points = 0;
+  double edge_alignment_s = 0.0;  // counted in times.solver_s
+  Rigid3d before_edge_alignment;
+  StageTimes times;  // both starts' time with 2
 };
 
 /// Why a localization is not successful. kNoMap and kBadPrior mean the input cannot be localized

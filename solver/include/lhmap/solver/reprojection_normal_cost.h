@@ -22,8 +22,20 @@
 #include <vector>
 
 #include "lhmap/core/camera.h"
+#include "lhmap/core/geometry.h"
 
 namespace lhmap {
+
+/// For a residual r with s = |r|^2, weight w and robust loss values rho = (rho(s), rho'(s),
+/// rho''(s)): g and dg/ds of the robust residual rt = g(s) r, g = sqrt(w rho(s) / s).
+void RobustResidualScale(double s, double w, const double rho[3], double* g, double* dg_ds);
+
+/// The reduced residual e (7 values) from H = sum J_i^T J_i, b = sum J_i^T rt_i and cost2 =
+/// sum |rt_i|^2 (tangent Jacobians J_i of the robust residuals rt_i), and, unless `jacobian` is
+/// null, its 7x7 row-major Jacobian with respect to the pose block (shared by the costs of this
+/// form: ReprojectionNormalCost, EdgeNormalCost).
+void WriteReducedResidual(const Matrix6d& h, const Vector6d& b, double cost2,
+                          const double* pose_block, double* residuals, double* jacobian);
 
 class ReprojectionNormalCost final : public ceres::SizedCostFunction<7, 7> {
  public:

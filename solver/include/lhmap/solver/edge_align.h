@@ -1,0 +1,177 @@
+// Edge alignment (docs/solver.md, "Edge alignment"): the map points that lie on a LiDAR
+// reflectance edge (a lane marking's border, a change of material) should project onto an edge
+// of the camera image. Ceres moves cam_from_map so that they land on the image's edge distance
+// field, from coarse to fine, with the start pose as a prior. The localizer runs it after its
+// last pass (docs/localizer.md).
+#pragma once
+
+#include <ceres/ceres.h>
+#include <ceres/cubic_interpolation.h>
+
+#include <opencv2/core.hpp>
+#include <string>
+#include <vector>
+
+#include "lhmap/core/camera.h"
+#include "lhmap/core/geometry.h"
+#include "lhmap/solver/pose_manifold.h"
+#include "lhmap/solver/residuals.h"
+
+namespace lhmap {
+
+/// YAML section `edge_alignment`.
+struct EdgeAlignOptions {
+  bool enabled = true;
+  // The image's edges: Canny on the grey image after a Gaussian blur, then the distance to the
+  // nearest edge pixel, capped at truncate_px.
+  double pre_blur_sigma_px = 1.0;
+  double canny_low = 30.0;
+  double canny_high = 90.0;
+  double truncate_px = 5.0;
+  /// One solve per entry, coarse to fine: the distance field blurred with this sigma (pixels; 0:
+  /// unblurred). The edge points are selected again at the start of each.
+  std::vector<double> blur_sigmas_px = {1.0};
+  // The map's edge points, among those visible at the current pose (the nearest within
+  // occlusion_window_px, by depth_tolerance): a point is an edge point when the LiDAR intensity
+  // of the visible points within intensity_window_px spans more than intensity_step.
+  double intensity_step = 0.15;
+  int intensity_window_px = 5;
+  int occlusion_window_px = 7;
+  double depth_tolerance = 0.05;  // relative, plus 0.1 m
+  double min_depth_m = 0.5;
+  double max_depth_m = 60.0;
+  // The solve: residual = distance / pixel_sigma_px under a Cauchy loss of scale loss_scale_px,
+  // and the start pose as a prior with these standard deviations per axis.
+  double pixel_sigma_px = 5.0;
+  double loss_scale_px = 2.0;
+  double prior_sigma_t_m = 0.3;
+  double prior_sigma_r_deg = 1.0;
+  /// With a start covariance given: the prior takes its shape (the directions the start is sure
+  /// of), scaled so that its translation block's trace is 3 prior_sigma_t_m^2.
+  bool prior_from_covariance = true;
+  int max_iterations = 15;  // per solve
+  int min_points = 100;     // fewer edge points: no alignment (the start is kept)
+  int max_points = 2000;    // more: every k-th is kept (0: all)
+  /// An alignment that moves the pose further than this from its start is rejected (the start is
+  /// kept).
+  double max_step_m = 1.0;
+  double max_step_deg = 3.0;
+
+  template <typename Visitor>
+  void VisitFields(Visitor& v) {
+    v("enabled", enabled);
+    v("pre_blur_sigma_px", pre_blur_sigma_px);
+    v("canny_low", canny_low);
+    v("canny_high", canny_high);
+    v("truncate_px", truncate_px);
+    v("blur_sigmas_px", blur_sigmas_px);
+    v("intensity_step", intensity_step);
+    v("intensity_window_px", intensity_window_px);
+    v("occlusion_window_px", occlusion_window_px);
+    v("depth_tolerance", depth_tolerance);
+    v("min_depth_m", min_depth_m);
+    v("max_depth_m", max_depth_m);
+    v("pixel_sigma_px", pixel_sigma_px);
+    v("loss_scale_px", loss_scale_px);
+    v("prior_sigma_t_m", prior_sigma_t_m);
+    v("prior_sigma_r_deg", prior_sigma_r_deg);
+    v("prior_from_covariance", prior_from_covariance);
+    v("max_iterations", max_iterations);
+    v("min_points", min_points);
+    v("max_points", max_points);
+    v("max_step_m", max_step_m);
+    v("max_step_deg", max_step_deg);
+  }
+  void Check() const;
+};
+
+/// The image's edge distance field (CV_32F, pixels, capped at truncate_px, not blurred) of an
+/// 8-bit grey image.
+cv::Mat EdgeDistanceField(const EdgeAlignOptions& options, const cv::Mat& grey);
+
+/// Indices of the points (map frame) that are visible reflectance-edge points at cam_from_map.
+std::vector<size_t> SelectEdgePoints(const EdgeAlignOptions& options, const PinholeCamera& camera,
+                                     const std::vector<Eigen::Vector3f>& points_in_map,
+                                     const std::vector<float>& intensity,
+                                     const Rigid3d& cam_from_map);
+
+/// A map point's distance (pixels) to the nearest image edge at the pose, from a bicubic
+/// interpolation of the distance field, divided by sigma_px:   r = D(pi_K(cam_from_map * X)) / s
+/// (1 value). Behind the camera the evaluation fails.
+struct EdgeDistanceError {
+  using Grid = ceres::Grid2D<float, 1>;
+  using Interpolator = ceres::BiCubicInterpolator<Grid>;
+
+  EdgeDistanceError(const Interpolator* field, const Eigen::Vector3d& point_in_map,
+                    const PinholeCamera& camera, double sigma_px)
+      : field(field),
+        point_in_map(point_in_map),
+        fx(camera.fx),
+        fy(camera.fy),
+        cx(camera.cx),
+        cy(camera.cy),
+        inv_sigma(1.0 / sigma_px) {}
+
+  template <typename T>
+  bool operator()(const T* cam_from_map, T* residual) const {
+    T p[3];
+    pose_math::TransformPoint(cam_from_map, point_in_map.data(), p);
+    if (p[2] < T(kMinPointDepthM)) return false;
+    const T u = T(fx) * p[0] / p[2] + T(cx);
+    const T v = T(fy) * p[1] / p[2] + T(cy);
+    T d;
+    field->Evaluate(v, u, &d);
+    residual[0] = d * T(inv_sigma);
+    return true;
+  }
+
+  static ceres::CostFunction* Create(const Interpolator* field, const Eigen::Vector3d& point_in_map,
+                                     const PinholeCamera& camera, double sigma_px);
+
+  const Interpolator* field;  // not owned
+  Eigen::Vector3d point_in_map;
+  double fx, fy, cx, cy, inv_sigma;
+};
+
+/// All EdgeDistanceError residuals of an alignment, each under `loss`, in one cost function of 7
+/// residuals: the reduced form of reprojection_normal_cost.h (same cost, gradient and
+/// Gauss-Newton matrix, at a fraction of Ceres' per-block cost).
+class EdgeNormalCost final : public ceres::SizedCostFunction<7, 7> {
+ public:
+  /// `field` and `loss` (null: plain least squares) are not owned.
+  EdgeNormalCost(const EdgeDistanceError::Interpolator* field, const PinholeCamera& camera,
+                 double sigma_px, std::vector<Eigen::Vector3d> points_in_map,
+                 const ceres::LossFunction* loss);
+
+  bool Evaluate(double const* const* parameters, double* residuals,
+                double** jacobians) const override;
+
+ private:
+  const EdgeDistanceError::Interpolator* field_;
+  PinholeCamera camera_;
+  double inv_sigma_;
+  std::vector<Eigen::Vector3d> points_;
+  const ceres::LossFunction* loss_;
+};
+
+struct EdgeAlignSummary {
+  bool aligned = false;                 // false: the start was kept (reason says why)
+  int num_points = 0;                   // edge points of the last solve
+  double start_mean_distance_px = 0.0;  // over those points, unblurred field, capped
+  double final_mean_distance_px = 0.0;
+  double step_m = 0.0, step_deg = 0.0;  // from the start
+  double time_s = 0.0;
+  std::string reason;
+};
+
+/// Aligns cam_from_map (in: the start, out: the result; unchanged unless `aligned`) to the edges
+/// of `grey` (CV_8UC1 of the camera's size; std::invalid_argument otherwise, and for invalid
+/// options). `intensity` holds one value per point. `start_covariance` (may be null; tangent
+/// convention) shapes the prior with options.prior_from_covariance.
+EdgeAlignSummary AlignToImageEdges(const EdgeAlignOptions& options, const PinholeCamera& camera,
+                                   const cv::Mat& grey,
+                                   const std::vector<Eigen::Vector3f>& points_in_map,
+                                   const std::vector<float>& intensity, Rigid3d* cam_from_map,
+                                   const Matrix6d* start_covariance = nullptr);
+
+}  // namespace lhmap

@@ -1,0 +1,334 @@
+#include "lhmap/solver/edge_align.h"
+
+#include <ceres/ceres.h>
+
+#include <Eigen/Cholesky>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <memory>
+#include <opencv2/imgproc.hpp>
+#include <stdexcept>
+
+#include "lhmap/core/config.h"
+#include "lhmap/solver/reprojection_normal_cost.h"
+#include "lhmap/solver/residuals.h"
+
+namespace lhmap {
+
+void EdgeAlignOptions::Check() const {
+  CheckInRange("edge_alignment.pre_blur_sigma_px", pre_blur_sigma_px, 0.0, 20.0);
+  CheckInRange("edge_alignment.canny_low", canny_low, 0.0, 1e4);
+  CheckInRange("edge_alignment.canny_high", canny_high, canny_low, 1e4);
+  CheckPositive("edge_alignment.truncate_px", truncate_px);
+  if (blur_sigmas_px.empty()) {
+    throw std::invalid_argument("edge_alignment.blur_sigmas_px must name at least one solve");
+  }
+  for (double s : blur_sigmas_px) CheckInRange("edge_alignment.blur_sigmas_px[]", s, 0.0, 50.0);
+  CheckInRange("edge_alignment.intensity_step", intensity_step, 0.0, 1e6);
+  CheckInRange("edge_alignment.intensity_window_px", intensity_window_px, 1, 99);
+  CheckInRange("edge_alignment.occlusion_window_px", occlusion_window_px, 1, 99);
+  if (intensity_window_px % 2 == 0 || occlusion_window_px % 2 == 0) {
+    throw std::invalid_argument(
+        "edge_alignment.intensity_window_px and occlusion_window_px must be odd, got " +
+        std::to_string(intensity_window_px) + " and " + std::to_string(occlusion_window_px));
+  }
+  CheckInRange("edge_alignment.depth_tolerance", depth_tolerance, 0.0, 10.0);
+  CheckPositive("edge_alignment.min_depth_m", min_depth_m);
+  CheckInRange("edge_alignment.max_depth_m", max_depth_m, min_depth_m, 1e4);
+  CheckPositive("edge_alignment.pixel_sigma_px", pixel_sigma_px);
+  CheckPositive("edge_alignment.loss_scale_px", loss_scale_px);
+  CheckPositive("edge_alignment.prior_sigma_t_m", prior_sigma_t_m);
+  CheckPositive("edge_alignment.prior_sigma_r_deg", prior_sigma_r_deg);
+  CheckInRange("edge_alignment.max_iterations", max_iterations, 1, 1000);
+  CheckInRange("edge_alignment.min_points", min_points, 1, 1e9);
+  CheckInRange("edge_alignment.max_points", max_points, 0, 1e9);
+  if (max_points > 0 && max_points < min_points) {
+    throw std::invalid_argument("edge_alignment.max_points (" + std::to_string(max_points) +
+                                ") must be 0 or at least min_points (" +
+                                std::to_string(min_points) + ")");
+  }
+  CheckPositive("edge_alignment.max_step_m", max_step_m);
+  CheckPositive("edge_alignment.max_step_deg", max_step_deg);
+}
+
+cv::Mat EdgeDistanceField(const EdgeAlignOptions& options, const cv::Mat& grey) {
+  if (grey.type() != CV_8UC1 || grey.empty()) {
+    throw std::invalid_argument("EdgeDistanceField: the image must be 8-bit grey");
+  }
+  cv::Mat smooth = grey;
+  if (options.pre_blur_sigma_px > 0.0) {
+    cv::GaussianBlur(grey, smooth, cv::Size(5, 5), options.pre_blur_sigma_px);
+  }
+  cv::Mat edges;
+  cv::Canny(smooth, edges, options.canny_low, options.canny_high);
+  // distanceTransform measures the exact Euclidean distance to the nearest zero pixel (edges
+  // become zeros); its linear-time algorithm is also the fastest here (edge_align_benchmark).
+  cv::Mat not_edge = edges == 0;
+  cv::Mat distance;
+  cv::distanceTransform(not_edge, distance, cv::DIST_L2, cv::DIST_MASK_PRECISE, CV_32F);
+  cv::min(distance, options.truncate_px, distance);
+  return distance;
+}
+
+namespace {
+
+struct Projected {
+  size_t index;
+  int u, v;
+  float z;
+};
+
+std::vector<Projected> ProjectInto(const EdgeAlignOptions& o, const PinholeCamera& camera,
+                                   const std::vector<Eigen::Vector3f>& points,
+                                   const Rigid3d& cam_from_map) {
+  const Eigen::Matrix3f r = cam_from_map.rotation.toRotationMatrix().cast<float>();
+  const Eigen::Vector3f t = cam_from_map.translation.cast<float>();
+  std::vector<Projected> out;
+  for (size_t i = 0; i < points.size(); ++i) {
+    const Eigen::Vector3f p = r * points[i] + t;
+    if (!(p.z() > o.min_depth_m && p.z() < o.max_depth_m)) continue;
+    const double u = camera.fx * p.x() / p.z() + camera.cx;
+    const double v = camera.fy * p.y() / p.z() + camera.cy;
+    const int ui = static_cast<int>(std::lround(u)), vi = static_cast<int>(std::lround(v));
+    if (ui < 0 || vi < 0 || ui >= camera.width || vi >= camera.height) continue;
+    out.push_back({i, ui, vi, p.z()});
+  }
+  return out;
+}
+
+}  // namespace
+
+std::vector<size_t> SelectEdgePoints(const EdgeAlignOptions& o, const PinholeCamera& camera,
+                                     const std::vector<Eigen::Vector3f>& points_in_map,
+                                     const std::vector<float>& intensity,
+                                     const Rigid3d& cam_from_map) {
+  if (intensity.size() != points_in_map.size()) {
+    throw std::invalid_argument("SelectEdgePoints: " + std::to_string(intensity.size()) +
+                                " intensities for " + std::to_string(points_in_map.size()) +
+                                " points");
+  }
+  const std::vector<Projected> projected = ProjectInto(o, camera, points_in_map, cam_from_map);
+  constexpr float kInf = std::numeric_limits<float>::infinity();
+  // Visibility: a point is seen when no point in its neighbourhood is clearly nearer.
+  cv::Mat nearest(camera.height, camera.width, CV_32F, cv::Scalar(kInf));
+  for (const Projected& p : projected) {
+    float& z = nearest.at<float>(p.v, p.u);
+    z = std::min(z, p.z);
+  }
+  cv::Mat nearest_around;
+  cv::erode(nearest, nearest_around,
+            cv::Mat::ones(o.occlusion_window_px, o.occlusion_window_px, CV_8U));
+  std::vector<const Projected*> visible;
+  cv::Mat high(camera.height, camera.width, CV_32F, cv::Scalar(-kInf));
+  cv::Mat low(camera.height, camera.width, CV_32F, cv::Scalar(kInf));
+  for (const Projected& p : projected) {
+    if (p.z > nearest_around.at<float>(p.v, p.u) * (1.0 + o.depth_tolerance) + 0.1) continue;
+    visible.push_back(&p);
+    const float i = intensity[p.index];
+    high.at<float>(p.v, p.u) = std::max(high.at<float>(p.v, p.u), i);
+    low.at<float>(p.v, p.u) = std::min(low.at<float>(p.v, p.u), i);
+  }
+  const cv::Mat window = cv::Mat::ones(o.intensity_window_px, o.intensity_window_px, CV_8U);
+  cv::dilate(high, high, window);
+  cv::erode(low, low, window);
+  std::vector<size_t> selected;
+  for (const Projected* p : visible) {
+    if (high.at<float>(p->v, p->u) - low.at<float>(p->v, p->u) > o.intensity_step) {
+      selected.push_back(p->index);
+    }
+  }
+  return selected;
+}
+
+ceres::CostFunction* EdgeDistanceError::Create(const Interpolator* field,
+                                               const Eigen::Vector3d& point_in_map,
+                                               const PinholeCamera& camera, double sigma_px) {
+  return new ceres::AutoDiffCostFunction<EdgeDistanceError, 1, 7>(
+      new EdgeDistanceError(field, point_in_map, camera, sigma_px));
+}
+
+EdgeNormalCost::EdgeNormalCost(const EdgeDistanceError::Interpolator* field,
+                               const PinholeCamera& camera, double sigma_px,
+                               std::vector<Eigen::Vector3d> points_in_map,
+                               const ceres::LossFunction* loss)
+    : field_(field),
+      camera_(camera),
+      inv_sigma_(1.0 / sigma_px),
+      points_(std::move(points_in_map)),
+      loss_(loss) {}
+
+bool EdgeNormalCost::Evaluate(double const* const* parameters, double* residuals,
+                              double** jacobians) const {
+  const Rigid3d cam_from_map = FromPoseBlock(parameters[0]);
+  const Eigen::Matrix3d rotation = cam_from_map.rotation.toRotationMatrix();
+  const Eigen::Vector3d& translation = cam_from_map.translation;
+  const bool want_jacobian = jacobians != nullptr && jacobians[0] != nullptr;
+  Matrix6d h = Matrix6d::Zero();
+  Vector6d b = Vector6d::Zero();
+  double cost2 = 0.0;
+  for (const Eigen::Vector3d& x : points_) {
+    const Eigen::Vector3d p = rotation * x + translation;
+    if (p.z() < kMinPointDepthM) return false;
+    const double inv_z = 1.0 / p.z();
+    const double un = p.x() * inv_z, vn = p.y() * inv_z;
+    double d, dd_dv, dd_du;
+    field_->Evaluate(camera_.fy * vn + camera_.cy, camera_.fx * un + camera_.cx, &d, &dd_dv,
+                     &dd_du);
+    const double r = d * inv_sigma_;
+    const double s = r * r;
+    double rho[3] = {s, 1.0, 0.0};
+    if (loss_ != nullptr) loss_->Evaluate(s, rho);
+    cost2 += rho[0];
+    if (!want_jacobian) continue;
+    double g, dg_ds;
+    RobustResidualScale(s, 1.0, rho, &g, &dg_ds);
+    // d(u, v) / d delta for Plus(x, delta) = [Exp(dtheta) | dt] x (dp = -[p]x dtheta + dt),
+    // as in ReprojectionNormalCost; then the chain through the field's gradient.
+    const double fx = camera_.fx, fy = camera_.fy, a = fx * inv_z, c = fy * inv_z;
+    Eigen::Matrix<double, 2, 6> duv;
+    duv << -fx * un * vn, fx * (1.0 + un * un), -fx * vn, a, 0.0, -a * un,  //
+        -fy * (1.0 + vn * vn), fy * un * vn, fy * un, 0.0, c, -c * vn;
+    const Eigen::Matrix<double, 1, 6> dr = inv_sigma_ * (dd_du * duv.row(0) + dd_dv * duv.row(1));
+    const Eigen::Matrix<double, 1, 6> jt = (g + 2.0 * dg_ds * s) * dr;
+    h.noalias() += jt.transpose() * jt;
+    b.noalias() += jt.transpose() * (g * r);
+  }
+  WriteReducedResidual(h, b, cost2, parameters[0], residuals,
+                       want_jacobian ? jacobians[0] : nullptr);
+  return true;
+}
+
+namespace {
+
+double MeanDistance(const cv::Mat& field, const PinholeCamera& camera,
+                    const std::vector<Eigen::Vector3f>& points, const std::vector<size_t>& ids,
+                    const Rigid3d& cam_from_map, double cap) {
+  if (ids.empty()) return 0.0;
+  double sum = 0.0;
+  for (size_t i : ids) {
+    const Eigen::Vector3d p = cam_from_map * points[i].cast<double>();
+    double d = cap;
+    if (p.z() > kMinPointDepthM) {
+      const int u = static_cast<int>(std::lround(camera.fx * p.x() / p.z() + camera.cx));
+      const int v = static_cast<int>(std::lround(camera.fy * p.y() / p.z() + camera.cy));
+      if (u >= 0 && v >= 0 && u < field.cols && v < field.rows) d = field.at<float>(v, u);
+    }
+    sum += d;
+  }
+  return sum / static_cast<double>(ids.size());
+}
+
+}  // namespace
+
+EdgeAlignSummary AlignToImageEdges(const EdgeAlignOptions& options, const PinholeCamera& camera,
+                                   const cv::Mat& grey,
+                                   const std::vector<Eigen::Vector3f>& points_in_map,
+                                   const std::vector<float>& intensity, Rigid3d* cam_from_map,
+                                   const Matrix6d* start_covariance) {
+  const auto t0 = std::chrono::steady_clock::now();
+  options.Check();
+  if (grey.type() != CV_8UC1 || grey.cols != camera.width || grey.rows != camera.height) {
+    throw std::invalid_argument(
+        "AlignToImageEdges: the image must be 8-bit grey of the camera's size " +
+        std::to_string(camera.width) + "x" + std::to_string(camera.height));
+  }
+  EdgeAlignSummary summary;
+  auto seconds = [&] {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  };
+  if (!IsFinite(*cam_from_map)) {
+    summary.reason = "the start pose is not finite";
+    return summary;
+  }
+  const Rigid3d start = *cam_from_map;
+  const cv::Mat field = EdgeDistanceField(options, grey);
+
+  const double r = options.prior_sigma_r_deg * M_PI / 180.0, t = options.prior_sigma_t_m;
+  Matrix6d prior_sqrt_information =
+      (Vector6d() << 1 / r, 1 / r, 1 / r, 1 / t, 1 / t, 1 / t).finished().asDiagonal();
+  if (options.prior_from_covariance && start_covariance != nullptr &&
+      start_covariance->allFinite()) {
+    const double trace_t = start_covariance->bottomRightCorner<3, 3>().trace();
+    if (trace_t > 0.0) {
+      const Matrix6d scaled = *start_covariance * (3.0 * t * t / trace_t);
+      const Eigen::LLT<Matrix6d> llt(scaled.inverse());
+      if (llt.info() == Eigen::Success && scaled.inverse().allFinite()) {
+        prior_sqrt_information = llt.matrixU();
+      }
+    }
+  }
+  ceres::Solver::Options solver_options;
+  solver_options.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;
+  solver_options.max_num_iterations = options.max_iterations;
+  solver_options.logging_type = ceres::SILENT;
+
+  PoseBlock block = ToPoseBlock(start);
+  std::vector<size_t> ids;
+  for (double sigma : options.blur_sigmas_px) {
+    const Rigid3d current = FromPoseBlock(block.data());
+    ids = SelectEdgePoints(options, camera, points_in_map, intensity, current);
+    if (static_cast<int>(ids.size()) < options.min_points) {
+      summary.num_points = static_cast<int>(ids.size());
+      summary.reason = "only " + std::to_string(ids.size()) + " edge points (need " +
+                       std::to_string(options.min_points) + ")";
+      summary.time_s = seconds();
+      return summary;
+    }
+    if (options.max_points > 0 && static_cast<int>(ids.size()) > options.max_points) {
+      // Every k-th, k = ceil(n / max_points): spread over the map's cell order.
+      const size_t k = (ids.size() + options.max_points - 1) / options.max_points;
+      size_t kept = 0;
+      for (size_t j = 0; j < ids.size(); j += k) ids[kept++] = ids[j];
+      ids.resize(kept);
+    }
+    cv::Mat blurred = field;
+    if (sigma > 0.0) cv::GaussianBlur(field, blurred, cv::Size(0, 0), sigma);
+    if (!blurred.isContinuous()) blurred = blurred.clone();
+    const EdgeDistanceError::Grid grid(blurred.ptr<float>(), 0, blurred.rows, 0, blurred.cols);
+    const EdgeDistanceError::Interpolator interpolator(grid);
+
+    const ceres::CauchyLoss loss(options.loss_scale_px / options.pixel_sigma_px);
+    std::vector<Eigen::Vector3d> points;
+    points.reserve(ids.size());
+    for (size_t i : ids) points.push_back(points_in_map[i].cast<double>());
+    ceres::Problem problem;
+    problem.AddResidualBlock(
+        new EdgeNormalCost(&interpolator, camera, options.pixel_sigma_px, std::move(points), &loss),
+        nullptr, block.data());
+    problem.AddResidualBlock(PosePriorError::Create(start, prior_sqrt_information), nullptr,
+                             block.data());
+    problem.SetManifold(block.data(), NewPoseManifold());
+    ceres::Solver::Summary ceres_summary;
+    ceres::Solve(solver_options, &problem, &ceres_summary);
+    if (!ceres_summary.IsSolutionUsable()) {
+      summary.reason = "Ceres failed: " + ceres_summary.message;
+      summary.time_s = seconds();
+      return summary;
+    }
+  }
+  const Rigid3d aligned = FromPoseBlock(block.data());
+  const PoseError step = ComputePoseError(aligned, start);
+  summary.num_points = static_cast<int>(ids.size());
+  summary.step_m = step.translation_m;
+  summary.step_deg = step.rotation_deg;
+  summary.start_mean_distance_px =
+      MeanDistance(field, camera, points_in_map, ids, start, options.truncate_px);
+  summary.final_mean_distance_px =
+      MeanDistance(field, camera, points_in_map, ids, aligned, options.truncate_px);
+  if (!IsFinite(aligned)) {
+    summary.reason = "the aligned pose is not finite";
+  } else if (step.translation_m > options.max_step_m || step.rotation_deg > options.max_step_deg) {
+    summary.reason = "the alignment moved " + std::to_string(step.translation_m) + " m / " +
+                     std::to_string(step.rotation_deg) + " deg (max " +
+                     std::to_string(options.max_step_m) + " m / " +
+                     std::to_string(options.max_step_deg) + " deg)";
+  } else {
+    summary.aligned = true;
+    *cam_from_map = aligned;
+  }
+  summary.time_s = seconds();
+  return summary;
+}
+
+}  // namespace lhmap

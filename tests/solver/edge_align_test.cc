@@ -1,0 +1,239 @@
+// Edge alignment (solver/edge_align.h) on a seeded synthetic scene: a striped road and a wall of
+// painted panels, seen by a pinhole camera. The image is ray-cast from the same geometry, so its
+// edges lie where the map's reflectance changes. Checks: the one-block cost equals per-point
+// EdgeDistanceError blocks under the same loss, its gradient matches numeric differentiation, the
+// edge points are the visible reflectance edges, the alignment recovers the pose from a start off
+// by the localizer's typical last-pass error, and every guard keeps the start.
+#include "lhmap/solver/edge_align.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <memory>
+#include <opencv2/imgproc.hpp>
+#include <random>
+
+#include "lhmap/solver/pose_manifold.h"
+#include "lhmap/solver/synthetic.h"
+
+namespace lhmap {
+namespace {
+
+constexpr double kRelTol = 1e-8;          // one-block vs per-point cost and gradient
+constexpr double kGradientRelTol = 1e-4;  // analytic vs central-difference gradient
+// After alignment from kStartT / kStartR: the edges are found to the pixel (Canny), so the
+// alignment is good to about a pixel's worth of pose: 250 px focal length, edges 5-25 m away.
+constexpr double kRecoveredT = 0.1;  // m
+constexpr double kRecoveredR = 0.2;  // deg
+constexpr double kGain = 0.6;        // and, summed over the starts, at most this share
+constexpr double kStartT = 0.15;     // m per axis
+constexpr double kStartR = 0.4;      // deg per axis
+
+// The scene of solver/synthetic.h at a small camera (fast tests).
+SyntheticEdgeScene MakeScene() {
+  return MakeSyntheticEdgeScene(PinholeCamera(250.0, 250.0, 200.0, 60.0, 400, 150), 5);
+}
+
+EdgeAlignOptions TestOptions() {
+  EdgeAlignOptions o;
+  o.max_points = 3000;
+  return o;
+}
+
+Rigid3d Perturbed(const Rigid3d& truth, double t_m, double r_deg, uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> unit(-1.0, 1.0);
+  Vector6d delta;
+  for (int k = 0; k < 3; ++k) delta[k] = unit(rng) * r_deg * M_PI / 180.0;
+  for (int k = 3; k < 6; ++k) delta[k] = unit(rng) * t_m;
+  PoseBlock in = ToPoseBlock(truth), out;
+  PoseManifold().Plus(in.data(), delta.data(), out.data());
+  return FromPoseBlock(out.data());
+}
+
+struct Field {
+  cv::Mat blurred;
+  std::unique_ptr<EdgeDistanceError::Grid> grid;
+  std::unique_ptr<EdgeDistanceError::Interpolator> interpolator;
+};
+
+Field MakeField(const SyntheticEdgeScene& s, double blur) {
+  Field f;
+  cv::GaussianBlur(EdgeDistanceField(TestOptions(), s.grey), f.blurred, cv::Size(0, 0), blur);
+  f.grid = std::make_unique<EdgeDistanceError::Grid>(f.blurred.ptr<float>(), 0, f.blurred.rows, 0,
+                                                     f.blurred.cols);
+  f.interpolator = std::make_unique<EdgeDistanceError::Interpolator>(*f.grid);
+  return f;
+}
+
+double Cost(ceres::Problem* problem, std::vector<double>* gradient) {
+  double cost = 0.0;
+  problem->Evaluate(ceres::Problem::EvaluateOptions(), &cost, nullptr, gradient, nullptr);
+  return cost;
+}
+
+TEST(EdgeNormalCost, MatchesPerPointBlocksAndNumericGradient) {
+  const SyntheticEdgeScene s = MakeScene();
+  const Field f = MakeField(s, 1.0);
+  const Rigid3d start = Perturbed(s.gt_cam_from_map, kStartT, kStartR, 1);
+  const std::vector<size_t> ids =
+      SelectEdgePoints(TestOptions(), s.camera, s.points, s.intensity, start);
+  ASSERT_GT(ids.size(), 500u);
+  constexpr double kSigma = 7.0;
+  ceres::CauchyLoss loss(2.0 / kSigma);
+  std::vector<Eigen::Vector3d> points;
+  for (size_t i : ids) points.push_back(s.points[i].cast<double>());
+
+  PoseBlock one = ToPoseBlock(start), many = one;
+  ceres::Problem::Options keep_loss;
+  keep_loss.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  ceres::Problem a(keep_loss), b(keep_loss);
+  a.AddResidualBlock(new EdgeNormalCost(f.interpolator.get(), s.camera, kSigma, points, &loss),
+                     nullptr, one.data());
+  a.SetManifold(one.data(), NewPoseManifold());
+  for (const Eigen::Vector3d& p : points) {
+    b.AddResidualBlock(EdgeDistanceError::Create(f.interpolator.get(), p, s.camera, kSigma), &loss,
+                       many.data());
+  }
+  b.SetManifold(many.data(), NewPoseManifold());
+  std::vector<double> ga, gb;
+  const double ca = Cost(&a, &ga), cb = Cost(&b, &gb);
+  EXPECT_NEAR(ca, cb, kRelTol * cb);
+  double gmax = 0.0;
+  for (double g : gb) gmax = std::max(gmax, std::abs(g));
+  ASSERT_EQ(ga.size(), 6u);
+  for (int k = 0; k < 6; ++k) EXPECT_NEAR(ga[k], gb[k], kRelTol * gmax) << k;
+
+  // Central differences of the cost along each tangent direction.
+  constexpr double kStep = 1e-6;
+  const PoseManifold manifold;
+  for (int k = 0; k < 6; ++k) {
+    double dp[6] = {0, 0, 0, 0, 0, 0}, dm[6] = {0, 0, 0, 0, 0, 0};
+    dp[k] = kStep;
+    dm[k] = -kStep;
+    const PoseBlock x = ToPoseBlock(start);
+    manifold.Plus(x.data(), dp, one.data());
+    const double up = Cost(&a, nullptr);
+    manifold.Plus(x.data(), dm, one.data());
+    const double down = Cost(&a, nullptr);
+    EXPECT_NEAR((up - down) / (2 * kStep), ga[k], kGradientRelTol * gmax) << k;
+  }
+}
+
+TEST(SelectEdgePoints, KeepsVisibleReflectanceEdgesOnly) {
+  const SyntheticEdgeScene s = MakeScene();
+  const std::vector<size_t> ids =
+      SelectEdgePoints(TestOptions(), s.camera, s.points, s.intensity, s.gt_cam_from_map);
+  ASSERT_GT(ids.size(), 500u);
+  const cv::Mat field = EdgeDistanceField(TestOptions(), s.grey);
+  int near_edge = 0;
+  for (size_t i : ids) {
+    EXPECT_LT(i, s.hidden_begin) << "a point behind the wall was selected";
+    const Eigen::Vector3d p = s.gt_cam_from_map * s.points[i].cast<double>();
+    const int u = static_cast<int>(std::lround(s.camera.fx * p.x() / p.z() + s.camera.cx));
+    const int v = static_cast<int>(std::lround(s.camera.fy * p.y() / p.z() + s.camera.cy));
+    if (field.at<float>(v, u) <= 3.0f) ++near_edge;
+  }
+  EXPECT_GT(near_edge, 0.9 * ids.size());
+  // Uniform intensity has no edges.
+  const std::vector<float> flat(s.points.size(), 0.3f);
+  EXPECT_TRUE(SelectEdgePoints(TestOptions(), s.camera, s.points, flat, s.gt_cam_from_map).empty());
+}
+
+TEST(AlignToImageEdges, RecoversThePoseFromTheLastPassesTypicalError) {
+  const SyntheticEdgeScene s = MakeScene();
+  PoseError sum_before, sum_after;
+  for (uint64_t seed = 1; seed <= 5; ++seed) {
+    const Rigid3d start = Perturbed(s.gt_cam_from_map, kStartT, kStartR, seed);
+    Rigid3d x = start;
+    const EdgeAlignSummary summary =
+        AlignToImageEdges(TestOptions(), s.camera, s.grey, s.points, s.intensity, &x);
+    ASSERT_TRUE(summary.aligned) << summary.reason;
+    const PoseError before = ComputePoseError(start, s.gt_cam_from_map);
+    const PoseError after = ComputePoseError(x, s.gt_cam_from_map);
+    EXPECT_LT(after.translation_m, kRecoveredT)
+        << "seed " << seed << " from " << before.translation_m;
+    EXPECT_LT(after.rotation_deg, kRecoveredR)
+        << "seed " << seed << " from " << before.rotation_deg;
+    sum_before.translation_m += before.translation_m;
+    sum_before.rotation_deg += before.rotation_deg;
+    sum_after.translation_m += after.translation_m;
+    sum_after.rotation_deg += after.rotation_deg;
+    EXPECT_LT(summary.final_mean_distance_px, summary.start_mean_distance_px);
+    EXPECT_GT(summary.num_points, 0);
+    EXPECT_NEAR(summary.step_m, ComputePoseError(x, start).translation_m, 1e-9);
+  }
+  EXPECT_LT(sum_after.translation_m, kGain * sum_before.translation_m);
+  EXPECT_LT(sum_after.rotation_deg, kGain * sum_before.rotation_deg);
+}
+
+TEST(AlignToImageEdges, GuardsKeepTheStart) {
+  const SyntheticEdgeScene s = MakeScene();
+  const Rigid3d start = Perturbed(s.gt_cam_from_map, kStartT, kStartR, 2);
+  {  // too few edge points
+    EdgeAlignOptions o = TestOptions();
+    o.min_points = 1000000;
+    o.max_points = 0;
+    Rigid3d x = start;
+    const EdgeAlignSummary summary =
+        AlignToImageEdges(o, s.camera, s.grey, s.points, s.intensity, &x);
+    EXPECT_FALSE(summary.aligned);
+    EXPECT_NE(summary.reason.find("edge points"), std::string::npos) << summary.reason;
+    EXPECT_EQ(ToPoseBlock(x), ToPoseBlock(start));
+  }
+  {  // a step beyond max_step_m
+    EdgeAlignOptions o = TestOptions();
+    o.max_step_m = 1e-4;
+    Rigid3d x = start;
+    const EdgeAlignSummary summary =
+        AlignToImageEdges(o, s.camera, s.grey, s.points, s.intensity, &x);
+    EXPECT_FALSE(summary.aligned);
+    EXPECT_NE(summary.reason.find("moved"), std::string::npos) << summary.reason;
+    EXPECT_EQ(ToPoseBlock(x), ToPoseBlock(start));
+  }
+  {  // bad input
+    Rigid3d x = start;
+    cv::Mat colour;
+    cv::cvtColor(s.grey, colour, cv::COLOR_GRAY2BGR);
+    EXPECT_THROW(AlignToImageEdges(TestOptions(), s.camera, colour, s.points, s.intensity, &x),
+                 std::invalid_argument);
+    Rigid3d not_finite = start;
+    not_finite.translation.x() = std::nan("");
+    EXPECT_FALSE(
+        AlignToImageEdges(TestOptions(), s.camera, s.grey, s.points, s.intensity, &not_finite)
+            .aligned);
+    const std::vector<float> short_intensity(3, 0.1f);
+    EXPECT_THROW(AlignToImageEdges(TestOptions(), s.camera, s.grey, s.points, short_intensity, &x),
+                 std::invalid_argument);
+  }
+}
+
+TEST(EdgeAlignOptions, CheckNamesTheKey) {
+  auto message = [](const EdgeAlignOptions& o) {
+    try {
+      o.Check();
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  EdgeAlignOptions o;
+  EXPECT_EQ(message(o), "");
+  o.blur_sigmas_px.clear();
+  EXPECT_NE(message(o).find("edge_alignment.blur_sigmas_px"), std::string::npos);
+  o = EdgeAlignOptions();
+  o.intensity_window_px = 4;
+  EXPECT_NE(message(o).find("odd"), std::string::npos);
+  o = EdgeAlignOptions();
+  o.pixel_sigma_px = 0.0;
+  EXPECT_NE(message(o).find("edge_alignment.pixel_sigma_px"), std::string::npos);
+  o = EdgeAlignOptions();
+  o.max_points = 10;
+  EXPECT_NE(message(o).find("edge_alignment.max_points"), std::string::npos);
+  o = EdgeAlignOptions();
+  o.canny_high = 10.0;
+  EXPECT_NE(message(o).find("edge_alignment.canny_high"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace lhmap
