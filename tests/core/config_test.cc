@@ -98,6 +98,25 @@ TEST(Config, WrongTypeAndOutOfRangeNameTheKey) {
   EXPECT_NE(e.find("section 'demo' must be a map"), std::string::npos) << e;
 }
 
+// Options whose Check() names its keys with the section already (as LocalizerOptions and
+// EdgeAlignOptions do): the error names the key once.
+struct PrefixedOptions {
+  int limit = 1;
+  template <typename Visitor>
+  void VisitFields(Visitor& v) {
+    v("limit", limit);
+  }
+  void Check() const { CheckInRange("prefixed.limit", limit, 1, 5); }
+};
+
+TEST(Config, ACheckThatNamesTheSectionIsNotPrefixedTwice) {
+  PrefixedOptions o;
+  const std::string e =
+      ErrorOf([&] { Config::FromString("prefixed: {limit: 9}", "p.yaml").Load("prefixed", &o); });
+  EXPECT_NE(e.find("p.yaml: prefixed.limit must be in [1, 5], got 9"), std::string::npos) << e;
+  EXPECT_EQ(e.find("prefixed.prefixed"), std::string::npos) << e;
+}
+
 TEST(Config, MalformedYamlAndMissingFile) {
   std::string e = ErrorOf([] { Config::FromString("demo: {a: [1, 2}\n", "d.yaml"); });
   EXPECT_NE(e.find("d.yaml:1: not valid YAML"), std::string::npos) << e;

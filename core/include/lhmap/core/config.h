@@ -213,7 +213,10 @@ class Config {
     try {
       loaded.Check();
     } catch (const std::invalid_argument& e) {
-      throw ConfigError(name_ + ": " + section + "." + e.what());
+      // Check() names keys bare ("passes") or with their section ("localizer.passes").
+      const std::string what = e.what();
+      const bool named = what.rfind(section + ".", 0) == 0;
+      throw ConfigError(name_ + ": " + (named ? what : section + "." + what));
     }
     *options = loaded;
   }
