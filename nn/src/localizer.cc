@@ -24,16 +24,6 @@ double SecondsSince(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
-// Keeps every k-th of `all` (in image order, so evenly over the image) when there are more than
-// `max` (0: keep all).
-void ThinOut(int max, std::vector<Correspondence>* all) {
-  if (max <= 0 || static_cast<int>(all->size()) <= max) return;
-  const size_t stride = (all->size() + max - 1) / max;
-  size_t kept = 0;
-  for (size_t i = 0; i < all->size(); i += stride) (*all)[kept++] = (*all)[i];
-  all->resize(kept);
-}
-
 }  // namespace
 
 void LocalizerOptions::Check() const {
@@ -237,7 +227,7 @@ LocalizationResult Localizer::Localize(const cv::Mat& image_bgr, const PinholeCa
       planes.stride = n.input_width;
       FlowCorrespondences(depth, impl_->map.points, map_ids, planes, o.max_flow_px,
                           &correspondences);
-      ThinOut(o.max_correspondences, &correspondences);
+      ThinOutEvenly(o.max_correspondences, &correspondences);
       PosePrior prior;
       Rigid3d x = from;
       if (o.mode == "hybrid") {

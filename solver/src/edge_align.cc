@@ -11,6 +11,7 @@
 #include <stdexcept>
 
 #include "lhmap/core/config.h"
+#include "lhmap/solver/refine.h"
 #include "lhmap/solver/reprojection_normal_cost.h"
 #include "lhmap/solver/residuals.h"
 
@@ -210,8 +211,9 @@ double MeanDistance(const cv::Mat& field, const PinholeCamera& camera,
     const Eigen::Vector3d p = cam_from_map * points[i].cast<double>();
     double d = cap;
     if (p.z() > kMinPointDepthM) {
-      const int u = static_cast<int>(std::lround(camera.fx * p.x() / p.z() + camera.cx));
-      const int v = static_cast<int>(std::lround(camera.fy * p.y() / p.z() + camera.cy));
+      const Eigen::Vector2d uv = camera.Project(p);
+      const int u = static_cast<int>(std::lround(uv.x())),
+                v = static_cast<int>(std::lround(uv.y()));
       if (u >= 0 && v >= 0 && u < field.cols && v < field.rows) d = field.at<float>(v, u);
     }
     sum += d;
@@ -275,13 +277,7 @@ EdgeAlignSummary AlignToImageEdges(const EdgeAlignOptions& options, const Pinhol
       summary.time_s = seconds();
       return summary;
     }
-    if (options.max_points > 0 && static_cast<int>(ids.size()) > options.max_points) {
-      // Every k-th, k = ceil(n / max_points): spread over the map's cell order.
-      const size_t k = (ids.size() + options.max_points - 1) / options.max_points;
-      size_t kept = 0;
-      for (size_t j = 0; j < ids.size(); j += k) ids[kept++] = ids[j];
-      ids.resize(kept);
-    }
+    ThinOutEvenly(options.max_points, &ids);  // spread over the map's cell order
     cv::Mat blurred = field;
     if (sigma > 0.0) cv::GaussianBlur(field, blurred, cv::Size(0, 0), sigma);
     if (!blurred.isContinuous()) blurred = blurred.clone();

@@ -60,6 +60,12 @@ class LocalizerTest : public ::testing::Test {
                                        sequence_->calibration().Cam2FromVelo());
   }
 
+  // A localizer of the shipped model on the tiny sequence's map.
+  static std::unique_ptr<Localizer> ShippedLocalizer(const LocalizerOptions& o) {
+    return std::make_unique<Localizer>(o, PoseNetOptions::Preset("cpu"), TorchRuntimeOptions(),
+                                       *map_, sequence_->calibration().Cam2FromVelo());
+  }
+
   static LocalizerOptions ShippedOptions(const std::string& mode) {
     LocalizerOptions o;
     o.mode = mode;
@@ -339,24 +345,20 @@ TEST_F(LocalizerTest, ShippedModelShrinksTheErrorOnTheTinySequence) {
 // localizer from that start gives. Beyond the distance threshold only.
 TEST_F(LocalizerTest, TwoHypothesesKeepThePassTwoRunWithMoreInliers) {
   ASSERT_TRUE(std::filesystem::exists(kShippedModel)) << kShippedModel;
-  auto localizer = [&](LocalizerOptions o) {
-    return std::make_unique<Localizer>(o, PoseNetOptions::Preset("cpu"), TorchRuntimeOptions(),
-                                       *map_, sequence_->calibration().Cam2FromVelo());
-  };
   LocalizerOptions o = ShippedOptions("hybrid");
   o.edge_alignment.enabled = false;       // pass 2 is compared with one-pass runs
   o.two_hypotheses_min_distance_m = 0.0;  // always both
-  auto both = localizer(o);
+  auto both = ShippedLocalizer(o);
   o.two_hypotheses = false;
-  auto solve_only = localizer(o);
+  auto solve_only = ShippedLocalizer(o);
   o.two_hypotheses = true;
   o.two_hypotheses_min_distance_m = 1e4;  // never both
-  auto never = localizer(o);
+  auto never = ShippedLocalizer(o);
   // Pass 2 alone: one solving pass without the coarse level.
   o.passes = 1;
   o.coarse_passes = 0;
   o.two_hypotheses = false;
-  auto pass2 = localizer(o);
+  auto pass2 = ShippedLocalizer(o);
   auto ratio = [](const PassResult& p) {
     return static_cast<double>(p.inliers) / std::max(1, p.correspondences);
   };
@@ -400,16 +402,12 @@ TEST_F(LocalizerTest, TwoHypothesesKeepThePassTwoRunWithMoreInliers) {
 // never runs it.
 TEST_F(LocalizerTest, EdgeAlignmentFollowsTheLastSolveOnly) {
   ASSERT_TRUE(std::filesystem::exists(kShippedModel)) << kShippedModel;
-  auto localizer = [&](const LocalizerOptions& o) {
-    return std::make_unique<Localizer>(o, PoseNetOptions::Preset("cpu"), TorchRuntimeOptions(),
-                                       *map_, sequence_->calibration().Cam2FromVelo());
-  };
   LocalizerOptions o = ShippedOptions("hybrid");
   ASSERT_TRUE(o.edge_alignment.enabled);  // the default
-  auto with = localizer(o);
+  auto with = ShippedLocalizer(o);
   o.edge_alignment.enabled = false;
-  auto without = localizer(o);
-  auto mlp = localizer(ShippedOptions("mlp"));
+  auto without = ShippedLocalizer(o);
+  auto mlp = ShippedLocalizer(ShippedOptions("mlp"));
   const std::vector<FramePerturbation> perturbations =
       SamplePerturbations({0, 1, 2, 3}, 7, /*max_t_m=*/2.0, /*max_r_deg=*/10.0);
   int aligned = 0;

@@ -72,6 +72,18 @@ void FlowCorrespondences(const DepthImage& depth, const std::vector<Eigen::Vecto
                          const std::vector<uint32_t>& map_ids, const FlowPlanes& flow,
                          double max_flow_px, std::vector<Correspondence>* out);
 
+/// Keeps every k-th element, k = ceil(size / max), when there are more than `max` (0: all): an
+/// even thinning in the vector's order (the localizer's correspondences in image order, edge
+/// points in map order).
+template <typename T>
+void ThinOutEvenly(int max, std::vector<T>* all) {
+  if (max <= 0 || static_cast<int>(all->size()) <= max) return;
+  const size_t stride = (all->size() + max - 1) / max;
+  size_t kept = 0;
+  for (size_t i = 0; i < all->size(); i += stride) (*all)[kept++] = (*all)[i];
+  all->resize(kept);
+}
+
 /// A Gaussian prior on cam_from_map in the tangent convention of pose_manifold.h. A zero
 /// sqrt_information means no prior.
 struct PosePrior {
