@@ -184,7 +184,27 @@ RefinementSummary RefinePose(const RefinerOptions& options, const PinholeCamera&
     const double t = stages == 1 ? 1.0 : static_cast<double>(stage) / (stages - 1);
     const double scale = first_scale * std::pow(final_scale / first_scale, t);
     if (robust_loss) robust.reset(NewRobustLoss(options.loss, scale));
-    problem = make_problem(last ? used : coarse);
+    // A stage starts where the last one ended: the points that one did not see and that it put
+    // behind the camera leave (their residual cannot be evaluated there).
+    const Rigid3d stage_start = FromPoseBlock(block.data());
+    auto in_front = [&](size_t i) {
+      return (stage_start * correspondences[i].point_in_map).z() >= kMinPointDepthM;
+    };
+    if (stage > 0) {
+      used.erase(std::remove_if(used.begin(), used.end(), [&](size_t i) { return !in_front(i); }),
+                 used.end());
+      coarse.erase(
+          std::remove_if(coarse.begin(), coarse.end(), [&](size_t i) { return !in_front(i); }),
+          coarse.end());
+      if (static_cast<int>(used.size()) < options.min_correspondences) {
+        RefinementSummary s = Fail("too few correspondences in front of the camera after stage " +
+                                   std::to_string(stage) + ": " + std::to_string(used.size()) +
+                                   ", need " + std::to_string(options.min_correspondences));
+        s.num_correspondences = static_cast<int>(used.size());
+        return s;
+      }
+    }
+    problem = make_problem(last || coarse.empty() ? used : coarse);
     if (last) {
       // The initial cost at the final robust scale, so that initial and final cost compare.
       const PoseBlock current = block;

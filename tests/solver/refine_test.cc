@@ -60,6 +60,36 @@ INSTANTIATE_TEST_SUITE_P(NoiseAndOutliers, RefineRecovery,
                                   std::to_string(static_cast<int>(100 * info.param.outlier_rate));
                          });
 
+// The coarse annealing stages see every other correspondence (annealing_max_points); a point
+// left out of them that the coarse solution puts behind the camera must not fail the last stage
+// (it did, as "Residual and Jacobian evaluation failed", in about 1 frame of 1000).
+TEST(RefinePose, PointsThatTheCoarseStagesPutBehindTheCameraAreDropped) {
+  std::mt19937_64 rng(7);
+  SyntheticProblem p = MakeSyntheticProblem(rng, 2000, 1.0, 0.0);
+  // The start lies 1.5 m behind the truth: points 1-1.4 m ahead of the start camera lie behind
+  // the true one. Ten of them, at odd indices (outside the coarse subset), aimed at random pixels.
+  const Rigid3d start(p.gt_cam_from_map.rotation,
+                      p.gt_cam_from_map.translation + Eigen::Vector3d(0.0, 0.0, 1.5));
+  const Rigid3d map_from_start = start.Inverse();
+  std::uniform_real_distribution<double> near(1.0, 1.4), side(-0.3, 0.3);
+  std::uniform_real_distribution<double> u(0.0, p.camera.width), v(0.0, p.camera.height);
+  for (int k = 0; k < 10; ++k) {
+    Correspondence& c = p.correspondences[2 * (50 * k) + 1];
+    c.point_in_map = map_from_start * Eigen::Vector3d(side(rng), side(rng), near(rng));
+    c.target_px = Eigen::Vector2d(u(rng), v(rng));
+  }
+  RefinerOptions options;
+  options.annealing_max_points = 1000;  // every other correspondence before the last stage
+  Rigid3d estimate = start;
+  const RefinementSummary s =
+      RefinePose(options, p.camera, p.correspondences, PosePrior{}, &estimate, nullptr);
+  ASSERT_TRUE(s.success) << s.reason;
+  const PoseError e = ComputePoseError(estimate, p.gt_cam_from_map);
+  EXPECT_LT(e.translation_m, kRecoveredTranslationM);
+  EXPECT_LT(e.rotation_deg, kRecoveredRotationDeg);
+  EXPECT_LE(s.num_correspondences, 2000 - 10);
+}
+
 TEST(RefinePose, HeatWeightsThatDownWeightOutliersHelp) {
   std::mt19937_64 rng(7);
   double err_plain = 0, err_weighted = 0;
