@@ -27,7 +27,9 @@ edge_alignment:
   blur_sigmas_px: [1.0]   # one solve per entry
   pixel_sigma_px: 5.0     # against the solve's pose as a prior, shaped by the solve's covariance
   prior_from_covariance: true   # (scaled to 0.3 m per axis; false: 0.3 m, 1 deg per axis)
-  intensity_step: 0.15    # LiDAR intensity span that makes a map point an edge point
+  intensity_step: 0.15    # LiDAR intensity step across which a pair of neighbours gives an
+  pair_reach_u_px: 3      # edge point (their midpoint), the partner searched up to 3 px across
+  pair_reach_v_px: 6      # and 6 px up and down (KITTI's beams lie ~5 px apart)
   max_points: 2000
 network:
   preset: cpu             # flow_decoder: match with match_refine_displacement: 3 and

@@ -3,6 +3,7 @@
 #include <ceres/ceres.h>
 
 #include <Eigen/Cholesky>
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -27,12 +28,12 @@ void EdgeAlignOptions::Check() const {
   }
   for (double s : blur_sigmas_px) CheckInRange("edge_alignment.blur_sigmas_px[]", s, 0.0, 50.0);
   CheckInRange("edge_alignment.intensity_step", intensity_step, 0.0, 1e6);
-  CheckInRange("edge_alignment.intensity_window_px", intensity_window_px, 1, 99);
+  CheckInRange("edge_alignment.pair_reach_u_px", pair_reach_u_px, 0, 50);
+  CheckInRange("edge_alignment.pair_reach_v_px", pair_reach_v_px, 0, 50);
   CheckInRange("edge_alignment.occlusion_window_px", occlusion_window_px, 1, 99);
-  if (intensity_window_px % 2 == 0 || occlusion_window_px % 2 == 0) {
-    throw std::invalid_argument(
-        "edge_alignment.intensity_window_px and occlusion_window_px must be odd, got " +
-        std::to_string(intensity_window_px) + " and " + std::to_string(occlusion_window_px));
+  if (occlusion_window_px % 2 == 0) {
+    throw std::invalid_argument("edge_alignment.occlusion_window_px must be odd, got " +
+                                std::to_string(occlusion_window_px));
   }
   CheckInRange("edge_alignment.depth_tolerance", depth_tolerance, 0.0, 10.0);
   CheckPositive("edge_alignment.min_depth_m", min_depth_m);
@@ -100,10 +101,11 @@ std::vector<Projected> ProjectInto(const EdgeAlignOptions& o, const PinholeCamer
 
 }  // namespace
 
-std::vector<size_t> SelectEdgePoints(const EdgeAlignOptions& o, const PinholeCamera& camera,
-                                     const std::vector<Eigen::Vector3f>& points_in_map,
-                                     const std::vector<float>& intensity,
-                                     const Rigid3d& cam_from_map) {
+std::vector<Eigen::Vector3d> SelectEdgePoints(const EdgeAlignOptions& o,
+                                              const PinholeCamera& camera,
+                                              const std::vector<Eigen::Vector3f>& points_in_map,
+                                              const std::vector<float>& intensity,
+                                              const Rigid3d& cam_from_map) {
   if (intensity.size() != points_in_map.size()) {
     throw std::invalid_argument("SelectEdgePoints: " + std::to_string(intensity.size()) +
                                 " intensities for " + std::to_string(points_in_map.size()) +
@@ -111,35 +113,82 @@ std::vector<size_t> SelectEdgePoints(const EdgeAlignOptions& o, const PinholeCam
   }
   const std::vector<Projected> projected = ProjectInto(o, camera, points_in_map, cam_from_map);
   constexpr float kInf = std::numeric_limits<float>::infinity();
-  // Visibility: a point is seen when no point in its neighbourhood is clearly nearer.
-  cv::Mat nearest(camera.height, camera.width, CV_32F, cv::Scalar(kInf));
-  for (const Projected& p : projected) {
+  // Full-image buffers, kept per thread between calls: allocating and first touching them anew
+  // in every call made the selection ~2.5x slower (edge_align_benchmark, docs/solver.md).
+  struct Buffers {
+    cv::Mat nearest, owner, nearest_around, seen, brightest;
+  };
+  thread_local Buffers buffers;
+  // The nearest point of each pixel (z-buffer), and which point it is.
+  cv::Mat& nearest = buffers.nearest;
+  cv::Mat& owner = buffers.owner;
+  nearest.create(camera.height, camera.width, CV_32F);
+  nearest.setTo(cv::Scalar(kInf));
+  owner.create(camera.height, camera.width, CV_32S);
+  owner.setTo(cv::Scalar(-1));
+  for (size_t k = 0; k < projected.size(); ++k) {
+    const Projected& p = projected[k];
     float& z = nearest.at<float>(p.v, p.u);
-    z = std::min(z, p.z);
-  }
-  cv::Mat nearest_around;
-  cv::erode(nearest, nearest_around,
-            cv::Mat::ones(o.occlusion_window_px, o.occlusion_window_px, CV_8U));
-  std::vector<const Projected*> visible;
-  cv::Mat high(camera.height, camera.width, CV_32F, cv::Scalar(-kInf));
-  cv::Mat low(camera.height, camera.width, CV_32F, cv::Scalar(kInf));
-  for (const Projected& p : projected) {
-    if (p.z > nearest_around.at<float>(p.v, p.u) * (1.0 + o.depth_tolerance) + 0.1) continue;
-    visible.push_back(&p);
-    const float i = intensity[p.index];
-    high.at<float>(p.v, p.u) = std::max(high.at<float>(p.v, p.u), i);
-    low.at<float>(p.v, p.u) = std::min(low.at<float>(p.v, p.u), i);
-  }
-  const cv::Mat window = cv::Mat::ones(o.intensity_window_px, o.intensity_window_px, CV_8U);
-  cv::dilate(high, high, window);
-  cv::erode(low, low, window);
-  std::vector<size_t> selected;
-  for (const Projected* p : visible) {
-    if (high.at<float>(p->v, p->u) - low.at<float>(p->v, p->u) > o.intensity_step) {
-      selected.push_back(p->index);
+    if (p.z < z) {
+      z = p.z;
+      owner.at<int>(p.v, p.u) = static_cast<int>(k);
     }
   }
-  return selected;
+  // Visibility: a point is seen when no point in its neighbourhood is clearly nearer.
+  cv::Mat& nearest_around = buffers.nearest_around;
+  cv::erode(nearest, nearest_around,
+            cv::Mat::ones(o.occlusion_window_px, o.occlusion_window_px, CV_8U));
+  std::vector<char> visible(projected.size());
+  // seen: the intensity of each pixel's nearest point where that point is visible, -inf
+  // elsewhere; brightest: its maximum within a partner's reach, so that the points with no
+  // bright enough partner (most) skip the search.
+  cv::Mat& seen = buffers.seen;
+  seen.create(camera.height, camera.width, CV_32F);
+  seen.setTo(cv::Scalar(-kInf));
+  for (size_t k = 0; k < projected.size(); ++k) {
+    const Projected& p = projected[k];
+    visible[k] = p.z <= nearest_around.at<float>(p.v, p.u) * (1.0 + o.depth_tolerance) + 0.1;
+    if (visible[k] && owner.at<int>(p.v, p.u) == static_cast<int>(k)) {
+      seen.at<float>(p.v, p.u) = intensity[p.index];
+    }
+  }
+  cv::Mat& brightest = buffers.brightest;
+  cv::dilate(seen, brightest,
+             cv::Mat::ones(2 * o.pair_reach_v_px + 1, 2 * o.pair_reach_u_px + 1, CV_8U));
+  // Each visible point pairs with its nearest brighter partner; the pair's midpoint is the edge
+  // point (each pair once: from its darker side).
+  struct Offset {
+    int du, dv, d2;
+  };
+  std::vector<Offset> offsets;
+  for (int dv = -o.pair_reach_v_px; dv <= o.pair_reach_v_px; ++dv) {
+    for (int du = -o.pair_reach_u_px; du <= o.pair_reach_u_px; ++du) {
+      if (du != 0 || dv != 0) offsets.push_back({du, dv, du * du + dv * dv});
+    }
+  }
+  std::stable_sort(offsets.begin(), offsets.end(),
+                   [](const Offset& a, const Offset& b) { return a.d2 < b.d2; });
+  std::vector<Eigen::Vector3d> edge_points;
+  for (size_t k = 0; k < projected.size(); ++k) {
+    if (!visible[k]) continue;
+    const Projected& p = projected[k];
+    const float brighter = intensity[p.index] + static_cast<float>(o.intensity_step);
+    if (!(brightest.at<float>(p.v, p.u) > brighter)) continue;
+    const float max_dz = static_cast<float>(o.depth_tolerance) * p.z + 0.1f;
+    int partner = -1;
+    for (const Offset& d : offsets) {  // nearest first: the first match is the partner
+      const int u = p.u + d.du, v = p.v + d.dv;
+      if (u < 0 || v < 0 || u >= camera.width || v >= camera.height) continue;
+      if (seen.at<float>(v, u) > brighter && std::abs(nearest.at<float>(v, u) - p.z) <= max_dz) {
+        partner = owner.at<int>(v, u);
+        break;
+      }
+    }
+    if (partner < 0) continue;
+    edge_points.push_back(
+        0.5 * (points_in_map[p.index] + points_in_map[projected[partner].index]).cast<double>());
+  }
+  return edge_points;
 }
 
 ceres::CostFunction* EdgeDistanceError::Create(const Interpolator* field,
@@ -203,12 +252,12 @@ bool EdgeNormalCost::Evaluate(double const* const* parameters, double* residuals
 namespace {
 
 double MeanDistance(const cv::Mat& field, const PinholeCamera& camera,
-                    const std::vector<Eigen::Vector3f>& points, const std::vector<size_t>& ids,
-                    const Rigid3d& cam_from_map, double cap) {
-  if (ids.empty()) return 0.0;
+                    const std::vector<Eigen::Vector3d>& points, const Rigid3d& cam_from_map,
+                    double cap) {
+  if (points.empty()) return 0.0;
   double sum = 0.0;
-  for (size_t i : ids) {
-    const Eigen::Vector3d p = cam_from_map * points[i].cast<double>();
+  for (const Eigen::Vector3d& x : points) {
+    const Eigen::Vector3d p = cam_from_map * x;
     double d = cap;
     if (p.z() > kMinPointDepthM) {
       const Eigen::Vector2d uv = camera.Project(p);
@@ -218,7 +267,7 @@ double MeanDistance(const cv::Mat& field, const PinholeCamera& camera,
     }
     sum += d;
   }
-  return sum / static_cast<double>(ids.size());
+  return sum / static_cast<double>(points.size());
 }
 
 }  // namespace
@@ -266,18 +315,18 @@ EdgeAlignSummary AlignToImageEdges(const EdgeAlignOptions& options, const Pinhol
   solver_options.logging_type = ceres::SILENT;
 
   PoseBlock block = ToPoseBlock(start);
-  std::vector<size_t> ids;
+  std::vector<Eigen::Vector3d> edge_points;
   for (double sigma : options.blur_sigmas_px) {
     const Rigid3d current = FromPoseBlock(block.data());
-    ids = SelectEdgePoints(options, camera, points_in_map, intensity, current);
-    if (static_cast<int>(ids.size()) < options.min_points) {
-      summary.num_points = static_cast<int>(ids.size());
-      summary.reason = "only " + std::to_string(ids.size()) + " edge points (need " +
+    edge_points = SelectEdgePoints(options, camera, points_in_map, intensity, current);
+    if (static_cast<int>(edge_points.size()) < options.min_points) {
+      summary.num_points = static_cast<int>(edge_points.size());
+      summary.reason = "only " + std::to_string(edge_points.size()) + " edge points (need " +
                        std::to_string(options.min_points) + ")";
       summary.time_s = seconds();
       return summary;
     }
-    ThinOutEvenly(options.max_points, &ids);  // spread over the map's cell order
+    ThinOutEvenly(options.max_points, &edge_points);  // spread over the map's cell order
     cv::Mat blurred = field;
     if (sigma > 0.0) cv::GaussianBlur(field, blurred, cv::Size(0, 0), sigma);
     if (!blurred.isContinuous()) blurred = blurred.clone();
@@ -285,12 +334,9 @@ EdgeAlignSummary AlignToImageEdges(const EdgeAlignOptions& options, const Pinhol
     const EdgeDistanceError::Interpolator interpolator(grid);
 
     const ceres::CauchyLoss loss(options.loss_scale_px / options.pixel_sigma_px);
-    std::vector<Eigen::Vector3d> points;
-    points.reserve(ids.size());
-    for (size_t i : ids) points.push_back(points_in_map[i].cast<double>());
     ceres::Problem problem;
     problem.AddResidualBlock(
-        new EdgeNormalCost(&interpolator, camera, options.pixel_sigma_px, std::move(points), &loss),
+        new EdgeNormalCost(&interpolator, camera, options.pixel_sigma_px, edge_points, &loss),
         nullptr, block.data());
     problem.AddResidualBlock(PosePriorError::Create(start, prior_sqrt_information), nullptr,
                              block.data());
@@ -305,13 +351,13 @@ EdgeAlignSummary AlignToImageEdges(const EdgeAlignOptions& options, const Pinhol
   }
   const Rigid3d aligned = FromPoseBlock(block.data());
   const PoseError step = ComputePoseError(aligned, start);
-  summary.num_points = static_cast<int>(ids.size());
+  summary.num_points = static_cast<int>(edge_points.size());
   summary.step_m = step.translation_m;
   summary.step_deg = step.rotation_deg;
   summary.start_mean_distance_px =
-      MeanDistance(field, camera, points_in_map, ids, start, options.truncate_px);
+      MeanDistance(field, camera, edge_points, start, options.truncate_px);
   summary.final_mean_distance_px =
-      MeanDistance(field, camera, points_in_map, ids, aligned, options.truncate_px);
+      MeanDistance(field, camera, edge_points, aligned, options.truncate_px);
   if (!IsFinite(aligned)) {
     summary.reason = "the aligned pose is not finite";
   } else if (step.translation_m > options.max_step_m || step.rotation_deg > options.max_step_deg) {

@@ -66,11 +66,21 @@ SyntheticEdgeScene MakeSyntheticEdgeScene(const PinholeCamera& camera, uint64_t 
     s.points.push_back((map_from_cam * p_cam).cast<float>());
     s.intensity.push_back(paint ? 0.5f : 0.1f);
   };
-  for (double x = -12.0; x <= 12.0; x += 0.1) {
-    for (double z = 4.0; z < kWallZ; z += 0.1) add({x, kRoadY, z}, RoadPaint(x, z));
+  // Each sample jittered within its 0.1 m cell, as a scan's returns never line up with the
+  // paint's borders.
+  std::mt19937_64 jitter_rng(seed * 7919 + 1);
+  std::uniform_real_distribution<double> jitter(-0.04, 0.04);
+  for (double x0 = -12.0; x0 <= 12.0; x0 += 0.1) {
+    for (double z0 = 4.0; z0 < kWallZ; z0 += 0.1) {
+      const double x = x0 + jitter(jitter_rng), z = z0 + jitter(jitter_rng);
+      add({x, kRoadY, z}, RoadPaint(x, z));
+    }
   }
-  for (double x = -15.0; x <= 15.0; x += 0.1) {
-    for (double y = -6.0; y <= kRoadY; y += 0.1) add({x, y, kWallZ}, WallPaint(x, y));
+  for (double x0 = -15.0; x0 <= 15.0; x0 += 0.1) {
+    for (double y0 = -6.0; y0 <= kRoadY; y0 += 0.1) {
+      const double x = x0 + jitter(jitter_rng), y = std::min(kRoadY, y0 + jitter(jitter_rng));
+      add({x, y, kWallZ}, WallPaint(x, y));
+    }
   }
   s.hidden_begin = s.points.size();
   std::mt19937_64 rng(seed);

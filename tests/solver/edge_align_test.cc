@@ -8,6 +8,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <memory>
 #include <opencv2/imgproc.hpp>
@@ -21,13 +22,18 @@ namespace {
 
 constexpr double kRelTol = 1e-8;          // one-block vs per-point cost and gradient
 constexpr double kGradientRelTol = 1e-4;  // analytic vs central-difference gradient
-// After alignment from kStartT / kStartR: the edges are found to the pixel (Canny), so the
-// alignment is good to about a pixel's worth of pose: 250 px focal length, edges 5-25 m away.
-constexpr double kRecoveredT = 0.1;  // m
-constexpr double kRecoveredR = 0.2;  // deg
-constexpr double kGain = 0.6;        // and, summed over the starts, at most this share
-constexpr double kStartT = 0.15;     // m per axis
-constexpr double kStartR = 0.4;      // deg per axis
+// After alignment from kStartT / kStartR: the edges are found to the pixel (Canny) and the edge
+// points lie on the paint's borders, so the alignment is good to well under a pixel's worth of
+// pose: 250 px focal length, edges 5-25 m away (measured: 0.03-0.05 m, 0.01-0.05 deg).
+constexpr double kRecoveredT = 0.07;  // m
+constexpr double kRecoveredR = 0.1;   // deg
+constexpr double kGain = 0.6;         // and, summed over the starts, at most this share
+constexpr double kStartT = 0.15;      // m per axis
+// Edge points at the truth: the midpoints of pairs across a paint border lie on it, to the
+// Canny edge's pixel (the scene's points are 0.1 m apart: 1-6 px at this camera).
+constexpr float kMedianEdgeDistancePx = 1.0f;
+constexpr float kP90EdgeDistancePx = 2.0f;
+constexpr double kStartR = 0.4;  // deg per axis
 
 // The scene of solver/synthetic.h at a small camera (fast tests).
 SyntheticEdgeScene MakeScene() {
@@ -76,13 +82,11 @@ TEST(EdgeNormalCost, MatchesPerPointBlocksAndNumericGradient) {
   const SyntheticEdgeScene s = MakeScene();
   const Field f = MakeField(s, 1.0);
   const Rigid3d start = Perturbed(s.gt_cam_from_map, kStartT, kStartR, 1);
-  const std::vector<size_t> ids =
+  const std::vector<Eigen::Vector3d> points =
       SelectEdgePoints(TestOptions(), s.camera, s.points, s.intensity, start);
-  ASSERT_GT(ids.size(), 500u);
+  ASSERT_GT(points.size(), 500u);
   constexpr double kSigma = 7.0;
   ceres::CauchyLoss loss(2.0 / kSigma);
-  std::vector<Eigen::Vector3d> points;
-  for (size_t i : ids) points.push_back(s.points[i].cast<double>());
 
   PoseBlock one = ToPoseBlock(start), many = one;
   ceres::Problem::Options keep_loss;
@@ -122,19 +126,25 @@ TEST(EdgeNormalCost, MatchesPerPointBlocksAndNumericGradient) {
 
 TEST(SelectEdgePoints, KeepsVisibleReflectanceEdgesOnly) {
   const SyntheticEdgeScene s = MakeScene();
-  const std::vector<size_t> ids =
+  const std::vector<Eigen::Vector3d> edge_points =
       SelectEdgePoints(TestOptions(), s.camera, s.points, s.intensity, s.gt_cam_from_map);
-  ASSERT_GT(ids.size(), 500u);
+  ASSERT_GT(edge_points.size(), 500u);
   const cv::Mat field = EdgeDistanceField(TestOptions(), s.grey);
-  int near_edge = 0;
-  for (size_t i : ids) {
-    EXPECT_LT(i, s.hidden_begin) << "a point behind the wall was selected";
-    const Eigen::Vector3d p = s.gt_cam_from_map * s.points[i].cast<double>();
+  double wall_z = 0.0;  // the farthest point in sight; the hidden ones lie 5 m behind
+  for (size_t i = 0; i < s.hidden_begin; ++i) {
+    wall_z = std::max(wall_z, (s.gt_cam_from_map * s.points[i].cast<double>()).z());
+  }
+  std::vector<float> distance;
+  for (const Eigen::Vector3d& x : edge_points) {
+    const Eigen::Vector3d p = s.gt_cam_from_map * x;
+    ASSERT_LT(p.z(), wall_z + 0.5) << "a point behind the wall was paired";
     const int u = static_cast<int>(std::lround(s.camera.fx * p.x() / p.z() + s.camera.cx));
     const int v = static_cast<int>(std::lround(s.camera.fy * p.y() / p.z() + s.camera.cy));
-    if (field.at<float>(v, u) <= 3.0f) ++near_edge;
+    distance.push_back(field.at<float>(v, u));
   }
-  EXPECT_GT(near_edge, 0.9 * ids.size());
+  std::sort(distance.begin(), distance.end());
+  EXPECT_LE(distance[distance.size() / 2], kMedianEdgeDistancePx);
+  EXPECT_LE(distance[distance.size() * 9 / 10], kP90EdgeDistancePx);
   // Uniform intensity has no edges.
   const std::vector<float> flat(s.points.size(), 0.3f);
   EXPECT_TRUE(SelectEdgePoints(TestOptions(), s.camera, s.points, flat, s.gt_cam_from_map).empty());
@@ -222,8 +232,11 @@ TEST(EdgeAlignOptions, CheckNamesTheKey) {
   o.blur_sigmas_px.clear();
   EXPECT_NE(message(o).find("edge_alignment.blur_sigmas_px"), std::string::npos);
   o = EdgeAlignOptions();
-  o.intensity_window_px = 4;
+  o.occlusion_window_px = 4;
   EXPECT_NE(message(o).find("odd"), std::string::npos);
+  o = EdgeAlignOptions();
+  o.pair_reach_v_px = -1;
+  EXPECT_NE(message(o).find("edge_alignment.pair_reach_v_px"), std::string::npos);
   o = EdgeAlignOptions();
   o.pixel_sigma_px = 0.0;
   EXPECT_NE(message(o).find("edge_alignment.pixel_sigma_px"), std::string::npos);

@@ -31,11 +31,15 @@ struct EdgeAlignOptions {
   /// One solve per entry, coarse to fine: the distance field blurred with this sigma (pixels; 0:
   /// unblurred). The edge points are selected again at the start of each.
   std::vector<double> blur_sigmas_px = {1.0};
-  // The map's edge points, among those visible at the current pose (the nearest within
-  // occlusion_window_px, by depth_tolerance): a point is an edge point when the LiDAR intensity
-  // of the visible points within intensity_window_px spans more than intensity_step.
+  // The map's edge points, among the points visible at the current pose (the nearest within
+  // occlusion_window_px, by depth_tolerance): the midpoint of each visible point and its nearest
+  // visible partner on the same surface (depths within depth_tolerance) whose LiDAR intensity is
+  // more than intensity_step higher, searched up to pair_reach_u_px across and pair_reach_v_px
+  // along the image's columns (a scan line's returns lie ~2.4 px apart in KITTI's image, its
+  // beams ~5 px).
   double intensity_step = 0.15;
-  int intensity_window_px = 5;
+  int pair_reach_u_px = 3;
+  int pair_reach_v_px = 6;
   int occlusion_window_px = 7;
   double depth_tolerance = 0.05;  // relative, plus 0.1 m
   double min_depth_m = 0.5;
@@ -66,7 +70,8 @@ struct EdgeAlignOptions {
     v("truncate_px", truncate_px);
     v("blur_sigmas_px", blur_sigmas_px);
     v("intensity_step", intensity_step);
-    v("intensity_window_px", intensity_window_px);
+    v("pair_reach_u_px", pair_reach_u_px);
+    v("pair_reach_v_px", pair_reach_v_px);
     v("occlusion_window_px", occlusion_window_px);
     v("depth_tolerance", depth_tolerance);
     v("min_depth_m", min_depth_m);
@@ -89,11 +94,15 @@ struct EdgeAlignOptions {
 /// 8-bit grey image.
 cv::Mat EdgeDistanceField(const EdgeAlignOptions& options, const cv::Mat& grey);
 
-/// Indices of the points (map frame) that are visible reflectance-edge points at cam_from_map.
-std::vector<size_t> SelectEdgePoints(const EdgeAlignOptions& options, const PinholeCamera& camera,
-                                     const std::vector<Eigen::Vector3f>& points_in_map,
-                                     const std::vector<float>& intensity,
-                                     const Rigid3d& cam_from_map);
+/// The map's reflectance-edge points visible at cam_from_map (map frame): midpoints of neighbour
+/// pairs across an intensity step (EdgeAlignOptions), which lie on the edge itself where either
+/// point of the pair lies up to a LiDAR step beside it. Keeps its full-image buffers per thread
+/// between calls (about 9 MB at KITTI's size).
+std::vector<Eigen::Vector3d> SelectEdgePoints(const EdgeAlignOptions& options,
+                                              const PinholeCamera& camera,
+                                              const std::vector<Eigen::Vector3f>& points_in_map,
+                                              const std::vector<float>& intensity,
+                                              const Rigid3d& cam_from_map);
 
 /// A map point's distance (pixels) to the nearest image edge at the pose, from a bicubic
 /// interpolation of the distance field, divided by sigma_px:   r = D(pi_K(cam_from_map * X)) / s

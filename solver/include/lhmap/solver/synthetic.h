@@ -30,9 +30,10 @@ Rigid3d PerturbPose(std::mt19937_64& rng, const Rigid3d& gt_cam_from_map, double
                     double max_r_deg);
 
 /// A scene for edge alignment (edge_align.h): a road with painted lines 1.6 m below the camera up
-/// to a wall of painted panels 25 m ahead (a point every 0.1 m, LiDAR intensity 0.5 on paint and
-/// 0.1 elsewhere), a patch of random intensities 5 m behind the wall (hidden at the truth), and
-/// the grey image ray-cast from the same geometry at the true pose (4x4 rays per pixel).
+/// to a wall of painted panels 25 m ahead (a point in every 0.1 m cell, jittered within it; LiDAR
+/// intensity 0.5 on paint and 0.1 elsewhere), a patch of random intensities 5 m behind the wall
+/// (hidden at the truth), and the grey image ray-cast from the same geometry at the true pose
+/// (4x4 rays per pixel).
 struct SyntheticEdgeScene {
   PinholeCamera camera;
   Rigid3d gt_cam_from_map;
