@@ -23,6 +23,8 @@ localizer:
 # "Edge alignment"; every key: lhmap localize --print-config).
 edge_alignment:
   enabled: true
+  canny_low: 15.0         # the image's edges: Canny's hysteresis thresholds
+  canny_high: 45.0
   truncate_px: 5.0        # the edge distance field's cap: the basin
   blur_sigmas_px: [1.0]   # one solve per entry
   pixel_sigma_px: 5.0     # against the solve's pose as a prior, shaped by the solve's covariance

@@ -25,8 +25,8 @@ struct EdgeAlignOptions {
   // The image's edges: Canny on the grey image after a Gaussian blur, then the distance to the
   // nearest edge pixel, capped at truncate_px.
   double pre_blur_sigma_px = 1.0;
-  double canny_low = 30.0;
-  double canny_high = 90.0;
+  double canny_low = 15.0;  // docs/training.md, "Edge alignment"
+  double canny_high = 45.0;
   double truncate_px = 5.0;
   /// One solve per entry, coarse to fine: the distance field blurred with this sigma (pixels; 0:
   /// unblurred). The edge points are selected again at the start of each.
