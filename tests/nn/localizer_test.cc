@@ -396,6 +396,50 @@ TEST_F(LocalizerTest, TwoHypothesesKeepThePassTwoRunWithMoreInliers) {
   std::printf("pass 2 took pass 1's MLP pose in %d of 4 frames\n", mlp_taken);
 }
 
+// A solve that moves the estimate further than max_pass_step_m, where the pass's MLP pose does
+// not, is dropped: the pass takes the MLP pose and the passes go on. Where the MLP pose moves
+// that far too, the localization stops as diverged. The limit is set between the two steps of a
+// pass 1 seen with the default limit.
+TEST_F(LocalizerTest, ASolveThatRunsOffIsDroppedForTheMlpPose) {
+  ASSERT_TRUE(std::filesystem::exists(kShippedModel)) << kShippedModel;
+  LocalizerOptions o = ShippedOptions("hybrid");
+  o.edge_alignment.enabled = false;
+  o.two_hypotheses = false;
+  auto reference = ShippedLocalizer(o);
+  const std::vector<FramePerturbation> perturbations =
+      SamplePerturbations({0, 1, 2, 3}, 11, /*max_t_m=*/2.0, /*max_r_deg=*/10.0);
+  for (const FramePerturbation& fp : perturbations) {
+    const cv::Mat image = sequence_->ReadImage(fp.frame);
+    const Rigid3d start = fp.delta * sequence_->Cam2FromMap(fp.frame);
+    const LocalizationResult r = reference->Localize(image, sequence_->camera2(), start);
+    ASSERT_FALSE(r.passes.empty()) << r.reason;
+    const PassResult& first = r.passes[0];
+    ASSERT_TRUE(first.solver_used);
+    EXPECT_FALSE(first.solve_ran_off);
+    const double solve_step = ComputePoseError(first.cam_from_map, start).translation_m;
+    const double mlp_step = ComputePoseError(first.mlp_cam_from_map, start).translation_m;
+    if (solve_step < mlp_step + 0.05) continue;  // need a solve that moved further than the MLP
+    SCOPED_TRACE(fp.frame);
+    LocalizerOptions tight = o;
+    tight.max_pass_step_m = 0.5 * (solve_step + mlp_step);
+    const LocalizationResult d =
+        ShippedLocalizer(tight)->Localize(image, sequence_->camera2(), start);
+    ASSERT_EQ(d.passes.size(), 3u) << d.reason;
+    EXPECT_TRUE(d.passes[0].solve_ran_off);
+    EXPECT_FALSE(d.passes[0].solver_used);
+    EXPECT_EQ(d.passes[0].cam_from_map.translation, first.mlp_cam_from_map.translation);
+    EXPECT_NE(d.status, LocalizationStatus::kDiverged) << d.reason;
+    tight.max_pass_step_m = 0.5 * mlp_step;  // the MLP pose runs off too
+    const LocalizationResult f =
+        ShippedLocalizer(tight)->Localize(image, sequence_->camera2(), start);
+    EXPECT_EQ(f.status, LocalizationStatus::kDiverged);
+    ASSERT_EQ(f.passes.size(), 1u);
+    EXPECT_FALSE(f.passes[0].solve_ran_off);
+    return;
+  }
+  FAIL() << "no pass 1 whose solve moved further than its MLP pose";
+}
+
 // Edge alignment runs after the last pass's solve only, where that solve passed the inlier check:
 // that pass keeps the solve's pose as before_edge_alignment, exactly what the localizer without it
 // returns, and the result is the aligned pose (or the solve's where a guard kept it); mode mlp

@@ -50,7 +50,8 @@ struct LocalizerOptions {
   double max_flow_px = 200.0;      // correspondences whose flow is longer are dropped
   int max_correspondences = 4000;  // more: every k-th is kept, evenly over the image (0: all)
   int min_projected_points = 100;  // fewer projected map points: the pass fails
-  double max_pass_step_m = 5.0;    // a pass that moves the estimate further fails (divergence)
+  double max_pass_step_m = 5.0;    // a solve that moves the estimate further is dropped for the
+                                   // MLP pose; a pass that does fails (divergence)
   double min_inlier_ratio = 0.05;  // final solve: inliers / correspondences below this -> flagged
   CropOptions crop;
   ProjectionOptions projection;
@@ -97,7 +98,10 @@ struct PassResult {
   int correspondences = 0;
   int inliers = 0;
   bool solver_used = false;  // false in mode mlp or when the solve failed (the MLP pose is kept)
-  int hypotheses = 1;        // starts this pass ran from (2: localizer.two_hypotheses' pass 2)
+  /// The solve moved the estimate further than max_pass_step_m while the MLP pose did not: the
+  /// solve was dropped and the MLP pose kept (solver_used false).
+  bool solve_ran_off = false;
+  int hypotheses = 1;  // starts this pass ran from (2: localizer.two_hypotheses' pass 2)
   bool took_mlp_hypothesis = false;  // of 2: the previous pass's MLP pose won (else its solve)
   /// The last pass with edge_alignment enabled: whether the alignment ran (after a solve) and
   /// moved the estimate (else the solve's pose is kept), its edge points, and the pose before it.
