@@ -244,10 +244,11 @@ LocalizationResult Localizer::Localize(const cv::Mat& image_bgr, const PinholeCa
       pr.inliers = s.num_inliers;
       // A solve that runs off (further than max_pass_step_m) where the MLP pose stays within
       // reach is dropped: the pass then takes the MLP pose, as a pass without a solve does.
+      const bool solved = s.success && IsFinite(x);
       pr.solve_ran_off =
-          s.success && IsFinite(x) && ComputePoseError(x, from).translation_m > o.max_pass_step_m &&
+          solved && ComputePoseError(x, from).translation_m > o.max_pass_step_m &&
           ComputePoseError(pr.mlp_cam_from_map, from).translation_m <= o.max_pass_step_m;
-      if (s.success && IsFinite(x) && !pr.solve_ran_off) {
+      if (solved && !pr.solve_ran_off) {
         r.next = x;
         pr.solver_used = true;
         if (want_covariance) {

@@ -186,16 +186,18 @@ RefinementSummary RefinePose(const RefinerOptions& options, const PinholeCamera&
     if (robust_loss) robust.reset(NewRobustLoss(options.loss, scale));
     // A stage starts where the last one ended: the points that one did not see and that it put
     // behind the camera leave (their residual cannot be evaluated there).
-    const Rigid3d stage_start = FromPoseBlock(block.data());
-    auto in_front = [&](size_t i) {
-      return (stage_start * correspondences[i].point_in_map).z() >= kMinPointDepthM;
-    };
     if (stage > 0) {
-      used.erase(std::remove_if(used.begin(), used.end(), [&](size_t i) { return !in_front(i); }),
-                 used.end());
-      coarse.erase(
-          std::remove_if(coarse.begin(), coarse.end(), [&](size_t i) { return !in_front(i); }),
-          coarse.end());
+      const Rigid3d stage_start = FromPoseBlock(block.data());
+      auto drop_behind = [&](std::vector<size_t>* ids) {
+        ids->erase(std::remove_if(ids->begin(), ids->end(),
+                                  [&](size_t i) {
+                                    return (stage_start * correspondences[i].point_in_map).z() <
+                                           kMinPointDepthM;
+                                  }),
+                   ids->end());
+      };
+      drop_behind(&used);
+      drop_behind(&coarse);
       if (static_cast<int>(used.size()) < options.min_correspondences) {
         RefinementSummary s = Fail("too few correspondences in front of the camera after stage " +
                                    std::to_string(stage) + ": " + std::to_string(used.size()) +
