@@ -236,18 +236,22 @@ TEST_F(LocalizerTest, OneNetworkPerPass) {
 
 TEST_F(LocalizerTest, GreyImagesReachTheNetwork) {
   // The ablation replaces the camera image: the network's pose changes with it, and the same run
-  // twice gives the same poses.
-  auto loc = UntrainedLocalizer("mlp");
+  // twice gives the same poses. The shipped model reads the image (an untrained network's pose
+  // hardly depends on it: below float resolution with some BLAS kernels, e.g. OpenBLAS' Haswell
+  // ones), so its MLP pose moves by far more than kImageEffect on any BLAS.
+  ASSERT_TRUE(std::filesystem::exists(kShippedModel)) << kShippedModel;
+  auto loc = ShippedLocalizer(ShippedOptions("mlp"));
   const std::vector<FramePerturbation> perturbations =
       SamplePerturbations({0, 1}, 5, /*max_t_m=*/1.0, /*max_r_deg=*/2.0);
   const auto camera = LocalizeFrames(*loc, *sequence_, perturbations, "", false);
   const auto grey = LocalizeFrames(*loc, *sequence_, perturbations, "", false, true);
   const auto grey_again = LocalizeFrames(*loc, *sequence_, perturbations, "", false, true);
   ASSERT_EQ(camera.size(), 2u);
+  constexpr double kImageEffect = 1e-3;  // m
   for (size_t i = 0; i < camera.size(); ++i) {
-    // (Barely: an untrained network's pose hardly depends on the image, but runs are exact.)
-    EXPECT_NE(camera[i].result.passes[0].mlp_cam_from_map.translation,
-              grey[i].result.passes[0].mlp_cam_from_map.translation);
+    EXPECT_GT(TranslationDistance(camera[i].result.passes[0].mlp_cam_from_map,
+                                  grey[i].result.passes[0].mlp_cam_from_map),
+              kImageEffect);
     EXPECT_EQ(grey[i].result.cam_from_map.translation,
               grey_again[i].result.cam_from_map.translation);
   }

@@ -216,7 +216,9 @@ TEST_F(NnTest, MatchDecoderCoarseLevelLeavesTheDefaultFlowAndStartsTheFlowThatAs
   from_coarse.from_coarse = true;
   const PoseNetOutput c = coarse->ForwardEncoded(coarse->EncodeImage(rgb), depth, from_coarse);
   EXPECT_TRUE(c.translation.equal(b.translation));
-  EXPECT_FALSE(c.flow_px.equal(b.flow_px));
+  // Another matching centre gives another flow: by more than rounding (kFlowDiffers), on any BLAS.
+  constexpr double kFlowDiffers = 1e-2;  // px
+  EXPECT_GT((c.flow_px - b.flow_px).abs().max().item<double>(), kFlowDiffers);
   EXPECT_LE(c.flow_px.abs().max().item<double>(), 2 * 16 + 3 * 8 + 2 * 4 + kTol);
   EXPECT_NEAR(c.heat.sum({2, 3}).sub(1).abs().max().item<double>(), 0.0, 1e-4);
   EXPECT_THROW(plain->ForwardEncoded(plain->EncodeImage(rgb), depth, from_coarse),
@@ -230,7 +232,7 @@ TEST_F(NnTest, MatchDecoderCoarseLevelLeavesTheDefaultFlowAndStartsTheFlowThatAs
   const PoseNetOutput d = plain->ForwardEncoded(plain->EncodeImage(rgb), depth, wider);
   EXPECT_EQ(d.match_logits.size(1), 121);
   EXPECT_LE(d.flow_px.abs().max().item<double>(), 5 * 8 + 2 * 4 + kTol);
-  EXPECT_FALSE(d.flow_px.equal(a.flow_px));
+  EXPECT_GT((d.flow_px - a.flow_px).abs().max().item<double>(), kFlowDiffers);
   FlowRequest same;
   same.match_displacement = 3;
   EXPECT_TRUE(plain->ForwardEncoded(plain->EncodeImage(rgb), depth, same).flow_px.equal(a.flow_px));
