@@ -15,7 +15,8 @@ add_executable(lhmap
   cmd_train.cc
 )
 target_compile_definitions(lhmap PRIVATE LHMAP_VERSION="${PROJECT_VERSION}")
-target_link_libraries(lhmap PRIVATE lhmap_core lhmap_solver lhmap_nn CLI11::CLI11
+target_link_libraries(lhmap PRIVATE lhmap_core lhmap_sim lhmap_mapping lhmap_solver
+  lhmap_pipeline lhmap_nn CLI11::CLI11
   nlohmann_json::nlohmann_json opencv_imgcodecs)
 lhmap_target_warnings(lhmap)
 install(TARGETS lhmap RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

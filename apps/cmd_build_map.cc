@@ -4,6 +4,7 @@
 
 #include "cli_common.h"
 #include "lhmap/core/point_map.h"
+#include "lhmap/mapping/map_build.h"
 
 namespace lhmap::cli {
 namespace {

@@ -7,37 +7,33 @@
 
 #include "cli_common.h"
 #include "lhmap/core/io.h"
+#include "lhmap/core/lhmap_file.h"
 #include "lhmap/core/perturbation.h"
-#include "lhmap/nn/evaluate.h"
+#include "lhmap/nn/torch_pose_network.h"
+#include "lhmap/pipeline/evaluate.h"
+#include "lhmap/pipeline/localizer_config.h"
 
 namespace lhmap::cli {
 namespace {
 
-// The localizer's sections: localizer, crop, projection, refiner, edge_alignment, network, torch.
+// The localizer's sections (localizer, crop, projection, refiner, edge_alignment) and the
+// network's (network, torch).
 struct LocalizerConfig {
-  nn::LocalizerOptions localizer;
+  pipeline::LocalizerOptions localizer;
   nn::PoseNetOptions network;
   nn::TorchRuntimeOptions runtime;
 
   void Load(Config& config) {
-    network = nn::PoseNetOptions::Preset(config.Peek<std::string>("network", "preset", "cpu"));
-    config.Load("localizer", &localizer);
-    config.Load("crop", &localizer.crop);
-    config.Load("projection", &localizer.projection);
-    config.Load("refiner", &localizer.refiner);
-    config.Load("edge_alignment", &localizer.edge_alignment);
-    config.Load("network", &network);
+    network = nn::LoadPoseNetOptions(config);
+    pipeline::LoadLocalizerSections(config, &localizer);
     config.Load("torch", &runtime);
   }
   void Store(Config& effective) const {
-    effective.Store("localizer", localizer);
-    effective.Store("crop", localizer.crop);
-    effective.Store("projection", localizer.projection);
-    effective.Store("refiner", localizer.refiner);
-    effective.Store("edge_alignment", localizer.edge_alignment);
+    pipeline::StoreLocalizerSections(localizer, &effective);
     effective.Store("network", network);
     effective.Store("torch", runtime);
   }
+  PoseNetworkSource Networks() const { return nn::TorchPoseNetworks(network, runtime); }
 };
 
 // Fails before any work when `path`'s folder cannot be written.
@@ -65,7 +61,10 @@ void RunLocalize(const LocalizeArgs& args) {
   Config config = args.config.Load();
   LocalizerConfig lc;
   lc.Load(config);
-  if (!args.mode.empty()) lc.localizer.mode = args.mode;
+  if (!args.mode.empty() && !EnumFromString(args.mode, &lc.localizer.mode)) {
+    throw std::invalid_argument("--mode must be " + EnumChoices<pipeline::LocalizerMode>() +
+                                ", got '" + args.mode + "'");
+  }
   config.RejectUnusedSections();
   Config effective;
   lc.Store(effective);
@@ -83,34 +82,34 @@ void RunLocalize(const LocalizeArgs& args) {
     ParsePerturbation(args.perturb, &max_t, &max_r);
     const std::vector<size_t> frames =
         args.frame >= 0 ? std::vector<size_t>{static_cast<size_t>(args.frame)}
-                        : nn::SelectFrames(sequence.size(), args.first, args.count, args.step);
+                        : SelectFrames(sequence.size(), args.first, args.count, args.step);
     perturbations = SamplePerturbations(frames, args.seed, max_t, max_r);
   }
-  nn::Localizer localizer(lc.localizer, lc.network, lc.runtime, nn::ReadLocalizationMap(args.map),
-                          sequence.calibration().Cam2FromVelo());
-  const std::vector<nn::FrameRun> runs =
-      nn::LocalizeFrames(localizer, sequence, perturbations, "localize", !args.quiet);
+  pipeline::Localizer localizer(lc.localizer, lc.Networks(), ReadLocalizationMap(args.map),
+                                sequence.calibration().Cam2FromVelo());
+  const std::vector<pipeline::FrameRun> runs =
+      pipeline::LocalizeFrames(localizer, sequence, perturbations, "localize", !args.quiet);
   // Nothing could be localized because of the input (no map near any prior): an error, no output.
-  const bool input_failed = std::all_of(runs.begin(), runs.end(), [](const nn::FrameRun& r) {
-    return r.result.status == nn::LocalizationStatus::kNoMap ||
-           r.result.status == nn::LocalizationStatus::kBadPrior;
+  const bool input_failed = std::all_of(runs.begin(), runs.end(), [](const pipeline::FrameRun& r) {
+    return r.result.status == pipeline::LocalizationStatus::kNoMap ||
+           r.result.status == pipeline::LocalizationStatus::kBadPrior;
   });
   if (input_failed) {
     throw std::invalid_argument(args.map + ": no frame could be localized; frame " +
                                 std::to_string(runs.front().frame) + ": " +
                                 runs.front().result.reason);
   }
-  nn::WriteEstimatedPoses(args.out, sequence, runs);
-  if (!args.errors.empty()) nn::WriteErrorsCsv(args.errors, runs);
+  pipeline::WriteEstimatedPoses(args.out, sequence, runs);
+  if (!args.errors.empty()) pipeline::WriteErrorsCsv(args.errors, runs);
   int ok = 0;
-  for (const nn::FrameRun& r : runs) ok += r.result.success ? 1 : 0;
-  const nn::PassStats init = nn::ComputePassStats(runs, 0);
-  const nn::PassStats last = nn::ComputePassStats(runs, lc.localizer.passes);
+  for (const pipeline::FrameRun& r : runs) ok += r.result.success ? 1 : 0;
+  const pipeline::PassStats init = pipeline::ComputePassStats(runs, 0);
+  const pipeline::PassStats last = pipeline::ComputePassStats(runs, lc.localizer.passes);
   std::printf(
       "localized %zu frame(s), %d flagged successful (mode %s, %d passes)\n"
       "median error: initial %.3f m / %.3f deg -> %.3f m / %.3f deg\nwrote %s%s%s\n",
-      runs.size(), ok, lc.localizer.mode.c_str(), lc.localizer.passes, init.median_t_m,
-      init.median_r_deg, last.median_t_m, last.median_r_deg, args.out.c_str(),
+      runs.size(), ok, EnumToString(lc.localizer.mode).c_str(), lc.localizer.passes,
+      init.median_t_m, init.median_r_deg, last.median_t_m, last.median_r_deg, args.out.c_str(),
       args.errors.empty() ? "" : " and ", args.errors.c_str());
   if (runs.size() == 1 && !runs[0].result.success) {
     std::printf("not successful: %s\n", runs[0].result.reason.c_str());
@@ -125,7 +124,7 @@ struct EvaluateArgs {
 
 void RunEvaluate(const EvaluateArgs& args) {
   Config config = args.config.Load();
-  nn::EvalOptions eval;
+  pipeline::EvalOptions eval;
   LocalizerConfig lc;
   config.Load("eval", &eval);
   lc.Load(config);
@@ -139,8 +138,8 @@ void RunEvaluate(const EvaluateArgs& args) {
   eval.Check();
   lc.localizer.Check();
   CheckWritableFolder(eval.out_dir + "/report.json");
-  const nn::EvalReport report =
-      nn::Evaluate(eval, lc.localizer, lc.network, lc.runtime, !args.quiet);
+  const pipeline::EvalReport report =
+      pipeline::Evaluate(eval, lc.localizer, lc.Networks(), !args.quiet);
   effective.Save(eval.out_dir + "/eval.yaml");
   std::printf("%s\n%s\n%s%s%s\nwrote %s, %s and %s\n", report.table_markdown.c_str(),
               report.axes_markdown.c_str(), report.timing_markdown.c_str(),
@@ -159,7 +158,7 @@ void RegisterLocalize(CLI::App& app) {
       "(3 passes: network flow + heat + MLP pose, Ceres); writes KITTI poses and an error CSV");
   args->config.Register(sub,
                         "configs/localize.yaml keys: localizer, crop, projection, refiner, "
-                        "network, torch");
+                        "edge_alignment, network, torch");
   sub->add_option("--dataset", args->dataset, "KITTI dataset root")->required();
   sub->add_option("--sequence,-s", args->sequence, "Sequence name")->capture_default_str();
   sub->add_option("--map", args->map, "LHMap file (.lhmap) or map PCD")->required();
@@ -189,7 +188,7 @@ void RegisterEvaluate(CLI::App& app) {
       "CDF plots and overlays, and JSON");
   args->config.Register(sub,
                         "configs/eval/demo.yaml keys: eval, localizer, crop, projection, "
-                        "refiner, network, torch");
+                        "refiner, edge_alignment, network, torch");
   sub->add_option("--perturbations", args->perturbations,
                   "Reuse this perturbation file (eval.perturbations)");
   sub->add_option("--out-dir", args->out_dir, "Output folder (eval.out_dir)");

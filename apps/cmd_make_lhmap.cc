@@ -17,14 +17,13 @@ struct MakeLHMapArgs {
 
 void Run(const MakeLHMapArgs& args) {
   Config config = args.config.Load();
-  nn::PoseNetOptions network =
-      nn::PoseNetOptions::Preset(config.Peek<std::string>("network", "preset", "cpu"));
+  nn::PoseNetOptions network;
   nn::LHMapNetOptions lhmap;
   nn::SampleOptions samples;
   nn::MakeLHMapOptions options;
   options.select = args.select;
   options.points_per_frame = args.points_per_frame;
-  config.Load("network", &network);
+  network = nn::LoadPoseNetOptions(config);  // the preset's defaults, then the keys
   config.Load("lhmap", &lhmap);
   config.Load("samples", &samples);
   config.Load("make_lhmap", &options);

@@ -4,7 +4,6 @@
 #include <iostream>
 #include <memory>
 #include <opencv2/imgcodecs.hpp>
-#include <random>
 
 #include "cli_common.h"
 #include "lhmap/core/image_io.h"
@@ -45,8 +44,8 @@ FrameProjection ProjectFrame(const ProjectArgs& args) {
   if (!args.perturb.empty()) {
     double max_t, max_r;
     ParsePerturbation(args.perturb, &max_t, &max_r);
-    std::mt19937_64 rng(args.seed);
-    out.delta = SamplePerturbation(rng, max_t, max_r);
+    out.delta =
+        SamplePerturbations({static_cast<size_t>(args.frame)}, args.seed, max_t, max_r)[0].delta;
   }
   const Rigid3d cam2_from_velo = seq.calibration().Cam2FromVelo();
   std::vector<Eigen::Vector3f> points_in_cam;

@@ -4,7 +4,7 @@
 #include <memory>
 
 #include "cli_common.h"
-#include "lhmap/core/simulator.h"
+#include "lhmap/sim/simulator.h"
 
 namespace lhmap::cli {
 namespace {

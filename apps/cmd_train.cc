@@ -18,9 +18,7 @@ struct TrainArgs {
 void Run(const TrainArgs& args) {
   Config config = args.config.Load();
   nn::TrainOptions train;
-  // The preset chooses the defaults of every other network key.
-  nn::PoseNetOptions network =
-      nn::PoseNetOptions::Preset(config.Peek<std::string>("network", "preset", "cpu"));
+  nn::PoseNetOptions network;
   nn::LHMapNetOptions lhmap;
   nn::LossOptions loss;
   nn::SampleOptions samples;
@@ -31,7 +29,7 @@ void Run(const TrainArgs& args) {
     config.ApplyOverride("train.max_minutes=" + std::to_string(args.max_minutes));
   }
   config.Load("train", &train);
-  config.Load("network", &network);
+  network = nn::LoadPoseNetOptions(config);  // the preset's defaults, then the keys
   config.Load("lhmap", &lhmap);
   config.Load("loss", &loss);
   config.Load("samples", &samples);

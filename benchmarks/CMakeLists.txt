@@ -12,15 +12,18 @@ target_link_libraries(edge_align_benchmark PRIVATE lhmap_solver benchmark::bench
 lhmap_target_warnings(edge_align_benchmark)
 
 add_executable(projection_benchmark projection_benchmark.cc)
-target_link_libraries(projection_benchmark PRIVATE lhmap_core benchmark::benchmark)
+target_link_libraries(projection_benchmark PRIVATE lhmap_core lhmap_sim benchmark::benchmark)
 lhmap_target_warnings(projection_benchmark)
 
 if(LHMAP_WITH_TORCH)
   add_executable(network_benchmark network_benchmark.cc)
-  target_link_libraries(network_benchmark PRIVATE lhmap_nn benchmark::benchmark)
+  # The system BLAS first, as lhmap_solver links it (cmake/LhmapDependencies.cmake).
+  target_link_libraries(network_benchmark PRIVATE
+    "-Wl,--push-state,--no-as-needed,${LHMAP_BLAS_LIBRARY},--pop-state" lhmap_nn
+    benchmark::benchmark)
   lhmap_target_warnings(network_benchmark)
 
   add_executable(localizer_long_run localizer_long_run.cc)
-  target_link_libraries(localizer_long_run PRIVATE lhmap_nn CLI11::CLI11)
+  target_link_libraries(localizer_long_run PRIVATE lhmap_pipeline lhmap_nn CLI11::CLI11)
   lhmap_target_warnings(localizer_long_run)
 endif()

@@ -13,8 +13,10 @@
 #include <string>
 
 #include "lhmap/core/kitti.h"
+#include "lhmap/core/lhmap_file.h"
 #include "lhmap/core/perturbation.h"
-#include "lhmap/nn/evaluate.h"
+#include "lhmap/nn/torch_pose_network.h"
+#include "lhmap/pipeline/localizer.h"
 
 namespace {
 
@@ -47,12 +49,16 @@ int main(int argc, char** argv) {
   CLI11_PARSE(app, argc, argv);
   try {
     const lhmap::KittiSequence seq(dataset, sequence);
-    lhmap::nn::LocalizerOptions options;
-    options.mode = mode;
+    lhmap::pipeline::LocalizerOptions options;
+    if (!lhmap::EnumFromString(mode, &options.mode)) {
+      throw std::invalid_argument("--mode must be mlp, ceres or hybrid, got '" + mode + "'");
+    }
     options.models = {model};
-    lhmap::nn::Localizer localizer(
-        options, lhmap::nn::PoseNetOptions::Preset("cpu"), lhmap::nn::TorchRuntimeOptions(),
-        lhmap::nn::ReadLocalizationMap(map), seq.calibration().Cam2FromVelo());
+    lhmap::pipeline::Localizer localizer(
+        options,
+        lhmap::nn::TorchPoseNetworks(lhmap::nn::PoseNetOptions::Preset("cpu"),
+                                     lhmap::nn::TorchRuntimeOptions()),
+        lhmap::ReadLocalizationMap(map), seq.calibration().Cam2FromVelo());
     std::mt19937_64 rng(1);
     std::vector<double> ms;
     double rss_warm = -1.0, rss_peak = 0.0;

@@ -8,7 +8,7 @@
 #include "lhmap/core/config.h"
 #include "lhmap/core/point_map.h"
 #include "lhmap/core/projection.h"
-#include "lhmap/core/simulator.h"
+#include "lhmap/sim/simulator.h"
 
 namespace lhmap {
 namespace {

@@ -4,9 +4,8 @@
 #include <benchmark/benchmark.h>
 #include <ceres/ceres.h>
 
+#include "lhmap/solver/costs.h"
 #include "lhmap/solver/pose_manifold.h"
-#include "lhmap/solver/reprojection_normal_cost.h"
-#include "lhmap/solver/residuals.h"
 #include "lhmap/solver/synthetic.h"
 
 namespace lhmap {

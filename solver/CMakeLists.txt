@@ -1,12 +1,11 @@
 # lhmap::solver — Ceres residuals, heat-weighted refinement, edge alignment, covariance,
 # relocalization factor.
 add_library(lhmap_solver
+  src/costs.cc
   src/edge_align.cc
-  src/reprojection_normal_cost.cc
   src/posegraph_demo.cc
   src/refine.cc
   src/relocalization_factor.cc
-  src/residuals.cc
   src/synthetic.cc
 )
 add_library(lhmap::solver ALIAS lhmap_solver)
@@ -25,3 +24,5 @@ install(TARGETS lhmap_solver EXPORT lhmapTargets
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(DIRECTORY include/lhmap DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+
+add_subdirectory(pipeline)

@@ -5,7 +5,8 @@ include(GoogleTest)
 add_library(lhmap_test_util STATIC test_util.cc)
 target_include_directories(lhmap_test_util PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(lhmap_test_util PUBLIC LHMAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-target_link_libraries(lhmap_test_util PUBLIC lhmap_core lhmap_solver GTest::gtest opencv_imgcodecs)
+target_link_libraries(lhmap_test_util PUBLIC lhmap_core lhmap_sim lhmap_solver GTest::gtest
+  opencv_imgcodecs)
 
 function(lhmap_add_test_binary name)
   add_executable(${name} ${ARGN})
@@ -26,7 +27,7 @@ lhmap_add_test_binary(core_tests
   core/progress_test.cc
   core/simulator_test.cc
 )
-target_link_libraries(core_tests PRIVATE opencv_imgproc)
+target_link_libraries(core_tests PRIVATE lhmap_mapping opencv_imgproc)
 
 lhmap_add_test_binary(solver_tests
   solver/edge_align_test.cc
@@ -35,6 +36,14 @@ lhmap_add_test_binary(solver_tests
   solver/residuals_test.cc
 )
 target_link_libraries(solver_tests PRIVATE opencv_imgproc)
+
+# The pipeline's rules with a scripted network: no LibTorch, so the sanitizer tree runs them too.
+lhmap_add_test_binary(pipeline_tests
+  pipeline/evaluate_test.cc
+  pipeline/fake_network.cc
+  pipeline/localizer_rules_test.cc
+)
+target_link_libraries(pipeline_tests PRIVATE lhmap_pipeline opencv_imgproc opencv_imgcodecs)
 
 if(LHMAP_WITH_TORCH)
   lhmap_add_test_binary(cli_tests apps/cli_test.cc)
@@ -45,7 +54,8 @@ if(LHMAP_WITH_TORCH)
   # One ctest entry for the whole binary: each torch process costs ~1 s to start.
   add_executable(nn_tests nn/lhmap_net_test.cc nn/localizer_test.cc nn/make_lhmap_test.cc
                           nn/pose_net_test.cc nn/runtime_test.cc nn/training_test.cc)
-  target_link_libraries(nn_tests PRIVATE lhmap_test_util lhmap_nn GTest::gtest_main
+  target_link_libraries(nn_tests PRIVATE lhmap_test_util lhmap_nn lhmap_pipeline lhmap_mapping
+                                         GTest::gtest_main
                                          nlohmann_json::nlohmann_json opencv_imgproc)
   lhmap_target_warnings(nn_tests)
   add_test(NAME nn_tests COMMAND nn_tests)

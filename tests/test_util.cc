@@ -8,7 +8,7 @@
 
 #include "lhmap/core/config.h"
 #include "lhmap/core/kitti.h"
-#include "lhmap/core/simulator.h"
+#include "lhmap/sim/simulator.h"
 
 namespace lhmap::test {
 namespace fs = std::filesystem;

@@ -9,7 +9,7 @@
 #include <vector>
 
 #include "lhmap/core/geometry.h"
-#include "lhmap/core/sim_options.h"
+#include "lhmap/sim/sim_options.h"
 
 namespace lhmap::test {
 

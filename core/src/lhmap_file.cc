@@ -79,4 +79,11 @@ LHMapFile ReadLHMap(const std::string& path) {
   return m;
 }
 
+PointMap ReadLocalizationMap(const std::string& path) {
+  const std::string suffix = ".lhmap";
+  const bool lhmap = path.size() >= suffix.size() &&
+                     path.compare(path.size() - suffix.size(), suffix.size(), suffix) == 0;
+  return lhmap ? ReadLHMap(path).points : ReadPcd(path);
+}
+
 }  // namespace lhmap

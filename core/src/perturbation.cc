@@ -37,6 +37,22 @@ namespace {
 constexpr char kPerturbationHeader[] = "frame,tx_m,ty_m,tz_m,qx,qy,qz,qw";
 }  // namespace
 
+std::vector<size_t> SelectFrames(size_t size, int first, int count, int step) {
+  if (first < 0 || step < 1) {
+    throw std::invalid_argument("frames: first must be >= 0 and step >= 1");
+  }
+  std::vector<size_t> frames;
+  for (size_t f = first; f < size && (count < 0 || static_cast<int>(frames.size()) < count);
+       f += step) {
+    frames.push_back(f);
+  }
+  if (frames.empty()) {
+    throw std::invalid_argument("no frames selected: first " + std::to_string(first) +
+                                " of a sequence with " + std::to_string(size) + " frames");
+  }
+  return frames;
+}
+
 std::vector<FramePerturbation> SamplePerturbations(const std::vector<size_t>& frames, uint64_t seed,
                                                    double max_t_m, double max_r_deg) {
   std::mt19937_64 rng(seed);

@@ -8,18 +8,6 @@
 
 namespace lhmap {
 
-void MapBuildOptions::Check() const {
-  CheckInRange("ego_box_half_x_m", ego_box_half_x_m, 0.0, 50.0);
-  CheckInRange("ego_box_half_y_m", ego_box_half_y_m, 0.0, 50.0);
-  CheckInRange("scan_voxel_m", scan_voxel_m, 0.01, 10.0);
-  CheckInRange("map_voxel_m", map_voxel_m, 0.01, 10.0);
-  CheckInRange("outlier_neighbours", outlier_neighbours, 0, 1000);
-  CheckInRange("outlier_stddev", outlier_stddev, 0.0, 100.0);
-  CheckInRange("first_frame", first_frame, 0, 1e9);
-  CheckInRange("last_frame", last_frame, -1, 1e9);
-  CheckInRange("frame_step", frame_step, 1, 1e6);
-}
-
 void CropOptions::Check() const {
   CheckInRange("x_max_m", x_max_m, x_min_m, 1e4);
   CheckInRange("y_max_m", y_max_m, y_min_m, 1e4);

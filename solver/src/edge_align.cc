@@ -12,9 +12,8 @@
 #include <stdexcept>
 
 #include "lhmap/core/config.h"
+#include "lhmap/solver/costs.h"
 #include "lhmap/solver/refine.h"
-#include "lhmap/solver/reprojection_normal_cost.h"
-#include "lhmap/solver/residuals.h"
 
 namespace lhmap {
 
@@ -189,64 +188,6 @@ std::vector<Eigen::Vector3d> SelectEdgePoints(const EdgeAlignOptions& o,
         0.5 * (points_in_map[p.index] + points_in_map[projected[partner].index]).cast<double>());
   }
   return edge_points;
-}
-
-ceres::CostFunction* EdgeDistanceError::Create(const Interpolator* field,
-                                               const Eigen::Vector3d& point_in_map,
-                                               const PinholeCamera& camera, double sigma_px) {
-  return new ceres::AutoDiffCostFunction<EdgeDistanceError, 1, 7>(
-      new EdgeDistanceError(field, point_in_map, camera, sigma_px));
-}
-
-EdgeNormalCost::EdgeNormalCost(const EdgeDistanceError::Interpolator* field,
-                               const PinholeCamera& camera, double sigma_px,
-                               std::vector<Eigen::Vector3d> points_in_map,
-                               const ceres::LossFunction* loss)
-    : field_(field),
-      camera_(camera),
-      inv_sigma_(1.0 / sigma_px),
-      points_(std::move(points_in_map)),
-      loss_(loss) {}
-
-bool EdgeNormalCost::Evaluate(double const* const* parameters, double* residuals,
-                              double** jacobians) const {
-  const Rigid3d cam_from_map = FromPoseBlock(parameters[0]);
-  const Eigen::Matrix3d rotation = cam_from_map.rotation.toRotationMatrix();
-  const Eigen::Vector3d& translation = cam_from_map.translation;
-  const bool want_jacobian = jacobians != nullptr && jacobians[0] != nullptr;
-  Matrix6d h = Matrix6d::Zero();
-  Vector6d b = Vector6d::Zero();
-  double cost2 = 0.0;
-  for (const Eigen::Vector3d& x : points_) {
-    const Eigen::Vector3d p = rotation * x + translation;
-    if (p.z() < kMinPointDepthM) return false;
-    const double inv_z = 1.0 / p.z();
-    const double un = p.x() * inv_z, vn = p.y() * inv_z;
-    double d, dd_dv, dd_du;
-    field_->Evaluate(camera_.fy * vn + camera_.cy, camera_.fx * un + camera_.cx, &d, &dd_dv,
-                     &dd_du);
-    const double r = d * inv_sigma_;
-    const double s = r * r;
-    double rho[3] = {s, 1.0, 0.0};
-    if (loss_ != nullptr) loss_->Evaluate(s, rho);
-    cost2 += rho[0];
-    if (!want_jacobian) continue;
-    double g, dg_ds;
-    RobustResidualScale(s, 1.0, rho, &g, &dg_ds);
-    // d(u, v) / d delta for Plus(x, delta) = [Exp(dtheta) | dt] x (dp = -[p]x dtheta + dt),
-    // as in ReprojectionNormalCost; then the chain through the field's gradient.
-    const double fx = camera_.fx, fy = camera_.fy, a = fx * inv_z, c = fy * inv_z;
-    Eigen::Matrix<double, 2, 6> duv;
-    duv << -fx * un * vn, fx * (1.0 + un * un), -fx * vn, a, 0.0, -a * un,  //
-        -fy * (1.0 + vn * vn), fy * un * vn, fy * un, 0.0, c, -c * vn;
-    const Eigen::Matrix<double, 1, 6> dr = inv_sigma_ * (dd_du * duv.row(0) + dd_dv * duv.row(1));
-    const Eigen::Matrix<double, 1, 6> jt = (g + 2.0 * dg_ds * s) * dr;
-    h.noalias() += jt.transpose() * jt;
-    b.noalias() += jt.transpose() * (g * r);
-  }
-  WriteReducedResidual(h, b, cost2, parameters[0], residuals,
-                       want_jacobian ? jacobians[0] : nullptr);
-  return true;
 }
 
 namespace {

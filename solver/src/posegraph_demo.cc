@@ -8,9 +8,9 @@
 #include <stdexcept>
 
 #include "lhmap/core/config.h"
+#include "lhmap/solver/costs.h"
 #include "lhmap/solver/pose_manifold.h"
 #include "lhmap/solver/relocalization_factor.h"
-#include "lhmap/solver/residuals.h"
 
 namespace lhmap {
 namespace {

@@ -11,9 +11,8 @@
 #include <string>
 
 #include "lhmap/core/config.h"
+#include "lhmap/solver/costs.h"
 #include "lhmap/solver/pose_manifold.h"
-#include "lhmap/solver/reprojection_normal_cost.h"
-#include "lhmap/solver/residuals.h"
 
 namespace lhmap {
 namespace {

@@ -1,6 +1,6 @@
 #include "lhmap/solver/relocalization_factor.h"
 
-#include "lhmap/solver/residuals.h"
+#include "lhmap/solver/costs.h"
 
 namespace lhmap {
 

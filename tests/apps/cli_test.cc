@@ -268,7 +268,13 @@ TEST(Cli, LocalizeAndEvaluateWithTheShippedModel) {
   EXPECT_FALSE(std::filesystem::exists(dir / "p2.txt"));
   r = RunCli("localize " + common + " --set localizer.mode=magic --out " + dir / "p2.txt");
   EXPECT_EQ(r.exit_code, 1);
-  EXPECT_NE(r.out.find("localizer.mode must be mlp, ceres or hybrid"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("key 'localizer.mode': expected mlp, ceres or hybrid, got 'magic'"),
+            std::string::npos)
+      << r.out;
+  r = RunCli("localize " + common + " --mode fast --out " + dir / "p2.txt");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.out.find("--mode must be mlp, ceres or hybrid, got 'fast'"), std::string::npos)
+      << r.out;
   r = RunCli("localize " + common + " --out " + dir / "errors.csv/p.txt");
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_NE(r.out.find("not writable"), std::string::npos) << r.out;

@@ -12,7 +12,8 @@
 #include "lhmap/core/config.h"
 #include "lhmap/core/point_map.h"
 #include "lhmap/core/projection.h"
-#include "lhmap/core/simulator.h"
+#include "lhmap/mapping/map_build.h"
+#include "lhmap/sim/simulator.h"
 #include "test_util.h"
 
 namespace lhmap {

@@ -1,6 +1,6 @@
 // The simulator on configs/sim/tiny.yaml: its output is a KITTI sequence our reader opens, its
 // scans agree with each other and with its images, and it is deterministic.
-#include "lhmap/core/simulator.h"
+#include "lhmap/sim/simulator.h"
 
 #include <gtest/gtest.h>
 

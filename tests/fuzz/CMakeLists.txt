@@ -4,18 +4,24 @@
 set(LHMAP_FUZZ_TARGETS calib poses velodyne config pcd lhmap perturbations checkpoint_header)
 foreach(name IN LISTS LHMAP_FUZZ_TARGETS)
   add_executable(fuzz_${name} fuzz_${name}.cc)
-  target_link_libraries(fuzz_${name} PRIVATE lhmap_core lhmap_solver)
+  # Each parser's library alone: core, and the simulator's and the map builder's options for the
+  # config target.
+  target_link_libraries(fuzz_${name} PRIVATE lhmap_core)
   target_link_options(fuzz_${name} PRIVATE -fsanitize=fuzzer)
   lhmap_target_warnings(fuzz_${name})
   add_test(NAME fuzz_${name}_corpus
            COMMAND fuzz_${name} -runs=0 ${CMAKE_CURRENT_SOURCE_DIR}/corpus/${name})
 endforeach()
+target_link_libraries(fuzz_config PRIVATE lhmap_sim lhmap_mapping)
 
 # The checkpoint reader needs LibTorch: its own target, built from nn's checkpoint code when
 # LibTorch is found (the sanitizer tree builds lhmap without lhmap::nn).
 find_package(Torch QUIET)
 if(Torch_FOUND)
-  add_executable(fuzz_checkpoint fuzz_checkpoint.cc ${PROJECT_SOURCE_DIR}/nn/src/pose_net.cc)
+  add_executable(fuzz_checkpoint fuzz_checkpoint.cc
+    ${PROJECT_SOURCE_DIR}/nn/src/checkpoint.cc ${PROJECT_SOURCE_DIR}/nn/src/flow_ops.cc
+    ${PROJECT_SOURCE_DIR}/nn/src/inference_kernels.cc ${PROJECT_SOURCE_DIR}/nn/src/pose_net.cc
+    ${PROJECT_SOURCE_DIR}/nn/src/pose_net_options.cc)
   target_include_directories(fuzz_checkpoint PRIVATE ${PROJECT_SOURCE_DIR}/nn/include)
   target_include_directories(fuzz_checkpoint SYSTEM PRIVATE ${TORCH_INCLUDE_DIRS})
   target_link_libraries(fuzz_checkpoint PRIVATE lhmap_core ${TORCH_LIBRARIES})

@@ -4,9 +4,9 @@
 #include <gtest/gtest.h>
 
 #include "lhmap/core/config.h"
-#include "lhmap/core/simulator.h"
 #include "lhmap/nn/tensor_image.h"
 #include "lhmap/nn/training_data.h"
+#include "lhmap/sim/simulator.h"
 #include "nn_test_util.h"
 #include "test_util.h"
 

@@ -1,7 +1,7 @@
 // The localizer and the evaluation protocol on the tiny simulated sequence: mechanics with a small
 // untrained network, accuracy with the shipped model, reproducibility from a perturbation file,
 // and the report files.
-#include "lhmap/nn/localizer.h"
+#include "lhmap/pipeline/localizer.h"
 
 #include <gtest/gtest.h>
 
@@ -15,13 +15,31 @@
 #include "lhmap/core/kitti.h"
 #include "lhmap/core/perturbation.h"
 #include "lhmap/core/point_map.h"
-#include "lhmap/nn/evaluate.h"
+#include "lhmap/mapping/map_build.h"
 #include "lhmap/nn/make_lhmap.h"
+#include "lhmap/nn/torch_pose_network.h"
+#include "lhmap/pipeline/evaluate.h"
 #include "nn_test_util.h"
 #include "test_util.h"
 
 namespace lhmap::nn {
 namespace {
+
+using pipeline::EvalOptions;
+using pipeline::EvalReport;
+using pipeline::FrameRun;
+using pipeline::LocalizationResult;
+using pipeline::LocalizationStatus;
+using pipeline::Localizer;
+using pipeline::LocalizerMode;
+using pipeline::LocalizerOptions;
+using pipeline::PassResult;
+using pipeline::PassStats;
+
+// The shipped architecture's networks on the CPU.
+PoseNetworkSource CpuNetworks(const PoseNetOptions& options = PoseNetOptions::Preset("cpu")) {
+  return TorchPoseNetworks(options, TorchRuntimeOptions());
+}
 
 const std::string kShippedModel = std::string(LHMAP_SOURCE_DIR) + "/models/posenet_cpu.ckpt";
 
@@ -42,7 +60,7 @@ class LocalizerTest : public ::testing::Test {
   }
 
   // A localizer with an untrained tiny network (its outputs are arbitrary but deterministic).
-  static std::unique_ptr<Localizer> UntrainedLocalizer(const std::string& mode,
+  static std::unique_ptr<Localizer> UntrainedLocalizer(LocalizerMode mode,
                                                        int first_solver_pass = 2) {
     const std::string ckpt = *dir_ / "tiny.ckpt";
     if (!std::filesystem::exists(ckpt)) {
@@ -56,17 +74,17 @@ class LocalizerTest : public ::testing::Test {
     o.coarse_passes = 0;  // the tiny network has no coarse matching level
     o.models = {ckpt};
     o.resize_scale = 0.3;
-    return std::make_unique<Localizer>(o, test::TinyPoseNetOptions(), TorchRuntimeOptions(), *map_,
+    return std::make_unique<Localizer>(o, CpuNetworks(test::TinyPoseNetOptions()), *map_,
                                        sequence_->calibration().Cam2FromVelo());
   }
 
   // A localizer of the shipped model on the tiny sequence's map.
   static std::unique_ptr<Localizer> ShippedLocalizer(const LocalizerOptions& o) {
-    return std::make_unique<Localizer>(o, PoseNetOptions::Preset("cpu"), TorchRuntimeOptions(),
-                                       *map_, sequence_->calibration().Cam2FromVelo());
+    return std::make_unique<Localizer>(o, CpuNetworks(), *map_,
+                                       sequence_->calibration().Cam2FromVelo());
   }
 
-  static LocalizerOptions ShippedOptions(const std::string& mode) {
+  static LocalizerOptions ShippedOptions(LocalizerMode mode) {
     LocalizerOptions o;
     o.mode = mode;
     o.models = {kShippedModel};
@@ -85,9 +103,6 @@ PointMap* LocalizerTest::map_ = nullptr;
 
 TEST_F(LocalizerTest, OptionsAreChecked) {
   LocalizerOptions o;
-  o.mode = "magic";
-  EXPECT_THROW(o.Check(), std::invalid_argument);
-  o = LocalizerOptions();
   o.models = {"a", "b"};  // neither one nor one per pass
   EXPECT_THROW(o.Check(), std::invalid_argument);
   o.models = {"a", "b", "c"};
@@ -106,18 +121,18 @@ TEST_F(LocalizerTest, OptionsAreChecked) {
   // The coarse level's passes need a network that has one (the tiny one has not).
   o.coarse_passes = 1;
   EXPECT_NO_THROW(o.Check());
-  EXPECT_THROW(Localizer(o, test::TinyPoseNetOptions(), TorchRuntimeOptions(), *map_, Rigid3d()),
+  EXPECT_THROW(Localizer(o, CpuNetworks(test::TinyPoseNetOptions()), *map_, Rigid3d()),
                std::invalid_argument);
   o = LocalizerOptions();
   o.coarse_passes = 0;
   o.models = {*dir_ / "missing.ckpt"};
-  EXPECT_THROW(Localizer(o, test::TinyPoseNetOptions(), TorchRuntimeOptions(), *map_, Rigid3d()),
-               FileError);
+  EXPECT_THROW(Localizer(o, CpuNetworks(test::TinyPoseNetOptions()), *map_, Rigid3d()), FileError);
 }
 
 TEST_F(LocalizerTest, RunsEveryPassWithTimingsAndIsDeterministic) {
-  for (const std::string mode : {"mlp", "ceres", "hybrid"}) {
-    SCOPED_TRACE(mode);
+  for (const LocalizerMode mode :
+       {LocalizerMode::kMlp, LocalizerMode::kCeres, LocalizerMode::kHybrid}) {
+    SCOPED_TRACE(EnumToString(mode));
     auto loc = UntrainedLocalizer(mode);
     const Rigid3d gt = sequence_->Cam2FromMap(1);
     const cv::Mat image = sequence_->ReadImage(1);
@@ -135,7 +150,7 @@ TEST_F(LocalizerTest, RunsEveryPassWithTimingsAndIsDeterministic) {
     }
     EXPECT_EQ(a.cam_from_map.translation, b.cam_from_map.translation);
     EXPECT_EQ(a.cam_from_map.rotation.coeffs(), b.cam_from_map.rotation.coeffs());
-    if (mode == "mlp") {
+    if (mode == LocalizerMode::kMlp) {
       EXPECT_FALSE(a.passes[0].solver_used);
       // mlp: the estimate is the network's pose of each pass.
       EXPECT_EQ(a.passes[0].cam_from_map.translation, a.passes[0].mlp_cam_from_map.translation);
@@ -152,14 +167,14 @@ TEST_F(LocalizerTest, RunsEveryPassWithTimingsAndIsDeterministic) {
   }
   // The last pass always solves, whatever first_solver_pass says.
   LocalizerOptions one;
-  one.mode = "hybrid";
+  one.mode = LocalizerMode::kHybrid;
   one.passes = 1;
   one.first_solver_pass = 3;
   one.coarse_passes = 0;
   one.models = {*dir_ / "tiny.ckpt"};
   one.resize_scale = 0.3;
   auto localize_frame_1 = [&](const LocalizerOptions& options) {
-    Localizer loc(options, test::TinyPoseNetOptions(), TorchRuntimeOptions(), *map_,
+    Localizer loc(options, CpuNetworks(test::TinyPoseNetOptions()), *map_,
                   sequence_->calibration().Cam2FromVelo());
     return loc.Localize(sequence_->ReadImage(1), sequence_->camera2(), sequence_->Cam2FromMap(1));
   };
@@ -193,11 +208,10 @@ TEST_F(LocalizerTest, OneNetworkPerPass) {
   const Rigid3d start = test::FixedSizePerturbation(rng, 0.5, 2.0) * sequence_->Cam2FromMap(1);
   auto run = [&](const std::vector<std::string>& models, size_t* networks, int passes = 3,
                  const Rigid3d& from = Rigid3d()) {
-    LocalizerOptions o = ShippedOptions("hybrid");
+    LocalizerOptions o = ShippedOptions(LocalizerMode::kHybrid);
     o.models = models;
     o.passes = passes;
-    Localizer loc(o, PoseNetOptions::Preset("cpu"), TorchRuntimeOptions(), *map_,
-                  sequence_->calibration().Cam2FromVelo());
+    Localizer loc(o, CpuNetworks(), *map_, sequence_->calibration().Cam2FromVelo());
     *networks = loc.network_count();
     return loc.Localize(sequence_->ReadImage(1), sequence_->camera2(), passes == 3 ? start : from);
   };
@@ -240,12 +254,13 @@ TEST_F(LocalizerTest, GreyImagesReachTheNetwork) {
   // hardly depends on it: below float resolution with some BLAS kernels, e.g. OpenBLAS' Haswell
   // ones), so its MLP pose moves by far more than kImageEffect on any BLAS.
   ASSERT_TRUE(std::filesystem::exists(kShippedModel)) << kShippedModel;
-  auto loc = ShippedLocalizer(ShippedOptions("mlp"));
+  auto loc = ShippedLocalizer(ShippedOptions(LocalizerMode::kMlp));
   const std::vector<FramePerturbation> perturbations =
       SamplePerturbations({0, 1}, 5, /*max_t_m=*/1.0, /*max_r_deg=*/2.0);
-  const auto camera = LocalizeFrames(*loc, *sequence_, perturbations, "", false);
-  const auto grey = LocalizeFrames(*loc, *sequence_, perturbations, "", false, true);
-  const auto grey_again = LocalizeFrames(*loc, *sequence_, perturbations, "", false, true);
+  const auto camera = pipeline::LocalizeFrames(*loc, *sequence_, perturbations, "", false);
+  const auto grey = pipeline::LocalizeFrames(*loc, *sequence_, perturbations, "", false, true);
+  const auto grey_again =
+      pipeline::LocalizeFrames(*loc, *sequence_, perturbations, "", false, true);
   ASSERT_EQ(camera.size(), 2u);
   constexpr double kImageEffect = 1e-3;  // m
   for (size_t i = 0; i < camera.size(); ++i) {
@@ -258,7 +273,7 @@ TEST_F(LocalizerTest, GreyImagesReachTheNetwork) {
 }
 
 TEST_F(LocalizerTest, BadInputsGiveErrorsOrReasons) {
-  auto loc = UntrainedLocalizer("hybrid");
+  auto loc = UntrainedLocalizer(LocalizerMode::kHybrid);
   const cv::Mat image = sequence_->ReadImage(0);
   cv::Mat small;
   cv::resize(image, small, cv::Size(100, 50));
@@ -280,57 +295,20 @@ TEST_F(LocalizerTest, BadInputsGiveErrorsOrReasons) {
   EXPECT_EQ(n.status, LocalizationStatus::kBadPrior);
 }
 
-// Per-axis statistics from known errors: err = est * gt^-1 in the camera frame.
-TEST(PassStatsTest, PerAxisMediansOfKnownErrors) {
-  const Rigid3d gt(
-      Eigen::Quaterniond(Eigen::AngleAxisd(0.3, Eigen::Vector3d(1, 2, 3).normalized())),
-      Eigen::Vector3d(4, -1, 7));
-  std::vector<FrameRun> runs;
-  const double k = M_PI / 180.0;
-  // Three frames: the initial error along x (right) and a yaw; after the pass, along z (forward)
-  // and a roll, with magnitudes 1, 2, 3 (medians 2).
-  for (double m : {1.0, -2.0, 3.0}) {
-    FrameRun r;
-    r.gt_cam_from_map = gt;
-    r.init_cam_from_map =
-        Rigid3d(Eigen::Quaterniond(Eigen::AngleAxisd(m * k, Eigen::Vector3d::UnitY())),
-                Eigen::Vector3d(m, 0, 0)) *
-        gt;
-    PassResult pass;
-    pass.cam_from_map =
-        Rigid3d(Eigen::Quaterniond(Eigen::AngleAxisd(0.1 * m * k, Eigen::Vector3d::UnitZ())),
-                Eigen::Vector3d(0, 0, 0.1 * m)) *
-        gt;
-    r.result.passes.push_back(pass);
-    runs.push_back(r);
-  }
-  constexpr double kTol = 1e-9;
-  const PassStats initial = ComputePassStats(runs, 0), after = ComputePassStats(runs, 1);
-  EXPECT_NEAR(initial.median_abs_t_m[0], 2.0, kTol);
-  EXPECT_NEAR(initial.median_abs_t_m[1], 0.0, kTol);
-  EXPECT_NEAR(initial.median_abs_t_m[2], 0.0, kTol);
-  EXPECT_NEAR(initial.median_abs_r_deg[0], 0.0, kTol);
-  EXPECT_NEAR(initial.median_abs_r_deg[1], 2.0, 1e-7);
-  EXPECT_NEAR(initial.median_abs_r_deg[2], 0.0, kTol);
-  EXPECT_NEAR(after.median_abs_t_m[2], 0.2, kTol);
-  EXPECT_NEAR(after.median_abs_t_m[0], 0.0, kTol);
-  EXPECT_NEAR(after.median_abs_r_deg[2], 0.2, 1e-7);
-  EXPECT_NEAR(after.median_abs_r_deg[1], 0.0, kTol);
-}
-
 // The shipped model on a sequence it never saw, from the protocol's iteration-1 range: the errors
 // shrink and the covariance is finite. The bounds are what the shipped model reaches (README,
 // docs/training.md), far from the targets: a regression in the localizer or a broken model fails
 // them.
 TEST_F(LocalizerTest, ShippedModelShrinksTheErrorOnTheTinySequence) {
   ASSERT_TRUE(std::filesystem::exists(kShippedModel)) << kShippedModel;
-  Localizer loc(ShippedOptions("hybrid"), PoseNetOptions::Preset("cpu"), TorchRuntimeOptions(),
-                *map_, sequence_->calibration().Cam2FromVelo());
+  Localizer loc(ShippedOptions(LocalizerMode::kHybrid), CpuNetworks(), *map_,
+                sequence_->calibration().Cam2FromVelo());
   const std::vector<FramePerturbation> perturbations =
       SamplePerturbations({0, 1, 2, 3}, 7, /*max_t_m=*/2.0, /*max_r_deg=*/10.0);
-  const std::vector<FrameRun> runs = LocalizeFrames(loc, *sequence_, perturbations, "", false);
-  const PassStats initial = ComputePassStats(runs, 0);
-  const PassStats final_pass = ComputePassStats(runs, 3);
+  const std::vector<FrameRun> runs =
+      pipeline::LocalizeFrames(loc, *sequence_, perturbations, "", false);
+  const PassStats initial = pipeline::ComputePassStats(runs, 0);
+  const PassStats final_pass = pipeline::ComputePassStats(runs, 3);
   // Medians over the 4 frames (one frame's outlier moves a mean of 4 a lot). The bound leaves
   // room for other CPUs' numerics.
   constexpr double kRotationShrink = 0.9;  // the median rotation error drops by 10% at least
@@ -349,7 +327,7 @@ TEST_F(LocalizerTest, ShippedModelShrinksTheErrorOnTheTinySequence) {
 // localizer from that start gives. Beyond the distance threshold only.
 TEST_F(LocalizerTest, TwoHypothesesKeepThePassTwoRunWithMoreInliers) {
   ASSERT_TRUE(std::filesystem::exists(kShippedModel)) << kShippedModel;
-  LocalizerOptions o = ShippedOptions("hybrid");
+  LocalizerOptions o = ShippedOptions(LocalizerMode::kHybrid);
   o.edge_alignment.enabled = false;       // pass 2 is compared with one-pass runs
   o.two_hypotheses_min_distance_m = 0.0;  // always both
   auto both = ShippedLocalizer(o);
@@ -406,7 +384,7 @@ TEST_F(LocalizerTest, TwoHypothesesKeepThePassTwoRunWithMoreInliers) {
 // pass 1 seen with the default limit.
 TEST_F(LocalizerTest, ASolveThatRunsOffIsDroppedForTheMlpPose) {
   ASSERT_TRUE(std::filesystem::exists(kShippedModel)) << kShippedModel;
-  LocalizerOptions o = ShippedOptions("hybrid");
+  LocalizerOptions o = ShippedOptions(LocalizerMode::kHybrid);
   o.edge_alignment.enabled = false;
   o.two_hypotheses = false;
   auto reference = ShippedLocalizer(o);
@@ -450,12 +428,12 @@ TEST_F(LocalizerTest, ASolveThatRunsOffIsDroppedForTheMlpPose) {
 // never runs it.
 TEST_F(LocalizerTest, EdgeAlignmentFollowsTheLastSolveOnly) {
   ASSERT_TRUE(std::filesystem::exists(kShippedModel)) << kShippedModel;
-  LocalizerOptions o = ShippedOptions("hybrid");
+  LocalizerOptions o = ShippedOptions(LocalizerMode::kHybrid);
   ASSERT_TRUE(o.edge_alignment.enabled);  // the default
   auto with = ShippedLocalizer(o);
   o.edge_alignment.enabled = false;
   auto without = ShippedLocalizer(o);
-  auto mlp = ShippedLocalizer(ShippedOptions("mlp"));
+  auto mlp = ShippedLocalizer(ShippedOptions(LocalizerMode::kMlp));
   const std::vector<FramePerturbation> perturbations =
       SamplePerturbations({0, 1, 2, 3}, 7, /*max_t_m=*/2.0, /*max_r_deg=*/10.0);
   int aligned = 0;
@@ -498,15 +476,14 @@ TEST_F(LocalizerTest, EvaluateWritesParsableReportsAndAPerturbationFileReproduce
   EvalOptions e;
   e.dataset = dir_->path();
   e.map = *dir_ / "map.pcd";
-  e.modes = {"hybrid", "mlp"};
+  e.modes = {LocalizerMode::kHybrid, LocalizerMode::kMlp};
   e.max_t_m = 1.0;
   e.max_r_deg = 2.0;
   e.overlays = 2;
   e.out_dir = *dir_ / "eval1";
-  LocalizerOptions o = ShippedOptions("hybrid");
+  LocalizerOptions o = ShippedOptions(LocalizerMode::kHybrid);
   o.passes = 2;
-  const EvalReport first =
-      Evaluate(e, o, PoseNetOptions::Preset("cpu"), TorchRuntimeOptions(), false);
+  const EvalReport first = pipeline::Evaluate(e, o, CpuNetworks(), false);
   ASSERT_EQ(first.runs.size(), 2u);
   EXPECT_EQ(first.runs[0].passes.size(), 3u);  // initial + 2 passes
   for (const char* f :
@@ -548,8 +525,7 @@ TEST_F(LocalizerTest, EvaluateWritesParsableReportsAndAPerturbationFileReproduce
   again.out_dir = *dir_ / "eval2";
   again.report = "html";
   again.overlays = 0;
-  const EvalReport second =
-      Evaluate(again, o, PoseNetOptions::Preset("cpu"), TorchRuntimeOptions(), false);
+  const EvalReport second = pipeline::Evaluate(again, o, CpuNetworks(), false);
   EXPECT_EQ(ReadTextFile(e.out_dir + "/hybrid_errors.csv"),
             ReadTextFile(again.out_dir + "/hybrid_errors.csv"));
   EXPECT_EQ(ReadTextFile(e.out_dir + "/mlp_poses.txt"),
@@ -589,13 +565,13 @@ TEST(Determinism, SameSeedSameSimulationMapLHMapAndEvaluation) {
     EvalOptions e;
     e.dataset = root;
     e.map = root + "/s.lhmap";
-    e.modes = {"hybrid"};
+    e.modes = {LocalizerMode::kHybrid};
     e.overlays = 0;
     e.out_dir = root + "/eval";
     LocalizerOptions o;
     o.models = {kShippedModel};
     o.resize_scale = 1.0;
-    Evaluate(e, o, PoseNetOptions::Preset("cpu"), TorchRuntimeOptions(), false);
+    pipeline::Evaluate(e, o, CpuNetworks(), false);
     p.errors = ReadTextFile(e.out_dir + "/hybrid_errors.csv");
     p.poses = ReadTextFile(e.out_dir + "/hybrid_poses.txt");
     return p;

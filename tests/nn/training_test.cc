@@ -10,9 +10,9 @@
 
 #include "lhmap/core/config.h"
 #include "lhmap/core/io.h"
-#include "lhmap/core/simulator.h"
 #include "lhmap/nn/train.h"
 #include "lhmap/nn/training_data.h"
+#include "lhmap/sim/simulator.h"
 #include "lhmap/solver/refine.h"
 #include "nn_test_util.h"
 #include "test_util.h"

@@ -2,9 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include "lhmap/solver/costs.h"
 #include "lhmap/solver/pose_manifold.h"
 #include "lhmap/solver/posegraph_demo.h"
-#include "lhmap/solver/residuals.h"
 #include "lhmap/solver/synthetic.h"
 #include "test_util.h"
 

@@ -2,12 +2,10 @@
 // ReprojectionError block per point with ScaledLoss(rho, w_i) (the reference formulation), and the
 // Gauss-Newton matrix of the rescaled residuals rt_i = sqrt(w_i rho(s_i) / s_i) r_i, checked
 // against numeric differentiation.
-#include "lhmap/solver/reprojection_normal_cost.h"
-
 #include <gtest/gtest.h>
 
+#include "lhmap/solver/costs.h"
 #include "lhmap/solver/pose_manifold.h"
-#include "lhmap/solver/residuals.h"
 #include "lhmap/solver/synthetic.h"
 
 namespace lhmap {

@@ -1,11 +1,10 @@
 // Jacobians of every residual against central numeric differences, in the tangent space of the
 // pose manifold (what the solver actually uses), and the manifold's own identities.
-#include "lhmap/solver/residuals.h"
-
 #include <gtest/gtest.h>
 
 #include <functional>
 
+#include "lhmap/solver/costs.h"
 #include "lhmap/solver/pose_manifold.h"
 #include "lhmap/solver/relocalization_factor.h"
 #include "test_util.h"

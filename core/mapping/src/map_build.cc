@@ -1,4 +1,6 @@
-// Map building: the only translation unit of lhmap::core that includes PCL.
+// Map building (lhmap::mapping, the only target that includes PCL).
+#include "lhmap/mapping/map_build.h"
+
 #include <pcl/filters/statistical_outlier_removal.h>
 #include <pcl/filters/voxel_grid.h>
 #include <pcl/point_types.h>
@@ -8,7 +10,7 @@
 #include <filesystem>
 #include <unordered_map>
 
-#include "lhmap/core/point_map.h"
+#include "lhmap/core/config.h"
 #include "lhmap/core/progress.h"
 
 namespace lhmap {
@@ -72,6 +74,18 @@ class TiledMap {
 };
 
 }  // namespace
+
+void MapBuildOptions::Check() const {
+  CheckInRange("ego_box_half_x_m", ego_box_half_x_m, 0.0, 50.0);
+  CheckInRange("ego_box_half_y_m", ego_box_half_y_m, 0.0, 50.0);
+  CheckInRange("scan_voxel_m", scan_voxel_m, 0.01, 10.0);
+  CheckInRange("map_voxel_m", map_voxel_m, 0.01, 10.0);
+  CheckInRange("outlier_neighbours", outlier_neighbours, 0, 1000);
+  CheckInRange("outlier_stddev", outlier_stddev, 0.0, 100.0);
+  CheckInRange("first_frame", first_frame, 0, 1e9);
+  CheckInRange("last_frame", last_frame, -1, 1e9);
+  CheckInRange("frame_step", frame_step, 1, 1e6);
+}
 
 PointMap BuildMap(const KittiSequence& seq, const MapBuildOptions& o, bool progress,
                   MapBuildStats* stats) {

@@ -1,15 +1,20 @@
-// The simulator's procedural world (private to lhmap::core): triangle meshes with a material per
+// The simulator's procedural world (private to lhmap::sim): triangle meshes with a material per
 // object, the road grid, terrain, moving cars, and the surface model shared by camera and LiDAR.
 #pragma once
 
 #include <Eigen/Core>
+#include <cmath>
 #include <cstdint>
 #include <random>
 #include <vector>
 
-#include "lhmap/core/sim_options.h"
+#include "lhmap/sim/sim_options.h"
 
 namespace lhmap::sim {
+
+constexpr float kPi = 3.14159265358979f;
+inline Eigen::Vector3f Rgb(float r, float g, float b) { return {r, g, b}; }
+inline float Fract(float x) { return x - std::floor(x); }
 
 enum class Material : uint8_t {
   kGround,  // asphalt with lane markings on roads, grass and dirt elsewhere (decided by position)

@@ -24,6 +24,8 @@
 #include <type_traits>
 #include <vector>
 
+#include "lhmap/core/enum_names.h"
+
 namespace lhmap {
 
 /// Bad configuration: an unknown key, a value of the wrong type or out of range.
@@ -40,9 +42,11 @@ template <typename T>
 struct IsVector<std::vector<T>> : std::true_type {};
 
 template <typename T>
-const char* TypeName() {
+std::string TypeName() {
   if constexpr (std::is_same_v<T, bool>)
     return "true or false";
+  else if constexpr (std::is_enum_v<T>)
+    return EnumChoices<T>();
   else if constexpr (std::is_integral_v<T>)
     return "an integer";
   else if constexpr (std::is_floating_point_v<T>)
@@ -50,7 +54,7 @@ const char* TypeName() {
   else if constexpr (std::is_same_v<T, std::string>)
     return "a string";
   else
-    return "a list";
+    return "a list (each item " + TypeName<typename T::value_type>() + ")";
 }
 
 template <typename T>
@@ -67,7 +71,9 @@ bool Decode(const YAML::Node& node, T* value) {
     return true;
   } else {
     if (!node.IsScalar()) return false;
-    if constexpr (std::is_floating_point_v<T>) {
+    if constexpr (std::is_enum_v<T>) {  // by name (lhmap/core/enum_names.h)
+      return EnumFromString(node.Scalar(), value);
+    } else if constexpr (std::is_floating_point_v<T>) {
       // yaml-cpp accepts .nan and .inf; a config value is never meant to be either.
       T v;
       if (!YAML::convert<T>::decode(node, v) || !(v == v) || v - v != 0) return false;
@@ -138,6 +144,8 @@ class FieldWriter {
       for (const auto& item : value) list.push_back(Encode(item));
       list.SetStyle(YAML::EmitterStyle::Flow);
       return list;
+    } else if constexpr (std::is_enum_v<T>) {
+      return YAML::Node(EnumToString(value));
     } else if constexpr (std::is_floating_point_v<T>) {
       return YAML::Node(FormatDouble(value));
     } else {

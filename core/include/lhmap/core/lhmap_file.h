@@ -25,4 +25,8 @@ void WriteLHMap(const std::string& path, const LHMapFile& lhmap);
 /// Throws FileError naming the file for a missing, foreign or truncated file.
 LHMapFile ReadLHMap(const std::string& path);
 
+/// The map a localizer projects: an LHMap file (.lhmap) or a PCD (a full voxel map or the LHMap's
+/// PCD), told apart by the extension. Throws FileError naming the file.
+PointMap ReadLocalizationMap(const std::string& path);
+
 }  // namespace lhmap

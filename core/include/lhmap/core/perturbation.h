@@ -27,7 +27,12 @@ struct FramePerturbation {
   Rigid3d delta;
 };
 
-/// Draws one perturbation per frame from one seeded stream, in the order given.
+/// Frames first, first + step, ... (count of them, or to the end for count < 0) of a sequence of
+/// `size` frames; throws std::invalid_argument for an empty selection.
+std::vector<size_t> SelectFrames(size_t size, int first, int count, int step);
+
+/// Draws one perturbation per frame from one seeded stream, in the order given (every command's
+/// sampler: a frame's draw depends on the seed and its place in the list alone).
 std::vector<FramePerturbation> SamplePerturbations(const std::vector<size_t>& frames, uint64_t seed,
                                                    double max_t_m, double max_r_deg);
 

@@ -53,6 +53,10 @@ class DepthProjector {
   const DepthImage& Project(const std::vector<Eigen::Vector3f>& points_in_cam);
 
  private:
+  // The occlusion filter (occlusion_filter.cc): its buffers and bounds at construction, their
+  // used pixels cleared before a projection, and the visibility test after the z-buffer.
+  void SetUpOcclusionFilter();
+  void ClearOcclusionBuffers();
   void OcclusionFilter(const std::vector<Eigen::Vector3f>& points_in_cam);
 
   ProjectionOptions options_;

@@ -4,6 +4,8 @@
 #include <string>
 #include <vector>
 
+#include "lhmap/core/config.h"
+
 namespace lhmap::nn {
 
 /// Architecture preset (YAML section `network`). `paper` is the authors' 384x1280 network; `cpu`
@@ -69,5 +71,9 @@ struct PoseNetOptions {
   /// A text that identifies the architecture; checkpoints store it and loading compares it.
   std::string Fingerprint() const;
 };
+
+/// YAML section `network`: the preset named by `network.preset` (default cpu), then the section's
+/// keys over its defaults.
+PoseNetOptions LoadPoseNetOptions(Config& config);
 
 }  // namespace lhmap::nn

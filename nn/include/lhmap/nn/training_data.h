@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "lhmap/core/kitti.h"
+#include "lhmap/core/network_input.h"
 #include "lhmap/core/point_map.h"
 #include "lhmap/core/projection.h"
 
@@ -85,15 +86,6 @@ class SequenceSamples {
   std::unique_ptr<PointMap> map_;
   std::unique_ptr<MapIndex> index_;
 };
-
-/// The image and its camera at the network's scale (bilinear resize; unchanged for scale 1).
-cv::Mat ResizeForNetwork(const cv::Mat& image, const PinholeCamera& camera, double scale,
-                         PinholeCamera* scaled_camera);
-/// The network's image input from an RGB CV_32FC3 image in [0, 1]: ImageNet-normalised, then
-/// zero-padded (or cropped) at the bottom and right to width x height.
-cv::Mat NormalizeForNetwork(const cv::Mat& rgb01, int width, int height);
-/// The same from a CV_8UC3 BGR image (what the localizer gets).
-cv::Mat BgrToNetworkInput(const cv::Mat& bgr, int width, int height);
 
 /// Ground-truth flow for points seen from `init` (camera-frame points, their pixels) under the
 /// correction: the pixel each point moves to minus its projected pixel; points that end up behind

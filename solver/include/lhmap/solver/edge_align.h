@@ -14,8 +14,8 @@
 
 #include "lhmap/core/camera.h"
 #include "lhmap/core/geometry.h"
+#include "lhmap/solver/costs.h"
 #include "lhmap/solver/pose_manifold.h"
-#include "lhmap/solver/residuals.h"
 
 namespace lhmap {
 
@@ -103,65 +103,6 @@ std::vector<Eigen::Vector3d> SelectEdgePoints(const EdgeAlignOptions& options,
                                               const std::vector<Eigen::Vector3f>& points_in_map,
                                               const std::vector<float>& intensity,
                                               const Rigid3d& cam_from_map);
-
-/// A map point's distance (pixels) to the nearest image edge at the pose, from a bicubic
-/// interpolation of the distance field, divided by sigma_px:   r = D(pi_K(cam_from_map * X)) / s
-/// (1 value). Behind the camera the evaluation fails.
-struct EdgeDistanceError {
-  using Grid = ceres::Grid2D<float, 1>;
-  using Interpolator = ceres::BiCubicInterpolator<Grid>;
-
-  EdgeDistanceError(const Interpolator* field, const Eigen::Vector3d& point_in_map,
-                    const PinholeCamera& camera, double sigma_px)
-      : field(field),
-        point_in_map(point_in_map),
-        fx(camera.fx),
-        fy(camera.fy),
-        cx(camera.cx),
-        cy(camera.cy),
-        inv_sigma(1.0 / sigma_px) {}
-
-  template <typename T>
-  bool operator()(const T* cam_from_map, T* residual) const {
-    T p[3];
-    pose_math::TransformPoint(cam_from_map, point_in_map.data(), p);
-    if (p[2] < T(kMinPointDepthM)) return false;
-    const T u = T(fx) * p[0] / p[2] + T(cx);
-    const T v = T(fy) * p[1] / p[2] + T(cy);
-    T d;
-    field->Evaluate(v, u, &d);
-    residual[0] = d * T(inv_sigma);
-    return true;
-  }
-
-  static ceres::CostFunction* Create(const Interpolator* field, const Eigen::Vector3d& point_in_map,
-                                     const PinholeCamera& camera, double sigma_px);
-
-  const Interpolator* field;  // not owned
-  Eigen::Vector3d point_in_map;
-  double fx, fy, cx, cy, inv_sigma;
-};
-
-/// All EdgeDistanceError residuals of an alignment, each under `loss`, in one cost function of 7
-/// residuals: the reduced form of reprojection_normal_cost.h (same cost, gradient and
-/// Gauss-Newton matrix, at a fraction of Ceres' per-block cost).
-class EdgeNormalCost final : public ceres::SizedCostFunction<7, 7> {
- public:
-  /// `field` and `loss` (null: plain least squares) are not owned.
-  EdgeNormalCost(const EdgeDistanceError::Interpolator* field, const PinholeCamera& camera,
-                 double sigma_px, std::vector<Eigen::Vector3d> points_in_map,
-                 const ceres::LossFunction* loss);
-
-  bool Evaluate(double const* const* parameters, double* residuals,
-                double** jacobians) const override;
-
- private:
-  const EdgeDistanceError::Interpolator* field_;
-  PinholeCamera camera_;
-  double inv_sigma_;
-  std::vector<Eigen::Vector3d> points_;
-  const ceres::LossFunction* loss_;
-};
 
 struct EdgeAlignSummary {
   bool aligned = false;                 // false: the start was kept (reason says why)

@@ -7,7 +7,7 @@
 #include <vector>
 
 #include "lhmap/core/kitti.h"
-#include "lhmap/core/sim_options.h"
+#include "lhmap/sim/sim_options.h"
 
 namespace lhmap {
 

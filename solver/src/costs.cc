@@ -1,12 +1,24 @@
-#include "lhmap/solver/reprojection_normal_cost.h"
+#include "lhmap/solver/costs.h"
 
+#include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 #include <cmath>
-
-#include "lhmap/solver/pose_manifold.h"
-#include "lhmap/solver/residuals.h"
+#include <stdexcept>
 
 namespace lhmap {
+
+Matrix6d SqrtInformation(const Matrix6d& covariance) {
+  if (!covariance.allFinite() || !covariance.isApprox(covariance.transpose(), 1e-9)) {
+    throw std::invalid_argument("covariance must be finite and symmetric");
+  }
+  const Matrix6d information = covariance.inverse();
+  Eigen::LLT<Matrix6d> llt(information);
+  if (llt.info() != Eigen::Success || !information.allFinite()) {
+    throw std::invalid_argument("covariance must be positive definite");
+  }
+  // information = L L^T, so S = L^T gives S^T S = information.
+  return llt.matrixL().transpose();
+}
 
 void RobustResidualScale(double s, double w, const double rho[3], double* g, double* dg_ds) {
   if (s > 1e-16) {
@@ -96,6 +108,64 @@ bool ReprojectionNormalCost::Evaluate(double const* const* parameters, double* r
     const Eigen::Matrix2d correction =
         g * Eigen::Matrix2d::Identity() + 2.0 * dg_ds * r * r.transpose();
     const Eigen::Matrix<double, 2, 6> jt = correction * dr;
+    h.noalias() += jt.transpose() * jt;
+    b.noalias() += jt.transpose() * (g * r);
+  }
+  WriteReducedResidual(h, b, cost2, parameters[0], residuals,
+                       want_jacobian ? jacobians[0] : nullptr);
+  return true;
+}
+
+ceres::CostFunction* EdgeDistanceError::Create(const Interpolator* field,
+                                               const Eigen::Vector3d& point_in_map,
+                                               const PinholeCamera& camera, double sigma_px) {
+  return new ceres::AutoDiffCostFunction<EdgeDistanceError, 1, 7>(
+      new EdgeDistanceError(field, point_in_map, camera, sigma_px));
+}
+
+EdgeNormalCost::EdgeNormalCost(const EdgeDistanceError::Interpolator* field,
+                               const PinholeCamera& camera, double sigma_px,
+                               std::vector<Eigen::Vector3d> points_in_map,
+                               const ceres::LossFunction* loss)
+    : field_(field),
+      camera_(camera),
+      inv_sigma_(1.0 / sigma_px),
+      points_(std::move(points_in_map)),
+      loss_(loss) {}
+
+bool EdgeNormalCost::Evaluate(double const* const* parameters, double* residuals,
+                              double** jacobians) const {
+  const Rigid3d cam_from_map = FromPoseBlock(parameters[0]);
+  const Eigen::Matrix3d rotation = cam_from_map.rotation.toRotationMatrix();
+  const Eigen::Vector3d& translation = cam_from_map.translation;
+  const bool want_jacobian = jacobians != nullptr && jacobians[0] != nullptr;
+  Matrix6d h = Matrix6d::Zero();
+  Vector6d b = Vector6d::Zero();
+  double cost2 = 0.0;
+  for (const Eigen::Vector3d& x : points_) {
+    const Eigen::Vector3d p = rotation * x + translation;
+    if (p.z() < kMinPointDepthM) return false;
+    const double inv_z = 1.0 / p.z();
+    const double un = p.x() * inv_z, vn = p.y() * inv_z;
+    double d, dd_dv, dd_du;
+    field_->Evaluate(camera_.fy * vn + camera_.cy, camera_.fx * un + camera_.cx, &d, &dd_dv,
+                     &dd_du);
+    const double r = d * inv_sigma_;
+    const double s = r * r;
+    double rho[3] = {s, 1.0, 0.0};
+    if (loss_ != nullptr) loss_->Evaluate(s, rho);
+    cost2 += rho[0];
+    if (!want_jacobian) continue;
+    double g, dg_ds;
+    RobustResidualScale(s, 1.0, rho, &g, &dg_ds);
+    // d(u, v) / d delta for Plus(x, delta) = [Exp(dtheta) | dt] x (dp = -[p]x dtheta + dt),
+    // as in ReprojectionNormalCost; then the chain through the field's gradient.
+    const double fx = camera_.fx, fy = camera_.fy, a = fx * inv_z, c = fy * inv_z;
+    Eigen::Matrix<double, 2, 6> duv;
+    duv << -fx * un * vn, fx * (1.0 + un * un), -fx * vn, a, 0.0, -a * un,  //
+        -fy * (1.0 + vn * vn), fy * un * vn, fy * un, 0.0, c, -c * vn;
+    const Eigen::Matrix<double, 1, 6> dr = inv_sigma_ * (dd_du * duv.row(0) + dd_dv * duv.row(1));
+    const Eigen::Matrix<double, 1, 6> jt = (g + 2.0 * dg_ds * s) * dr;
     h.noalias() += jt.transpose() * jt;
     b.noalias() += jt.transpose() * (g * r);
   }

@@ -1,0 +1,40 @@
+// Localizing the frames of a KITTI-format sequence from perturbed ground-truth poses, and the
+// per-frame files (`lhmap localize`, `lhmap evaluate`; docs/localizer.md).
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "lhmap/core/kitti.h"
+#include "lhmap/core/perturbation.h"
+#include "lhmap/pipeline/localizer.h"
+
+namespace lhmap::pipeline {
+
+/// One localized frame.
+struct FrameRun {
+  size_t frame = 0;
+  Rigid3d gt_cam_from_map, init_cam_from_map;
+  LocalizationResult result;
+};
+
+/// Localizes every frame of `perturbations` from delta * ground truth (the sequence needs poses).
+/// Progress on stderr when asked. Frames outside the sequence throw std::out_of_range naming them.
+/// With `grey_images` every camera image is replaced by a uniform grey one (128) of the same size:
+/// what is left is what the localizer gets from the map and the prior alone.
+std::vector<FrameRun> LocalizeFrames(Localizer& localizer, const KittiSequence& sequence,
+                                     const std::vector<FramePerturbation>& perturbations,
+                                     const std::string& label, bool progress,
+                                     bool grey_images = false);
+
+/// The estimate after pass `pass` (0: the initial pose); a run that stopped early keeps its last.
+Rigid3d PoseAfter(const FrameRun& run, int pass);
+
+/// Writes estimated poses (map_from_cam0, KITTI poses format, one line per run) atomically.
+void WriteEstimatedPoses(const std::string& path, const KittiSequence& sequence,
+                         const std::vector<FrameRun>& runs);
+/// Per frame and pass: frame,pass,translation_error_m,rotation_error_deg,success,reason (pass 0 is
+/// the initial pose). Written atomically.
+void WriteErrorsCsv(const std::string& path, const std::vector<FrameRun>& runs);
+
+}  // namespace lhmap::pipeline

@@ -1,0 +1,201 @@
+// The online localizer (docs/localizer.md): per pass, crop and project the LHMap at the current
+// estimate, run the pose network (MLP pose, per-pixel flow and heat), turn flow and heat into
+// weighted 3D-2D correspondences and refine them in Ceres with the MLP pose as prior; after the
+// last pass, align the estimate to the image's edges. The network is seen only through
+// lhmap/core/pose_network.h: no LibTorch types and no file I/O here.
+#pragma once
+
+#include <array>
+#include <memory>
+#include <opencv2/core.hpp>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "lhmap/core/camera.h"
+#include "lhmap/core/geometry.h"
+#include "lhmap/core/point_map.h"
+#include "lhmap/core/pose_network.h"
+#include "lhmap/core/projection.h"
+#include "lhmap/solver/edge_align.h"
+#include "lhmap/solver/refine.h"
+
+namespace lhmap::pipeline {
+
+/// What a pass solves with (config key `localizer.mode`, by name).
+enum class LocalizerMode {
+  kMlp,     // "mlp": the network's pose only
+  kCeres,   // "ceres": flow + heat correspondences, without the MLP prior
+  kHybrid,  // "hybrid": both
+};
+inline constexpr std::array<std::pair<LocalizerMode, const char*>, 3> EnumNames(LocalizerMode) {
+  return {{{LocalizerMode::kMlp, "mlp"},
+           {LocalizerMode::kCeres, "ceres"},
+           {LocalizerMode::kHybrid, "hybrid"}}};
+}
+
+/// YAML section `localizer`; the crop, projection, refiner and edge_alignment options come from the
+/// sections of those names (crop and projection must match what the network was trained with: the
+/// defaults). LoadLocalizerSections (localizer_config.h) reads all five.
+struct LocalizerOptions {
+  LocalizerMode mode = LocalizerMode::kHybrid;
+  int passes = 3;
+  int first_solver_pass = 1;  // ceres / hybrid: earlier passes take the network's pose alone
+                              // (the last pass always solves)
+  /// Network checkpoints: one shared by all passes, or one per pass.
+  std::vector<std::string> models = {"models/posenet_cpu.ckpt"};
+  /// The matching reach per pass at inference (PoseQuery::match_displacement): empty keeps the
+  /// network's, one value serves every pass, else one per pass.
+  std::vector<int> match_displacement;
+  /// The first this many passes start the match at the network's coarse matching level's flow
+  /// (PoseQuery::from_coarse), for displacements beyond the finer levels' reach.
+  int coarse_passes = 1;
+  /// When pass 1 solves and its solve lies more than two_hypotheses_min_distance_m from its MLP
+  /// pose: pass 2 runs from both, and the start whose pass-2 solve agrees with the larger share
+  /// of its correspondences goes on (a solve that locked onto a wrong match, e.g. the next of a
+  /// row of trees, loses to the MLP pose). Nearer, the solve goes on alone.
+  bool two_hypotheses = true;
+  double two_hypotheses_min_distance_m = 1.5;
+  double resize_scale = 0.5;     // image and intrinsics before the network (the training value)
+  double prior_sigma_t_m = 0.3;  // the MLP pose as a prior: standard deviation per axis
+  double prior_sigma_r_deg = 1.0;
+  bool use_heat = true;            // weight correspondences by the network's per-pixel heat
+  double max_flow_px = 200.0;      // correspondences whose flow is longer are dropped
+  int max_correspondences = 4000;  // more: every k-th is kept, evenly over the image (0: all)
+  int min_projected_points = 100;  // fewer projected map points: the pass fails
+  double max_pass_step_m = 5.0;    // a solve that moves the estimate further is dropped for the
+                                   // MLP pose; a pass that does fails (divergence)
+  double min_inlier_ratio = 0.05;  // final solve: inliers / correspondences below this -> flagged
+  CropOptions crop;
+  ProjectionOptions projection;
+  RefinerOptions refiner;
+  /// After the last pass's solve (ceres / hybrid): the estimate aligned to the image's edges
+  /// (solver/edge_align.h), counted in that pass's pose and solver time.
+  EdgeAlignOptions edge_alignment;
+
+  template <typename Visitor>
+  void VisitFields(Visitor& v) {
+    v("mode", mode);
+    v("passes", passes);
+    v("first_solver_pass", first_solver_pass);
+    v("models", models);
+    v("match_displacement", match_displacement);
+    v("coarse_passes", coarse_passes);
+    v("two_hypotheses", two_hypotheses);
+    v("two_hypotheses_min_distance_m", two_hypotheses_min_distance_m);
+    v("resize_scale", resize_scale);
+    v("prior_sigma_t_m", prior_sigma_t_m);
+    v("prior_sigma_r_deg", prior_sigma_r_deg);
+    v("use_heat", use_heat);
+    v("max_flow_px", max_flow_px);
+    v("max_correspondences", max_correspondences);
+    v("min_projected_points", min_projected_points);
+    v("max_pass_step_m", max_pass_step_m);
+    v("min_inlier_ratio", min_inlier_ratio);
+  }
+  void Check() const;
+};
+
+/// Seconds spent in one pass, by stage.
+struct StageTimes {
+  double preprocess_s = 0.0;  // crop + projection + network input
+  double network_s = 0.0;
+  double solver_s = 0.0;
+  double total() const { return preprocess_s + network_s + solver_s; }
+  StageTimes& operator+=(const StageTimes& o) {
+    preprocess_s += o.preprocess_s;
+    network_s += o.network_s;
+    solver_s += o.solver_s;
+    return *this;
+  }
+};
+
+struct PassResult {
+  Rigid3d cam_from_map;      // the estimate after this pass
+  Rigid3d mlp_cam_from_map;  // the network's pose alone (its correction applied to the input)
+  int projected_points = 0;
+  int correspondences = 0;
+  int inliers = 0;
+  bool solver_used = false;  // false in mode mlp or when the solve failed (the MLP pose is kept)
+  /// The solve moved the estimate further than max_pass_step_m while the MLP pose did not: the
+  /// solve was dropped and the MLP pose kept (solver_used false).
+  bool solve_ran_off = false;
+  int hypotheses = 1;  // starts this pass ran from (2: localizer.two_hypotheses' pass 2)
+  bool took_mlp_hypothesis = false;  // of 2: the previous pass's MLP pose won (else its solve)
+  /// The last pass with edge_alignment enabled: whether the alignment ran (after a solve) and
+  /// moved the estimate (else the solve's pose is kept), its edge points, and the pose before it.
+  bool edge_alignment_ran = false;
+  bool edge_aligned = false;
+  int edge_points = 0;
+  double edge_alignment_s = 0.0;  // counted in times.solver_s
+  Rigid3d before_edge_alignment;
+  StageTimes times;  // both starts' time with 2
+};
+
+/// Why a localization is not successful. kNoMap and kBadPrior mean the input cannot be localized
+/// (no map near the prior, a non-finite prior); the others are quality flags on a result.
+enum class LocalizationStatus { kOk, kNoMap, kBadPrior, kDiverged, kSolveFailed, kLowInliers };
+
+struct LocalizationResult {
+  bool success = false;
+  LocalizationStatus status = LocalizationStatus::kOk;
+  std::string reason;  // why success is false, or "" on success
+  Rigid3d cam_from_map;
+  /// 6x6 covariance in the tangent of docs/conventions.md ([rotation rad, translation m], a left
+  /// increment); from Ceres for ceres/hybrid, the prior's for mlp.
+  Matrix6d covariance = Matrix6d::Zero();
+  std::vector<PassResult> passes;
+  StageTimes times;  // all passes
+};
+
+/// Thread-compatible (one Localize at a time per instance).
+class Localizer {
+ public:
+  /// `map`: what the localizer projects (an LHMap or a full voxel map), in the map frame.
+  /// `cam_from_velo`: the rig's extrinsics (the crop box is defined in the LiDAR frame).
+  /// `networks` loads one network per distinct checkpoint of options.models (a bad one throws
+  /// lhmap::FileError naming it); options the networks cannot serve throw std::invalid_argument.
+  Localizer(const LocalizerOptions& options, const PoseNetworkSource& networks, PointMap map,
+            const Rigid3d& cam_from_velo);
+  ~Localizer();
+  Localizer(const Localizer&) = delete;
+  Localizer& operator=(const Localizer&) = delete;
+
+  /// `image_bgr`: CV_8UC3 of `camera`'s size (throws std::invalid_argument otherwise).
+  /// `cam_from_map_prior`: the rough pose to start from.
+  LocalizationResult Localize(const cv::Mat& image_bgr, const PinholeCamera& camera,
+                              const Rigid3d& cam_from_map_prior);
+
+  const LocalizerOptions& options() const { return options_; }
+  size_t map_size() const { return map_.size(); }
+  /// The networks loaded: one per distinct checkpoint in options.models.
+  size_t network_count() const { return networks_.size(); }
+
+ private:
+  struct Frame;        // one Localize call's image, cameras and buffers
+  struct PassOutcome;  // one pass from one start
+  struct LastSolve;    // what the passes leave for the edge alignment and the result
+
+  static void CheckImage(const cv::Mat& image_bgr, const PinholeCamera& camera);
+  void PrepareFrame(const cv::Mat& image_bgr, const PinholeCamera& camera, Frame* frame);
+  PassOutcome RunPass(int pass, const Rigid3d& from, Frame* frame);
+  void SolvePass(int pass, const Rigid3d& from, const DepthImage& depth,
+                 const PoseNetworkOutput& out, Frame* frame, PassOutcome* outcome) const;
+  PassOutcome ChooseBetweenStarts(int pass, PassOutcome from_solve, const Rigid3d& mlp_start,
+                                  Frame* frame, Rigid3d* estimate);
+  bool AcceptPass(int pass, const PassOutcome& outcome, const Rigid3d& estimate, LastSolve* last,
+                  LocalizationResult* result) const;
+  bool WantsSecondStart(int pass, const PassResult& pass_result) const;
+  void AlignToEdges(const cv::Mat& image_bgr, const PinholeCamera& camera, const LastSolve& last,
+                    Frame* frame, Rigid3d* estimate, LocalizationResult* result) const;
+  void Finish(const Rigid3d& estimate, const LastSolve& last, LocalizationResult* result) const;
+
+  LocalizerOptions options_;
+  std::vector<std::unique_ptr<PoseNetwork>> networks_;  // one per distinct checkpoint
+  std::vector<size_t> network_of_pass_;                 // per pass: its index in networks_
+  PointMap map_;
+  std::unique_ptr<MapIndex> index_;
+  Rigid3d cam_from_velo_;
+};
+
+}  // namespace lhmap::pipeline

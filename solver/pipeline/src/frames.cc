@@ -1,0 +1,80 @@
+#include "lhmap/pipeline/frames.h"
+
+#include <algorithm>
+#include <cstdio>
+#include <stdexcept>
+
+#include "lhmap/core/io.h"
+#include "lhmap/core/progress.h"
+#include "lhmap/pipeline/statistics.h"
+
+namespace lhmap::pipeline {
+
+std::vector<FrameRun> LocalizeFrames(Localizer& localizer, const KittiSequence& sequence,
+                                     const std::vector<FramePerturbation>& perturbations,
+                                     const std::string& label, bool progress, bool grey_images) {
+  if (!sequence.has_poses()) {
+    throw std::invalid_argument("sequence " + sequence.sequence() +
+                                " has no ground-truth poses to perturb");
+  }
+  for (const FramePerturbation& p : perturbations) {
+    if (p.frame >= sequence.size()) {
+      throw std::out_of_range("frame " + std::to_string(p.frame) + " is past the end of sequence " +
+                              sequence.sequence() + " (" + std::to_string(sequence.size()) +
+                              " frames)");
+    }
+  }
+  std::vector<FrameRun> runs;
+  ProgressBar bar(label, perturbations.size(), progress);
+  std::vector<double> t_err;
+  for (const FramePerturbation& p : perturbations) {
+    FrameRun run;
+    run.frame = p.frame;
+    run.gt_cam_from_map = sequence.Cam2FromMap(p.frame);
+    run.init_cam_from_map = p.delta * run.gt_cam_from_map;
+    cv::Mat image = sequence.ReadImage(p.frame);
+    if (grey_images) image = cv::Mat(image.size(), image.type(), cv::Scalar::all(128));
+    run.result = localizer.Localize(image, sequence.camera2(), run.init_cam_from_map);
+    t_err.push_back(ComputePoseError(run.result.cam_from_map, run.gt_cam_from_map).translation_m);
+    runs.push_back(std::move(run));
+    char median[32];
+    std::snprintf(median, sizeof(median), "median %.3f m", Quantile(t_err, 0.5));
+    bar.Update(runs.size(), median);
+  }
+  bar.Finish();
+  return runs;
+}
+
+Rigid3d PoseAfter(const FrameRun& run, int pass) {
+  if (pass == 0) return run.init_cam_from_map;
+  const auto& passes = run.result.passes;
+  if (passes.empty()) return run.init_cam_from_map;
+  return passes[std::min<size_t>(pass, passes.size()) - 1].cam_from_map;
+}
+
+void WriteEstimatedPoses(const std::string& path, const KittiSequence& sequence,
+                         const std::vector<FrameRun>& runs) {
+  const Rigid3d cam2_from_cam0 = sequence.calibration().Cam2FromCam0();
+  std::vector<Rigid3d> map_from_cam0;
+  for (const FrameRun& r : runs)
+    map_from_cam0.push_back(r.result.cam_from_map.Inverse() * cam2_from_cam0);
+  WriteKittiPoses(path, map_from_cam0);
+}
+
+void WriteErrorsCsv(const std::string& path, const std::vector<FrameRun>& runs) {
+  std::string csv = "frame,pass,translation_error_m,rotation_error_deg,success,reason\n";
+  for (const FrameRun& r : runs) {
+    for (size_t pass = 0; pass <= r.result.passes.size(); ++pass) {
+      const PoseError e = ComputePoseError(PoseAfter(r, static_cast<int>(pass)), r.gt_cam_from_map);
+      std::string reason = r.result.reason;
+      std::replace(reason.begin(), reason.end(), ',', ';');
+      char buf[128];
+      std::snprintf(buf, sizeof(buf), "%zu,%zu,%.6f,%.6f,%d,", r.frame, pass, e.translation_m,
+                    e.rotation_deg, r.result.success ? 1 : 0);
+      csv += buf + reason + "\n";
+    }
+  }
+  WriteTextFileAtomically(path, csv);
+}
+
+}  // namespace lhmap::pipeline

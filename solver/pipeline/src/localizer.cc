@@ -1,0 +1,394 @@
+#include "lhmap/pipeline/localizer.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <opencv2/imgproc.hpp>
+#include <stdexcept>
+
+#include "lhmap/core/config.h"
+#include "lhmap/core/network_input.h"
+
+namespace lhmap::pipeline {
+namespace {
+
+// The MLP prior's standard deviations in the tangent order [rotation (rad), translation (m)].
+Vector6d PriorSigmas(const LocalizerOptions& o) {
+  const double r = o.prior_sigma_r_deg * M_PI / 180.0, t = o.prior_sigma_t_m;
+  return (Vector6d() << r, r, r, t, t, t).finished();
+}
+
+double SecondsSince(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+// The share of a solved pass's correspondences that agree with its solution (0 unsolved).
+double InlierRatio(const PassResult& pr) {
+  return pr.solver_used ? static_cast<double>(pr.inliers) / std::max(1, pr.correspondences) : 0.0;
+}
+
+}  // namespace
+
+void LocalizerOptions::Check() const {
+  CheckInRange("localizer.passes", passes, 1, 10);
+  CheckInRange("localizer.first_solver_pass", first_solver_pass, 1, 10);
+  if (models.empty() || (models.size() != 1 && static_cast<int>(models.size()) != passes)) {
+    throw std::invalid_argument(
+        "localizer.models must name one checkpoint (shared by all passes) or "
+        "one per pass (" +
+        std::to_string(passes) + "), got " + std::to_string(models.size()));
+  }
+  if (match_displacement.size() > 1 && static_cast<int>(match_displacement.size()) != passes) {
+    throw std::invalid_argument(
+        "localizer.match_displacement must be empty (the network's), one value (every pass) or "
+        "one per pass (" +
+        std::to_string(passes) + "), got " + std::to_string(match_displacement.size()));
+  }
+  for (const int r : match_displacement) {
+    CheckInRange("localizer.match_displacement", r, 1, 32);
+  }
+  CheckInRange("localizer.coarse_passes", coarse_passes, 0, passes);
+  CheckInRange("localizer.two_hypotheses_min_distance_m", two_hypotheses_min_distance_m, 0.0, 1e4);
+  CheckInRange("localizer.resize_scale", resize_scale, 0.05, 4.0);
+  CheckInRange("localizer.prior_sigma_t_m", prior_sigma_t_m, 1e-4, 100.0);
+  CheckInRange("localizer.prior_sigma_r_deg", prior_sigma_r_deg, 1e-3, 180.0);
+  CheckInRange("localizer.max_flow_px", max_flow_px, 0.1, 1e4);
+  CheckInRange("localizer.max_correspondences", max_correspondences, 0, 100000000);
+  CheckInRange("localizer.min_projected_points", min_projected_points, 6, 100000000);
+  CheckInRange("localizer.max_pass_step_m", max_pass_step_m, 0.01, 1e4);
+  CheckInRange("localizer.min_inlier_ratio", min_inlier_ratio, 0.0, 1.0);
+  crop.Check();
+  projection.Check();
+  refiner.Check();
+  edge_alignment.Check();
+}
+
+// One Localize call's state: the image at the network's scale, its camera and projector, and the
+// buffers every pass reuses.
+struct Localizer::Frame {
+  PinholeCamera net_camera;  // intrinsics at the network's scale, of the network's input size
+  std::unique_ptr<DepthProjector> projector;
+  double image_s = 0.0;  // preparing the image (counted in pass 1's pre-processing)
+  std::vector<Eigen::Vector3f> points_in_cam;
+  std::vector<uint32_t> map_ids;
+  std::vector<Correspondence> correspondences;
+};
+
+// One pass from one start: its PassResult (times included), the estimate it gives (`next`), and a
+// failure status and reason when no map projects near the start.
+struct Localizer::PassOutcome {
+  PassResult pr;
+  Rigid3d next;
+  bool covariance_valid = false;
+  Matrix6d covariance = Matrix6d::Zero();
+  LocalizationStatus failure = LocalizationStatus::kOk;
+  std::string reason;
+};
+
+// What the passes leave behind: whether the last accepted pass solved, its inlier count, and the
+// last solve's covariance.
+struct Localizer::LastSolve {
+  bool solved = false;
+  int inliers = 0, correspondences = 0;  // of the last pass that solved
+  bool covariance_valid = false;
+  Matrix6d covariance = Matrix6d::Zero();
+  bool EnoughInliers(double min_ratio) const {
+    return inliers >= min_ratio * std::max(1, correspondences);
+  }
+};
+
+Localizer::Localizer(const LocalizerOptions& options, const PoseNetworkSource& networks,
+                     PointMap map, const Rigid3d& cam_from_velo)
+    : options_(options), map_(std::move(map)), cam_from_velo_(cam_from_velo) {
+  options_.Check();
+  if (options_.coarse_passes > 0 && !networks.info.has_coarse_level) {
+    throw std::invalid_argument(
+        "localizer.coarse_passes needs a network with a coarse matching level "
+        "(network.flow_decoder match and network.match_coarse_displacement > 0)");
+  }
+  // A checkpoint named for several passes is loaded once and shared by them.
+  std::vector<std::string> loaded;
+  for (int pass = 0; pass < options_.passes; ++pass) {
+    const std::string& path = options_.models[options_.models.size() == 1 ? 0 : pass];
+    const auto it = std::find(loaded.begin(), loaded.end(), path);
+    if (it != loaded.end()) {
+      network_of_pass_.push_back(static_cast<size_t>(it - loaded.begin()));
+      continue;
+    }
+    network_of_pass_.push_back(networks_.size());
+    networks_.push_back(networks.load(path));
+    loaded.push_back(path);
+  }
+  index_ = std::make_unique<MapIndex>(map_);
+}
+
+Localizer::~Localizer() = default;
+
+LocalizationResult Localizer::Localize(const cv::Mat& image_bgr, const PinholeCamera& camera,
+                                       const Rigid3d& cam_from_map_prior) {
+  // Check the input: a wrong image is an error, a non-finite prior a result.
+  CheckImage(image_bgr, camera);
+  LocalizationResult result;
+  result.cam_from_map = cam_from_map_prior;
+  if (!IsFinite(cam_from_map_prior)) {
+    result.status = LocalizationStatus::kBadPrior;
+    result.reason = "the prior pose is not finite";
+    return result;
+  }
+  // Prepare the frame: the image once, at the network's scale and input size.
+  Frame frame;
+  PrepareFrame(image_bgr, camera, &frame);
+
+  // The passes (docs/localizer.md): each projects the map at the estimate, runs the network and
+  // solves the flow's correspondences with the MLP pose as prior.
+  Rigid3d estimate = cam_from_map_prior;
+  Rigid3d second_start;  // two_hypotheses: pass 1's MLP pose, beside its solve
+  bool second_hypothesis = false;
+  LastSolve last;
+  for (int pass = 0; pass < options_.passes; ++pass) {
+    PassOutcome outcome = RunPass(pass, estimate, &frame);
+    if (pass == 0) outcome.pr.times.preprocess_s += frame.image_s;
+    // Choose between two starts: pass 1's solve and its MLP pose (localizer.two_hypotheses).
+    if (second_hypothesis && outcome.failure == LocalizationStatus::kOk) {
+      outcome = ChooseBetweenStarts(pass, std::move(outcome), second_start, &frame, &estimate);
+      second_hypothesis = false;
+    }
+    // Accept the pass, or stop: no map near the estimate, or a step beyond max_pass_step_m.
+    if (!AcceptPass(pass, outcome, estimate, &last, &result)) break;
+    if (WantsSecondStart(pass, outcome.pr)) {
+      second_start = outcome.pr.mlp_cam_from_map;
+      second_hypothesis = true;
+    }
+    estimate = outcome.next;
+  }
+  // Align to the image's edges: a last solve that passed the inlier check, at full resolution.
+  if (result.reason.empty() && options_.mode != LocalizerMode::kMlp && last.solved &&
+      last.EnoughInliers(options_.min_inlier_ratio) && options_.edge_alignment.enabled) {
+    AlignToEdges(image_bgr, camera, last, &frame, &estimate, &result);
+  }
+  // Finish: the covariance, the status and the success flag.
+  Finish(estimate, last, &result);
+  return result;
+}
+
+void Localizer::CheckImage(const cv::Mat& image_bgr, const PinholeCamera& camera) {
+  if (image_bgr.type() != CV_8UC3 || image_bgr.cols != camera.width ||
+      image_bgr.rows != camera.height) {
+    throw std::invalid_argument("Localize: the image must be 8-bit BGR of the camera's size " +
+                                std::to_string(camera.width) + "x" + std::to_string(camera.height) +
+                                ", got " + std::to_string(image_bgr.cols) + "x" +
+                                std::to_string(image_bgr.rows) + " with " +
+                                std::to_string(image_bgr.channels()) + " channels");
+  }
+}
+
+void Localizer::PrepareFrame(const cv::Mat& image_bgr, const PinholeCamera& camera, Frame* frame) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const PoseNetworkInfo info = networks_.front()->info();
+  const cv::Mat scaled =
+      ResizeForNetwork(image_bgr, camera, options_.resize_scale, &frame->net_camera);
+  frame->net_camera.width = info.input_width;
+  frame->net_camera.height = info.input_height;
+  const cv::Mat input = BgrToNetworkInput(scaled, info.input_width, info.input_height);
+  for (const auto& network : networks_) network->SetImage(input);
+  frame->projector = std::make_unique<DepthProjector>(frame->net_camera, options_.projection);
+  frame->image_s = SecondsSince(t0);
+}
+
+Localizer::PassOutcome Localizer::RunPass(int pass, const Rigid3d& from, Frame* frame) {
+  PassOutcome r;
+  PassResult& pr = r.pr;
+  // Pre-processing: the local map at the estimate, projected for the network.
+  auto t0 = std::chrono::steady_clock::now();
+  index_->Crop(cam_from_velo_.Inverse() * from, cam_from_velo_, options_.crop,
+               &frame->points_in_cam, &frame->map_ids);
+  const DepthImage& depth = frame->projector->Project(frame->points_in_cam);
+  pr.projected_points = static_cast<int>(depth.occupied.size());
+  cv::Mat depth_input;
+  depth.depth_m.convertTo(depth_input, CV_32F, 1.0 / 100.0);
+  pr.times.preprocess_s = SecondsSince(t0);
+  if (pr.projected_points < options_.min_projected_points) {
+    r.failure = LocalizationStatus::kNoMap;
+    r.reason = "pass " + std::to_string(pass + 1) + ": only " +
+               std::to_string(pr.projected_points) +
+               " map points project into the image at the estimate (need " +
+               std::to_string(options_.min_projected_points) + "): no map near this pose";
+    pr.cam_from_map = pr.mlp_cam_from_map = r.next = from;
+    return r;
+  }
+
+  // The network. A pass that takes the MLP pose skips the flow.
+  t0 = std::chrono::steady_clock::now();
+  PoseQuery query;
+  query.flow = options_.mode != LocalizerMode::kMlp &&
+               pass + 1 >= std::min(options_.first_solver_pass, options_.passes);
+  const std::vector<int>& reach = options_.match_displacement;
+  query.match_displacement = reach.empty() ? 0 : reach[reach.size() == 1 ? 0 : pass];
+  query.from_coarse = pass < options_.coarse_passes;
+  const PoseNetworkOutput out = networks_[network_of_pass_[pass]]->Run(depth_input, query);
+  pr.mlp_cam_from_map = out.correction * from;
+  pr.times.network_s = SecondsSince(t0);
+
+  // Flow + heat -> correspondences, refined with the MLP pose as prior.
+  t0 = std::chrono::steady_clock::now();
+  r.next = pr.mlp_cam_from_map;
+  if (query.flow) SolvePass(pass, from, depth, out, frame, &r);
+  pr.times.solver_s = SecondsSince(t0);
+  pr.cam_from_map = r.next;
+  return r;
+}
+
+void Localizer::SolvePass(int pass, const Rigid3d& from, const DepthImage& depth,
+                          const PoseNetworkOutput& out, Frame* frame, PassOutcome* outcome) const {
+  PassResult& pr = outcome->pr;
+  FlowPlanes planes;
+  planes.x = out.flow_x_px.ptr<float>();
+  planes.y = out.flow_y_px.ptr<float>();
+  planes.heat = options_.use_heat ? out.heat.ptr<float>() : nullptr;
+  planes.stride = out.flow_x_px.cols;
+  FlowCorrespondences(depth, map_.points, frame->map_ids, planes, options_.max_flow_px,
+                      &frame->correspondences);
+  ThinOutEvenly(options_.max_correspondences, &frame->correspondences);
+  PosePrior prior;
+  Rigid3d x = from;
+  if (options_.mode == LocalizerMode::kHybrid) {
+    prior.cam_from_map = pr.mlp_cam_from_map;
+    prior.sqrt_information = PriorSigmas(options_).cwiseInverse().asDiagonal();
+    x = pr.mlp_cam_from_map;
+  }
+  // Only the last pass's covariance is reported: the others skip computing it.
+  const bool want_covariance = options_.refiner.compute_covariance && pass + 1 == options_.passes;
+  Matrix6d cov;
+  const RefinementSummary s =
+      RefinePose(options_.refiner, frame->net_camera, frame->correspondences, prior, &x,
+                 want_covariance ? &cov : nullptr);
+  pr.correspondences = s.num_correspondences;
+  pr.inliers = s.num_inliers;
+  // A solve that runs off (further than max_pass_step_m) where the MLP pose stays within reach is
+  // dropped: the pass then takes the MLP pose, as a pass without a solve does.
+  const bool solved = s.success && IsFinite(x);
+  pr.solve_ran_off =
+      solved && ComputePoseError(x, from).translation_m > options_.max_pass_step_m &&
+      ComputePoseError(pr.mlp_cam_from_map, from).translation_m <= options_.max_pass_step_m;
+  if (solved && !pr.solve_ran_off) {
+    outcome->next = x;
+    pr.solver_used = true;
+    if (want_covariance) {
+      outcome->covariance = cov;
+      outcome->covariance_valid = true;
+    }
+  }
+}
+
+Localizer::PassOutcome Localizer::ChooseBetweenStarts(int pass, PassOutcome from_solve,
+                                                      const Rigid3d& mlp_start, Frame* frame,
+                                                      Rigid3d* estimate) {
+  // The other start (the previous pass's MLP pose) through the same pass; the one whose solve
+  // agrees with more of its correspondences goes on. Both starts' time counts.
+  PassOutcome from_mlp = RunPass(pass, mlp_start, frame);
+  StageTimes both = from_solve.pr.times;
+  both += from_mlp.pr.times;
+  const bool take_mlp = from_mlp.failure == LocalizationStatus::kOk &&
+                        InlierRatio(from_mlp.pr) > InlierRatio(from_solve.pr);
+  PassOutcome kept = take_mlp ? std::move(from_mlp) : std::move(from_solve);
+  if (take_mlp) *estimate = mlp_start;
+  kept.pr.times = both;
+  kept.pr.hypotheses = 2;
+  kept.pr.took_mlp_hypothesis = take_mlp;
+  return kept;
+}
+
+bool Localizer::AcceptPass(int pass, const PassOutcome& outcome, const Rigid3d& estimate,
+                           LastSolve* last, LocalizationResult* result) const {
+  const PassResult& pr = outcome.pr;
+  result->times += pr.times;
+  result->passes.push_back(pr);
+  if (outcome.failure != LocalizationStatus::kOk) {
+    result->status = outcome.failure;
+    result->reason = outcome.reason;
+    return false;
+  }
+  last->solved = pr.solver_used;
+  if (last->solved) {
+    last->inliers = pr.inliers;
+    last->correspondences = pr.correspondences;
+  }
+  if (outcome.covariance_valid) {
+    last->covariance = outcome.covariance;
+    last->covariance_valid = true;
+  }
+  const double step = ComputePoseError(outcome.next, estimate).translation_m;
+  if (!IsFinite(outcome.next) || step > options_.max_pass_step_m) {
+    result->status = LocalizationStatus::kDiverged;
+    result->reason = "pass " + std::to_string(pass + 1) + ": the estimate moved " +
+                     std::to_string(step) + " m (max " + std::to_string(options_.max_pass_step_m) +
+                     "): diverged";
+    return false;
+  }
+  return true;
+}
+
+bool Localizer::WantsSecondStart(int pass, const PassResult& pr) const {
+  return pass == 0 && options_.two_hypotheses && pr.solver_used && options_.passes > 1 &&
+         ComputePoseError(pr.cam_from_map, pr.mlp_cam_from_map).translation_m >
+             options_.two_hypotheses_min_distance_m;
+}
+
+void Localizer::AlignToEdges(const cv::Mat& image_bgr, const PinholeCamera& camera,
+                             const LastSolve& last, Frame* frame, Rigid3d* estimate,
+                             LocalizationResult* result) const {
+  const auto t0 = std::chrono::steady_clock::now();
+  // The map around the solve's pose, at full resolution, with its LiDAR intensity.
+  index_->Crop(cam_from_velo_.Inverse() * *estimate, cam_from_velo_, options_.crop,
+               &frame->points_in_cam, &frame->map_ids);
+  std::vector<Eigen::Vector3f> local_points;
+  std::vector<float> local_intensity;
+  local_points.reserve(frame->map_ids.size());
+  local_intensity.reserve(frame->map_ids.size());
+  const bool has_intensity = map_.intensity.size() == map_.points.size();
+  for (uint32_t id : frame->map_ids) {
+    local_points.push_back(map_.points[id]);
+    local_intensity.push_back(has_intensity ? map_.intensity[id] : 0.0f);
+  }
+  cv::Mat grey;
+  cv::cvtColor(image_bgr, grey, cv::COLOR_BGR2GRAY);
+  PassResult& pass = result->passes.back();
+  pass.before_edge_alignment = *estimate;
+  const EdgeAlignSummary s =
+      AlignToImageEdges(options_.edge_alignment, camera, grey, local_points, local_intensity,
+                        estimate, last.covariance_valid ? &last.covariance : nullptr);
+  pass.edge_alignment_ran = true;
+  pass.edge_aligned = s.aligned;
+  pass.edge_points = s.num_points;
+  pass.cam_from_map = *estimate;
+  const double seconds = SecondsSince(t0);
+  pass.edge_alignment_s = seconds;
+  pass.times.solver_s += seconds;
+  result->times.solver_s += seconds;
+}
+
+void Localizer::Finish(const Rigid3d& estimate, const LastSolve& last,
+                       LocalizationResult* result) const {
+  result->cam_from_map = estimate;
+  if (!result->reason.empty()) return;  // stopped: no covariance
+  const bool mlp = options_.mode == LocalizerMode::kMlp;
+  // No solve at the end: the prior's spread is what we know.
+  result->covariance = mlp || !last.solved || !options_.refiner.compute_covariance
+                           ? Matrix6d(PriorSigmas(options_).cwiseAbs2().asDiagonal())
+                           : last.covariance;
+  if (!mlp && !last.solved) {
+    result->status = LocalizationStatus::kSolveFailed;
+    result->reason = "the last pass's solve failed; the estimate is the network's pose alone";
+    return;
+  }
+  if (!mlp && !last.EnoughInliers(options_.min_inlier_ratio)) {
+    result->status = LocalizationStatus::kLowInliers;
+    result->reason = "only " + std::to_string(last.inliers) + " of " +
+                     std::to_string(last.correspondences) +
+                     " correspondences agree with the final pose (localizer.min_inlier_ratio)";
+    return;
+  }
+  result->success = true;
+}
+
+}  // namespace lhmap::pipeline

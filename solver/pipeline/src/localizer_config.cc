@@ -1,0 +1,21 @@
+#include "lhmap/pipeline/localizer_config.h"
+
+namespace lhmap::pipeline {
+
+void LoadLocalizerSections(Config& config, LocalizerOptions* options) {
+  config.Load("localizer", options);
+  config.Load("crop", &options->crop);
+  config.Load("projection", &options->projection);
+  config.Load("refiner", &options->refiner);
+  config.Load("edge_alignment", &options->edge_alignment);
+}
+
+void StoreLocalizerSections(const LocalizerOptions& options, Config* config) {
+  config->Store("localizer", options);
+  config->Store("crop", options.crop);
+  config->Store("projection", options.projection);
+  config->Store("refiner", options.refiner);
+  config->Store("edge_alignment", options.edge_alignment);
+}
+
+}  // namespace lhmap::pipeline

@@ -1,0 +1,70 @@
+#include "lhmap/pipeline/statistics.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+
+namespace lhmap::pipeline {
+
+double Mean(const std::vector<double>& v) {
+  return v.empty() ? 0.0 : std::accumulate(v.begin(), v.end(), 0.0) / v.size();
+}
+
+double Quantile(std::vector<double> v, double q) {
+  if (v.empty()) return 0.0;
+  std::sort(v.begin(), v.end());
+  const double at = q * (v.size() - 1);
+  const size_t lo = static_cast<size_t>(std::floor(at));
+  const size_t hi = std::min(lo + 1, v.size() - 1);
+  return v[lo] + (at - lo) * (v[hi] - v[lo]);
+}
+
+Quantiles TimeQuantiles(const std::vector<FrameRun>& frames, double StageTimes::*stage) {
+  std::vector<double> ms;
+  for (const FrameRun& f : frames) {
+    ms.push_back(1000.0 * (stage ? f.result.times.*stage : f.result.times.total()));
+  }
+  return {Quantile(ms, 0.5), Quantile(ms, 0.95)};
+}
+
+PassStats ComputePassStats(const std::vector<FrameRun>& frames, int pass,
+                           bool before_edge_alignment) {
+  PassStats s;
+  std::vector<double> t, r;
+  std::array<std::vector<double>, 3> t_axis, r_axis;
+  for (const FrameRun& f : frames) {
+    Rigid3d estimate = PoseAfter(f, pass);
+    const auto& passes = f.result.passes;
+    if (before_edge_alignment && pass > 0 && static_cast<size_t>(pass) == passes.size() &&
+        passes.back().edge_alignment_ran) {
+      estimate = passes.back().before_edge_alignment;
+    }
+    const PoseError e = ComputePoseError(estimate, f.gt_cam_from_map);
+    t.push_back(e.translation_m);
+    r.push_back(e.rotation_deg);
+    const Rigid3d err = estimate * f.gt_cam_from_map.Inverse();
+    const Eigen::Vector3d rv = QuaternionToRotationVector(err.rotation) * (180.0 / M_PI);
+    for (int k = 0; k < 3; ++k) {
+      t_axis[k].push_back(std::abs(err.translation[k]));
+      r_axis[k].push_back(std::abs(rv[k]));
+    }
+  }
+  for (int k = 0; k < 3; ++k) {
+    s.median_abs_t_m[k] = Quantile(t_axis[k], 0.5);
+    s.median_abs_r_deg[k] = Quantile(r_axis[k], 0.5);
+  }
+  s.frames = static_cast<int>(frames.size());
+  s.mean_t_m = Mean(t);
+  s.median_t_m = Quantile(t, 0.5);
+  s.mean_r_deg = Mean(r);
+  s.median_r_deg = Quantile(r, 0.5);
+  if (!t.empty()) {
+    s.failure_4m = std::count_if(t.begin(), t.end(), [](double x) { return x > 4.0; }) /
+                   static_cast<double>(t.size());
+    s.failure_3m = std::count_if(t.begin(), t.end(), [](double x) { return x > 3.0; }) /
+                   static_cast<double>(t.size());
+  }
+  return s;
+}
+
+}  // namespace lhmap::pipeline

@@ -1,0 +1,177 @@
+// The evaluation protocol without LibTorch: statistics of known errors, the localizer's YAML
+// sections, and a whole Evaluate run with a scripted network (fake_network.h) writing its report
+// files, reproduced from its perturbation file.
+#include "lhmap/pipeline/evaluate.h"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <nlohmann/json.hpp>
+
+#include "fake_network.h"
+#include "lhmap/core/io.h"
+#include "lhmap/pipeline/localizer_config.h"
+#include "lhmap/pipeline/statistics.h"
+#include "test_util.h"
+
+namespace lhmap::pipeline {
+namespace {
+
+// Per-axis statistics from known errors: err = est * gt^-1 in the camera frame.
+TEST(PassStatsTest, PerAxisMediansOfKnownErrors) {
+  const Rigid3d gt(
+      Eigen::Quaterniond(Eigen::AngleAxisd(0.3, Eigen::Vector3d(1, 2, 3).normalized())),
+      Eigen::Vector3d(4, -1, 7));
+  std::vector<FrameRun> runs;
+  const double k = M_PI / 180.0;
+  // Three frames: the initial error along x (right) and a yaw; after the pass, along z (forward)
+  // and a roll, with magnitudes 1, 2, 3 (medians 2).
+  for (double m : {1.0, -2.0, 3.0}) {
+    FrameRun r;
+    r.gt_cam_from_map = gt;
+    r.init_cam_from_map =
+        Rigid3d(Eigen::Quaterniond(Eigen::AngleAxisd(m * k, Eigen::Vector3d::UnitY())),
+                Eigen::Vector3d(m, 0, 0)) *
+        gt;
+    PassResult pass;
+    pass.cam_from_map =
+        Rigid3d(Eigen::Quaterniond(Eigen::AngleAxisd(0.1 * m * k, Eigen::Vector3d::UnitZ())),
+                Eigen::Vector3d(0, 0, 0.1 * m)) *
+        gt;
+    r.result.passes.push_back(pass);
+    runs.push_back(r);
+  }
+  constexpr double kTol = 1e-9;
+  const PassStats initial = ComputePassStats(runs, 0), after = ComputePassStats(runs, 1);
+  EXPECT_NEAR(initial.median_abs_t_m[0], 2.0, kTol);
+  EXPECT_NEAR(initial.median_abs_t_m[1], 0.0, kTol);
+  EXPECT_NEAR(initial.median_abs_t_m[2], 0.0, kTol);
+  EXPECT_NEAR(initial.median_abs_r_deg[0], 0.0, kTol);
+  EXPECT_NEAR(initial.median_abs_r_deg[1], 2.0, 1e-7);
+  EXPECT_NEAR(initial.median_abs_r_deg[2], 0.0, kTol);
+  EXPECT_NEAR(after.median_abs_t_m[2], 0.2, kTol);
+  EXPECT_NEAR(after.median_abs_t_m[0], 0.0, kTol);
+  EXPECT_NEAR(after.median_abs_r_deg[2], 0.2, 1e-7);
+  EXPECT_NEAR(after.median_abs_r_deg[1], 0.0, kTol);
+}
+
+TEST(LocalizerConfigTest, ModesAreReadAndWrittenByName) {
+  Config config = Config::FromString(
+      "localizer: {mode: ceres, passes: 2}\nrefiner: {max_iterations: 7}\neval: {modes: [mlp, "
+      "hybrid]}\n",
+      "l.yaml");
+  LocalizerOptions o;
+  LoadLocalizerSections(config, &o);
+  EvalOptions e;
+  e.map = "m.pcd";
+  config.Load("eval", &e);
+  EXPECT_EQ(o.mode, LocalizerMode::kCeres);
+  EXPECT_EQ(o.passes, 2);
+  EXPECT_EQ(o.refiner.max_iterations, 7);
+  EXPECT_EQ(e.modes, (std::vector<LocalizerMode>{LocalizerMode::kMlp, LocalizerMode::kHybrid}));
+  Config effective;
+  StoreLocalizerSections(o, &effective);
+  effective.Store("eval", e);
+  const std::string yaml = effective.ToYaml();
+  EXPECT_NE(yaml.find("mode: ceres"), std::string::npos) << yaml;
+  EXPECT_NE(yaml.find("[mlp, hybrid]"), std::string::npos) << yaml;
+  // An unknown mode names the file, the key and the choices.
+  Config bad = Config::FromString("localizer:\n  mode: magic\n", "bad.yaml");
+  try {
+    LoadLocalizerSections(bad, &o);
+    FAIL() << "no error";
+  } catch (const ConfigError& error) {
+    const std::string what = error.what();
+    EXPECT_NE(what.find("bad.yaml:2"), std::string::npos) << what;
+    EXPECT_NE(what.find("'localizer.mode': expected mlp, ceres or hybrid, got 'magic'"),
+              std::string::npos)
+        << what;
+  }
+  Config bad_list = Config::FromString("eval: {map: m.pcd, modes: [mlp, fast]}\n", "e.yaml");
+  EXPECT_THROW(bad_list.Load("eval", &e), ConfigError);
+}
+
+// A whole run on a small fixture: the files a user gets, parsable, and the same errors again from
+// the perturbation file it wrote.
+TEST(EvaluateTest, WritesParsableReportsThatItsPerturbationFileReproduces) {
+  test::TempDir dir;
+  test::KittiFixtureOptions f;
+  f.num_frames = 4;
+  f.width = 96;
+  f.height = 32;
+  f.points_per_scan = 4000;
+  test::WriteKittiFixture(dir.path(), f);
+  const KittiSequence sequence(dir.path(), "00");
+  // The map: every scan in the map frame.
+  PointMap map;
+  for (size_t k = 0; k < sequence.size(); ++k) {
+    const Rigid3d map_from_velo = sequence.MapFromCam0(k) * sequence.calibration().cam0_from_velo;
+    for (const Eigen::Vector3f& p : sequence.ReadScan(k).points) {
+      map.points.push_back((map_from_velo * p.cast<double>()).cast<float>());
+      map.intensity.push_back(0.5f);
+    }
+  }
+  WritePcd(dir / "map.pcd", map);
+  EvalOptions e;
+  e.dataset = dir.path();
+  e.map = dir / "map.pcd";
+  e.full_map = dir / "map.pcd";
+  e.full_map_frame_step = 2;
+  e.modes = {LocalizerMode::kHybrid, LocalizerMode::kMlp};
+  e.max_t_m = 0.5;
+  e.max_r_deg = 1.0;
+  e.overlays = 1;
+  e.out_dir = dir / "eval";
+  LocalizerOptions o;
+  o.models = {"fake.ckpt"};
+  o.resize_scale = 1.0;
+  o.passes = 2;
+  o.min_projected_points = 6;
+  o.edge_alignment.enabled = false;
+  auto log = std::make_shared<test::FakeNetworkLog>();
+  const PoseNetworkSource networks =
+      test::FakeNetworks(sequence.camera2(), {test::ScriptedStep()}, log);
+  const EvalReport first = Evaluate(e, o, networks, false);
+  // hybrid, mlp, hybrid (full map), hybrid (LHMap, same frames)
+  ASSERT_EQ(first.runs.size(), 4u);
+  EXPECT_EQ(first.runs[2].frames.size(), 2u);
+  EXPECT_EQ(first.runs[3].name, "hybrid (LHMap, same frames)");
+  for (const char* name :
+       {"report.md", "report.json", "perturbations.csv", "cdf_translation.png", "cdf_rotation.png",
+        "hybrid_errors.csv", "hybrid_poses.txt", "mlp_errors.csv", "hybrid__full_map_errors.csv"}) {
+    EXPECT_TRUE(std::filesystem::exists(e.out_dir + "/" + name)) << name;
+  }
+  const nlohmann::json j = nlohmann::json::parse(ReadTextFile(first.json_path));
+  ASSERT_EQ(j["runs"].size(), 4u);
+  EXPECT_EQ(j["runs"][0]["mode"], "hybrid");
+  EXPECT_EQ(j["runs"][1]["mode"], "mlp");
+  EXPECT_EQ(j["runs"][0]["frames"], 4);
+  EXPECT_EQ(j["runs"][0]["iterations"].size(), 3u);  // initial + 2 passes
+  EXPECT_EQ(j["passes"], 2);
+  EXPECT_EQ(j["runs"][0]["iterations"][0]["median_abs_translation_m_xyz"].size(), 3u);
+  EXPECT_GE(j["runs"][0]["time_ms"]["total"]["p95"].get<double>(),
+            j["runs"][0]["time_ms"]["total"]["median"].get<double>());
+  EXPECT_EQ(ReadKittiPoses(e.out_dir + "/hybrid_poses.txt").size(), 4u);
+  const std::string md = ReadTextFile(first.report_path);
+  EXPECT_NE(md.find(first.table_markdown), std::string::npos);
+  EXPECT_NE(md.find("Errors per axis"), std::string::npos);
+  // Rows: a header, a rule and, per run, one per pass and the initial poses.
+  EXPECT_EQ(std::count(first.table_markdown.begin(), first.table_markdown.end(), '\n'), 2 + 4 * 3);
+
+  EvalOptions again = e;
+  again.perturbations = first.perturbations_path;
+  again.seed = 999;  // ignored with a file
+  again.out_dir = dir / "eval2";
+  again.report = "html";
+  again.overlays = 0;
+  const EvalReport second = Evaluate(again, o, networks, false);
+  EXPECT_EQ(ReadTextFile(e.out_dir + "/hybrid_errors.csv"),
+            ReadTextFile(again.out_dir + "/hybrid_errors.csv"));
+  EXPECT_EQ(first.table_markdown, second.table_markdown);
+  const std::string html = ReadTextFile(again.out_dir + "/report.html");
+  EXPECT_NE(html.find("<th>run</th>"), std::string::npos);
+  EXPECT_NE(html.find("<td>hybrid (full map)</td>"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace lhmap::pipeline

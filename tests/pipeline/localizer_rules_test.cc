@@ -1,0 +1,352 @@
+// The localizer's rules with a scripted network (fake_network.h), no LibTorch: which passes solve,
+// the MLP prior, two starts, a solve that runs off, divergence, the edge-alignment gate, the
+// status of bad inputs, one network per checkpoint and the grey-image ablation. Built and run in
+// the ASan/UBSan tree as well.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <memory>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "fake_network.h"
+#include "lhmap/pipeline/frames.h"
+#include "lhmap/pipeline/localizer.h"
+#include "test_util.h"
+
+namespace lhmap::pipeline {
+namespace {
+
+constexpr double kSolved = 0.03;  // m: a solve of a clean scripted flow lands this near
+constexpr double kExact = 1e-12;  // m: the same arithmetic
+constexpr double kStreetHalfWidth = 6.0;
+
+Rigid3d Shift(double x, double y, double z) {
+  return Rigid3d(Eigen::Quaterniond::Identity(), Eigen::Vector3d(x, y, z));
+}
+Rigid3d Yaw(double deg) {
+  return Rigid3d(
+      Eigen::Quaterniond(Eigen::AngleAxisd(deg * M_PI / 180.0, Eigen::Vector3d::UnitY())),
+      Eigen::Vector3d::Zero());
+}
+
+// A street in front of the camera at the ground truth (the map frame is that camera's frame):
+// two walls and the road, with LiDAR intensity in stripes, a point every 0.25 m.
+PointMap StreetMap() {
+  PointMap map;
+  auto add = [&](double x, double y, double z) {
+    map.points.emplace_back(x, y, z);
+    map.intensity.push_back(static_cast<int>(std::floor(z / 3.0)) % 2 ? 0.8f : 0.2f);
+  };
+  for (double z = 2.0; z < 60.0; z += 0.25) {
+    for (double y = -3.0; y < 1.6; y += 0.25) {
+      add(-kStreetHalfWidth, y, z);
+      add(kStreetHalfWidth, y, z);
+    }
+    for (double x = -kStreetHalfWidth; x < kStreetHalfWidth; x += 0.25) add(x, 1.6, z);
+  }
+  return map;
+}
+
+// KITTI's axes: camera z = LiDAR x, camera x = -LiDAR y, camera y = -LiDAR z.
+Rigid3d CamFromVelo() {
+  Eigen::Matrix3d r;
+  r << 0, -1, 0, 0, 0, -1, 1, 0, 0;
+  return Rigid3d(Eigen::Quaterniond(r), Eigen::Vector3d(0, -0.08, -0.27));
+}
+
+PinholeCamera Camera() {
+  PinholeCamera c;
+  c.fx = c.fy = 200.0;
+  c.cx = 199.5;
+  c.cy = 79.5;
+  c.width = 400;
+  c.height = 160;
+  return c;
+}
+
+// A textured image of the camera's size (the fake network ignores it; the edge alignment sees it).
+cv::Mat Image() {
+  cv::Mat grey(Camera().height, Camera().width, CV_8UC1);
+  cv::RNG rng(7);
+  rng.fill(grey, cv::RNG::UNIFORM, 0, 255);
+  cv::GaussianBlur(grey, grey, cv::Size(5, 5), 1.5);
+  cv::Mat bgr;
+  cv::cvtColor(grey, bgr, cv::COLOR_GRAY2BGR);
+  return bgr;
+}
+
+LocalizerOptions Options(LocalizerMode mode = LocalizerMode::kHybrid) {
+  LocalizerOptions o;
+  o.mode = mode;
+  o.models = {"fake.ckpt"};
+  o.resize_scale = 1.0;
+  o.edge_alignment.enabled = false;  // on where a test says so
+  return o;
+}
+
+class LocalizerRulesTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() { map_ = new PointMap(StreetMap()); }
+  static void TearDownTestSuite() { delete map_; }
+
+  LocalizationResult Run(const LocalizerOptions& o, const std::vector<test::ScriptedStep>& script,
+                         const Rigid3d& prior, bool has_coarse_level = true) {
+    log_ = std::make_shared<test::FakeNetworkLog>();
+    Localizer loc(o, test::FakeNetworks(Camera(), script, log_, has_coarse_level), *map_,
+                  CamFromVelo());
+    return loc.Localize(Image(), Camera(), prior);
+  }
+
+  // A step whose flow takes the projection's pose `from` to the ground truth (identity).
+  static test::ScriptedStep ToTruth(const Rigid3d& from,
+                                    const Rigid3d& mlp_correction = Rigid3d()) {
+    test::ScriptedStep s;
+    s.flow_correction = from.Inverse();
+    s.mlp_correction = mlp_correction;
+    return s;
+  }
+
+  static PointMap* map_;
+  std::shared_ptr<test::FakeNetworkLog> log_;
+};
+
+PointMap* LocalizerRulesTest::map_ = nullptr;
+
+TEST_F(LocalizerRulesTest, HybridSolvesTheFlowWithTheMlpPoseAsPrior) {
+  const Rigid3d prior = Shift(0.6, -0.2, 0.8) * Yaw(2.0);
+  const Rigid3d mlp = Shift(-0.3, 0.1, -0.3);
+  // Pass 1's flow leads to the truth; later passes' flows say "stay".
+  const LocalizationResult r =
+      Run(Options(), {ToTruth(prior, mlp), ToTruth(Rigid3d(), mlp)}, prior);
+  ASSERT_TRUE(r.success) << r.reason;
+  ASSERT_EQ(r.passes.size(), 3u);
+  EXPECT_LT(TranslationDistance(r.cam_from_map, Rigid3d()), kSolved);
+  for (size_t p = 0; p < 3; ++p) {
+    SCOPED_TRACE(p);
+    EXPECT_TRUE(r.passes[p].solver_used);
+    EXPECT_GT(r.passes[p].correspondences, 1000);
+    EXPECT_GT(r.passes[p].inliers, 0.9 * r.passes[p].correspondences);
+    const Rigid3d start = p == 0 ? prior : r.passes[p - 1].cam_from_map;
+    EXPECT_LT(TranslationDistance(r.passes[p].mlp_cam_from_map, mlp * start), kExact);
+  }
+  EXPECT_EQ(log_->calls.size(), 3u);
+  EXPECT_TRUE(r.covariance.allFinite());
+  EXPECT_GT(r.covariance.diagonal().minCoeff(), 0.0);
+  EXPECT_EQ(r.status, LocalizationStatus::kOk);
+  // ceres: the same flow without the prior lands there too.
+  const LocalizationResult c =
+      Run(Options(LocalizerMode::kCeres), {ToTruth(prior, mlp), ToTruth(Rigid3d(), mlp)}, prior);
+  ASSERT_TRUE(c.success) << c.reason;
+  EXPECT_LT(TranslationDistance(c.cam_from_map, Rigid3d()), kSolved);
+}
+
+TEST_F(LocalizerRulesTest, MlpModeChainsTheNetworksCorrectionsAndNeverSolves) {
+  const Rigid3d prior = Shift(0.5, 0.0, -0.4);
+  const Rigid3d step = Shift(-0.1, 0.0, 0.1) * Yaw(0.5);
+  LocalizerOptions o = Options(LocalizerMode::kMlp);
+  o.edge_alignment.enabled = true;  // never runs in mode mlp
+  test::ScriptedStep s;
+  s.mlp_correction = step;
+  const LocalizationResult r = Run(o, {s}, prior);
+  ASSERT_TRUE(r.success) << r.reason;
+  ASSERT_EQ(r.passes.size(), 3u);
+  EXPECT_LT(TranslationDistance(r.cam_from_map, step * step * step * prior), kExact);
+  for (const test::RecordedCall& call : log_->calls) EXPECT_FALSE(call.query.flow);
+  for (const PassResult& p : r.passes) {
+    EXPECT_FALSE(p.solver_used);
+    EXPECT_FALSE(p.edge_alignment_ran);
+  }
+  // The covariance is the prior's spread: sigma_r^2 (rad) then sigma_t^2 (m).
+  const double sr = o.prior_sigma_r_deg * M_PI / 180.0;
+  EXPECT_NEAR(r.covariance(0, 0), sr * sr, 1e-15);
+  EXPECT_NEAR(r.covariance(5, 5), o.prior_sigma_t_m * o.prior_sigma_t_m, 1e-15);
+  EXPECT_EQ(r.covariance(0, 1), 0.0);
+}
+
+TEST_F(LocalizerRulesTest, PassesBeforeFirstSolverPassTakeTheMlpPoseAndQueriesFollowThePass) {
+  LocalizerOptions o = Options();
+  o.first_solver_pass = 3;
+  o.coarse_passes = 1;
+  o.match_displacement = {6, 5, 4};
+  const Rigid3d prior = Shift(0.3, 0.0, 0.2);
+  const LocalizationResult r = Run(o, {ToTruth(prior)}, prior);
+  ASSERT_EQ(r.passes.size(), 3u) << r.reason;
+  ASSERT_EQ(log_->calls.size(), 3u);
+  for (int p = 0; p < 3; ++p) {
+    SCOPED_TRACE(p);
+    EXPECT_EQ(log_->calls[p].query.flow, p == 2);
+    EXPECT_EQ(log_->calls[p].query.from_coarse, p == 0);
+    EXPECT_EQ(log_->calls[p].query.match_displacement, 6 - p);
+    EXPECT_EQ(r.passes[p].solver_used, p == 2);
+    EXPECT_GT(log_->calls[p].occupied_pixels, 100);
+  }
+  // The image is set once per frame, at the network's input size.
+  ASSERT_EQ(log_->images.size(), 1u);
+  EXPECT_EQ(log_->images[0].size(), cv::Size(Camera().width, Camera().height));
+  // Coarse passes need a network with a coarse level.
+  EXPECT_THROW(Run(o, {ToTruth(prior)}, prior, /*has_coarse_level=*/false), std::invalid_argument);
+  o.coarse_passes = 0;
+  EXPECT_NO_THROW(Run(o, {ToTruth(prior)}, prior, /*has_coarse_level=*/false));
+}
+
+// Pass 1's solve lies 2 m from its MLP pose: pass 2 runs from both, and the start whose solve
+// agrees with more of its correspondences goes on.
+TEST_F(LocalizerRulesTest, TwoHypothesesKeepThePassTwoStartWhoseSolveAgreesMore) {
+  const Rigid3d prior;  // at the truth
+  test::ScriptedStep pass1;
+  pass1.mlp_correction = Shift(0.1, 0.0, 0.0);
+  pass1.flow_correction = Shift(0.0, 0.0, -2.0);  // the solve moves 2 m forward
+  test::ScriptedStep clean, noisy;
+  noisy.outlier_fraction = 0.6;
+  for (const bool mlp_wins : {true, false}) {
+    SCOPED_TRACE(mlp_wins);
+    // Calls: pass 1, pass 2 from the solve, pass 2 from the MLP pose, pass 3.
+    const LocalizationResult r =
+        Run(Options(), {pass1, mlp_wins ? noisy : clean, mlp_wins ? clean : noisy, clean}, prior);
+    ASSERT_EQ(r.passes.size(), 3u) << r.reason;
+    ASSERT_EQ(log_->calls.size(), 4u);
+    EXPECT_EQ(r.passes[0].hypotheses, 1);
+    EXPECT_GT(TranslationDistance(r.passes[0].cam_from_map, r.passes[0].mlp_cam_from_map), 1.5);
+    EXPECT_EQ(r.passes[1].hypotheses, 2);
+    EXPECT_EQ(r.passes[1].took_mlp_hypothesis, mlp_wins);
+    const Rigid3d kept = mlp_wins ? r.passes[0].mlp_cam_from_map : r.passes[0].cam_from_map;
+    EXPECT_LT(TranslationDistance(r.passes[1].cam_from_map, kept), kSolved);
+  }
+  // Off, or nearer than the threshold: one start.
+  LocalizerOptions o = Options();
+  o.two_hypotheses = false;
+  EXPECT_EQ(Run(o, {pass1, clean}, prior).passes[1].hypotheses, 1);
+  EXPECT_EQ(log_->calls.size(), 3u);
+  o.two_hypotheses = true;
+  o.two_hypotheses_min_distance_m = 3.0;
+  EXPECT_EQ(Run(o, {pass1, clean}, prior).passes[1].hypotheses, 1);
+}
+
+TEST_F(LocalizerRulesTest, ASolveThatRunsOffIsDroppedAndAnMlpPoseThatDoesDiverges) {
+  const Rigid3d prior;
+  test::ScriptedStep off;
+  off.mlp_correction = Shift(0.0, 0.0, -0.2);
+  off.flow_correction = Shift(0.0, 0.0, -7.0);  // 7 m: beyond max_pass_step_m (5)
+  test::ScriptedStep stay;
+  const LocalizationResult r = Run(Options(), {off, stay}, prior);
+  ASSERT_EQ(r.passes.size(), 3u) << r.reason;
+  EXPECT_TRUE(r.passes[0].solve_ran_off);
+  EXPECT_FALSE(r.passes[0].solver_used);
+  EXPECT_LT(TranslationDistance(r.passes[0].cam_from_map, r.passes[0].mlp_cam_from_map), kExact);
+  EXPECT_NE(r.status, LocalizationStatus::kDiverged);
+  EXPECT_FALSE(r.passes[1].solve_ran_off);
+  // The MLP pose moves 7 m as well: the pass's step is beyond reach and the localization stops.
+  off.mlp_correction = off.flow_correction;
+  const LocalizationResult d = Run(Options(), {off, stay}, prior);
+  EXPECT_EQ(d.status, LocalizationStatus::kDiverged);
+  EXPECT_FALSE(d.success);
+  ASSERT_EQ(d.passes.size(), 1u);
+  EXPECT_NE(d.reason.find("diverged"), std::string::npos) << d.reason;
+}
+
+TEST_F(LocalizerRulesTest, EdgeAlignmentFollowsOnlyALastSolveThatPassedTheInlierCheck) {
+  const Rigid3d prior = Shift(0.2, 0.0, 0.3);
+  LocalizerOptions o = Options();
+  o.edge_alignment.enabled = true;
+  o.min_inlier_ratio = 0.5;
+  test::ScriptedStep clean;
+  const LocalizationResult good = Run(o, {ToTruth(prior), clean}, prior);
+  ASSERT_TRUE(good.success) << good.reason;
+  EXPECT_FALSE(good.passes[0].edge_alignment_ran);
+  EXPECT_FALSE(good.passes[1].edge_alignment_ran);
+  EXPECT_TRUE(good.passes[2].edge_alignment_ran);
+  EXPECT_GT(good.passes[2].edge_points, 0);
+  EXPECT_LT(TranslationDistance(good.passes[2].before_edge_alignment, Rigid3d()), kSolved);
+  EXPECT_LE(ComputePoseError(good.cam_from_map, good.passes[2].before_edge_alignment).translation_m,
+            o.edge_alignment.max_step_m);
+  // The last solve agrees with too few of its correspondences: flagged, not aligned.
+  test::ScriptedStep noisy;
+  noisy.outlier_fraction = 0.75;
+  const LocalizationResult flagged = Run(o, {ToTruth(prior), clean, noisy}, prior);
+  ASSERT_EQ(flagged.passes.size(), 3u) << flagged.reason;
+  EXPECT_EQ(flagged.status, LocalizationStatus::kLowInliers) << flagged.reason;
+  EXPECT_FALSE(flagged.success);
+  EXPECT_FALSE(flagged.passes[2].edge_alignment_ran);
+  EXPECT_LT(flagged.passes[2].inliers, o.min_inlier_ratio * flagged.passes[2].correspondences);
+  // Disabled: never.
+  o.edge_alignment.enabled = false;
+  EXPECT_FALSE(Run(o, {ToTruth(prior), clean}, prior).passes[2].edge_alignment_ran);
+}
+
+TEST_F(LocalizerRulesTest, BadInputsGiveErrorsOrReasons) {
+  test::ScriptedStep stay;
+  cv::Mat small;
+  cv::resize(Image(), small, cv::Size(100, 50));
+  log_ = std::make_shared<test::FakeNetworkLog>();
+  Localizer loc(Options(), test::FakeNetworks(Camera(), {stay}, log_), *map_, CamFromVelo());
+  EXPECT_THROW(loc.Localize(small, Camera(), Rigid3d()), std::invalid_argument);
+  const LocalizationResult far = loc.Localize(Image(), Camera(), Shift(0, 5000, 0));
+  EXPECT_EQ(far.status, LocalizationStatus::kNoMap);
+  EXPECT_NE(far.reason.find("no map near this pose"), std::string::npos) << far.reason;
+  EXPECT_TRUE(log_->calls.empty());  // the network never ran
+  Rigid3d nan;
+  nan.translation.x() = std::nan("");
+  const LocalizationResult bad = loc.Localize(Image(), Camera(), nan);
+  EXPECT_EQ(bad.status, LocalizationStatus::kBadPrior);
+  EXPECT_FALSE(bad.success);
+  EXPECT_TRUE(bad.passes.empty());
+}
+
+TEST_F(LocalizerRulesTest, OneNetworkPerDistinctCheckpointServesItsPasses) {
+  LocalizerOptions o = Options();
+  o.models = {"a.ckpt", "b.ckpt", "a.ckpt"};
+  log_ = std::make_shared<test::FakeNetworkLog>();
+  Localizer loc(o, test::FakeNetworks(Camera(), {test::ScriptedStep()}, log_), *map_,
+                CamFromVelo());
+  EXPECT_EQ(loc.network_count(), 2u);
+  EXPECT_EQ(log_->loaded, (std::vector<std::string>{"a.ckpt", "b.ckpt"}));
+  const LocalizationResult r = loc.Localize(Image(), Camera(), Rigid3d());
+  ASSERT_EQ(r.passes.size(), 3u) << r.reason;
+  EXPECT_EQ(log_->call_network, (std::vector<int>{0, 1, 0}));
+  EXPECT_EQ(log_->images.size(), 2u);  // each network gets the frame's image once
+  o.models = {"a.ckpt", "b.ckpt"};     // neither one nor one per pass
+  EXPECT_THROW(o.Check(), std::invalid_argument);
+}
+
+// The grey-image ablation reaches the network: its image input is uniform, the camera's is not
+// (a check of the input itself, which holds on any BLAS).
+TEST(LocalizeFramesTest, GreyImagesReachTheNetworkAsAUniformInput) {
+  test::TempDir dir;
+  test::KittiFixtureOptions f;
+  f.num_frames = 2;
+  f.width = 96;
+  f.height = 32;
+  test::WriteKittiFixture(dir.path(), f);
+  for (const char* name : {"000000.png", "000001.png"}) {  // textured camera images
+    cv::Mat image;
+    cv::resize(Image(), image, cv::Size(f.width, f.height));
+    cv::imwrite(dir / ("sequences/00/image_2/" + std::string(name)), image);
+  }
+  const KittiSequence sequence(dir.path(), "00");
+  auto log = std::make_shared<test::FakeNetworkLog>();
+  LocalizerOptions o = Options(LocalizerMode::kMlp);
+  o.coarse_passes = 0;
+  Localizer loc(o, test::FakeNetworks(sequence.camera2(), {test::ScriptedStep()}, log), StreetMap(),
+                sequence.calibration().Cam2FromVelo());
+  const std::vector<FramePerturbation> perturbations = SamplePerturbations({0, 1}, 5, 1.0, 2.0);
+  LocalizeFrames(loc, sequence, perturbations, "", false);
+  LocalizeFrames(loc, sequence, perturbations, "", false, /*grey_images=*/true);
+  ASSERT_EQ(log->images.size(), 4u);
+  auto spread = [](const cv::Mat& image) {
+    double lo = 0, hi = 0;
+    cv::minMaxLoc(image.reshape(1), &lo, &hi);
+    return hi - lo;
+  };
+  constexpr double kUniform = 1e-6;  // the normalised input's spread over a uniform image
+  for (int k = 0; k < 2; ++k) {
+    EXPECT_GT(spread(log->images[k]), 0.1) << "camera frame " << k;
+    // Per channel: one value everywhere.
+    std::vector<cv::Mat> channels;
+    cv::split(log->images[2 + k], channels);
+    for (const cv::Mat& c : channels) EXPECT_LT(spread(c), kUniform) << "grey frame " << k;
+  }
+}
+
+}  // namespace
+}  // namespace lhmap::pipeline
