@@ -11,6 +11,7 @@ add_executable(lhmap
   cmd_make_lhmap.cc
   cmd_overlay.cc
   cmd_posegraph_demo.cc
+  cmd_refine_poses.cc
   cmd_simulate.cc
   cmd_train.cc
 )

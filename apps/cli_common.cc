@@ -1,6 +1,10 @@
 #include "cli_common.h"
 
+#include <cstdio>
+#include <filesystem>
 #include <iostream>
+
+#include "lhmap/core/io.h"
 
 namespace lhmap::cli {
 
@@ -22,6 +26,19 @@ bool MaybePrintConfig(const ConfigArgs& args, const Config& effective) {
   if (!args.print) return false;
   std::cout << effective.ToYaml();
   return true;
+}
+
+// Fails before any work when `path`'s folder cannot be written.
+void CheckWritableFolder(const std::string& path) {
+  std::filesystem::path dir = std::filesystem::path(path).parent_path();
+  if (dir.empty()) dir = ".";
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  const std::filesystem::path probe = dir / ".lhmap_write_test";
+  FILE* f = std::fopen(probe.c_str(), "w");
+  if (!f) throw FileError(dir.string() + ": output folder is not writable");
+  std::fclose(f);
+  std::filesystem::remove(probe, ec);
 }
 
 }  // namespace lhmap::cli

@@ -23,11 +23,15 @@ struct ConfigArgs {
 /// Prints the effective config (after Load calls) and returns true when --print-config was given.
 bool MaybePrintConfig(const ConfigArgs& args, const Config& effective);
 
+/// Fails before any work (FileError naming the folder) when `path`'s folder cannot be written.
+void CheckWritableFolder(const std::string& path);
+
 void RegisterDatasetInfo(CLI::App& app);
 void RegisterPoseGraphDemo(CLI::App& app);
 void RegisterSimulate(CLI::App& app);
 void RegisterOverlay(CLI::App& app);
 void RegisterBuildMap(CLI::App& app);
+void RegisterRefinePoses(CLI::App& app);
 void RegisterTrain(CLI::App& app);
 void RegisterMakeLHMap(CLI::App& app);
 void RegisterLocalize(CLI::App& app);

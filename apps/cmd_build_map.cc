@@ -1,4 +1,4 @@
-// lhmap build-map --dataset ROOT --sequence XX [--config FILE] --out map.pcd
+// lhmap build-map --dataset ROOT --sequence XX [--poses FILE] [--config FILE] --out map.pcd
 #include <cstdio>
 #include <memory>
 
@@ -11,7 +11,7 @@ namespace {
 
 struct BuildMapArgs {
   ConfigArgs config;
-  std::string dataset, sequence = "00", out;
+  std::string dataset, sequence = "00", out, poses;
   bool quiet = false;
 };
 
@@ -24,7 +24,7 @@ void Run(const BuildMapArgs& args) {
   effective.Store("map", options);
   if (MaybePrintConfig(args.config, effective)) return;
   if (args.out.empty()) throw std::invalid_argument("--out is required");
-  const KittiSequence seq(args.dataset, args.sequence);
+  const KittiSequence seq(args.dataset, args.sequence, args.poses);
   MapBuildStats stats;
   const PointMap map = BuildMap(seq, options, !args.quiet, &stats);
   WritePcd(args.out, map);
@@ -48,6 +48,8 @@ void RegisterBuildMap(CLI::App& app) {
   args->config.Register(sub, "map.* keys of configs/map.yaml");
   sub->add_option("--dataset", args->dataset, "KITTI dataset root")->required();
   sub->add_option("--sequence,-s", args->sequence, "Sequence name")->capture_default_str();
+  sub->add_option("--poses", args->poses,
+                  "KITTI poses file instead of the dataset's poses/XX.txt (e.g. refine-poses')");
   sub->add_option("--out", args->out, "PCD file to write");
   sub->add_flag("--quiet", args->quiet, "No progress bar");
   sub->callback([args] { Run(*args); });

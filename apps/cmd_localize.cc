@@ -36,22 +36,10 @@ struct LocalizerConfig {
   PoseNetworkSource Networks() const { return nn::TorchPoseNetworks(network, runtime); }
 };
 
-// Fails before any work when `path`'s folder cannot be written.
-void CheckWritableFolder(const std::string& path) {
-  std::filesystem::path dir = std::filesystem::path(path).parent_path();
-  if (dir.empty()) dir = ".";
-  std::error_code ec;
-  std::filesystem::create_directories(dir, ec);
-  const std::filesystem::path probe = dir / ".lhmap_write_test";
-  FILE* f = std::fopen(probe.c_str(), "w");
-  if (!f) throw FileError(dir.string() + ": output folder is not writable");
-  std::fclose(f);
-  std::filesystem::remove(probe, ec);
-}
-
 struct LocalizeArgs {
   ConfigArgs config;
-  std::string dataset, sequence = "00", map, out, errors, perturbations, perturb = "2,10", mode;
+  std::string dataset, sequence = "00", map, poses, out, errors, perturbations, perturb = "2,10",
+                       mode;
   int frame = -1, first = 0, count = -1, step = 1;
   uint64_t seed = 1;
   bool quiet = false;
@@ -73,7 +61,7 @@ void RunLocalize(const LocalizeArgs& args) {
   CheckWritableFolder(args.out);
   if (!args.errors.empty()) CheckWritableFolder(args.errors);
 
-  const KittiSequence sequence(args.dataset, args.sequence);
+  const KittiSequence sequence(args.dataset, args.sequence, args.poses);
   std::vector<FramePerturbation> perturbations;
   if (!args.perturbations.empty()) {
     perturbations = ReadPerturbations(args.perturbations);
@@ -162,6 +150,8 @@ void RegisterLocalize(CLI::App& app) {
   sub->add_option("--dataset", args->dataset, "KITTI dataset root")->required();
   sub->add_option("--sequence,-s", args->sequence, "Sequence name")->capture_default_str();
   sub->add_option("--map", args->map, "LHMap file (.lhmap) or map PCD")->required();
+  sub->add_option("--poses", args->poses,
+                  "Ground-truth KITTI poses file instead of the dataset's poses/XX.txt");
   sub->add_option("--frame", args->frame, "One frame (default: --first/--count/--step)");
   sub->add_option("--first", args->first, "First frame")->capture_default_str();
   sub->add_option("--count", args->count, "Number of frames (-1: to the end)")

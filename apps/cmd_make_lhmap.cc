@@ -10,7 +10,7 @@ namespace {
 
 struct MakeLHMapArgs {
   ConfigArgs config;
-  std::string dataset, sequence = "00", map, model, out, select = "network";
+  std::string dataset, sequence = "00", map, model, out, poses, select = "network";
   int points_per_frame = 5000;
   bool quiet = false;
 };
@@ -37,7 +37,7 @@ void Run(const MakeLHMapArgs& args) {
   samples.max_t_m = 0.0;
   samples.max_r_deg = 0.0;
   samples.noise_levels.clear();
-  const nn::SequenceSamples data(args.dataset, args.sequence, args.map, samples);
+  const nn::SequenceSamples data(args.dataset, args.sequence, args.map, samples, args.poses);
   const LHMapFile lhmap_file =
       nn::MakeLHMap(data, args.model, lhmap, network, options, !args.quiet);
   WriteLHMap(args.out, lhmap_file);
@@ -64,6 +64,8 @@ void RegisterMakeLHMap(CLI::App& app) {
   sub->add_option("--dataset", args->dataset, "KITTI dataset root")->required();
   sub->add_option("--sequence,-s", args->sequence, "Sequence name")->capture_default_str();
   sub->add_option("--map", args->map, "Map PCD from build-map (default: built from the scans)");
+  sub->add_option("--poses", args->poses,
+                  "KITTI poses file instead of the dataset's poses/XX.txt (e.g. refine-poses')");
   sub->add_option("--model", args->model, "LHMap network checkpoint (lhmap train, model lhmap)");
   sub->add_option("--select", args->select, "network | random")->capture_default_str();
   sub->add_option("--points-per-frame", args->points_per_frame, "N")->capture_default_str();

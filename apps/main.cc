@@ -16,6 +16,7 @@ int main(int argc, char** argv) {
   lhmap::cli::RegisterPoseGraphDemo(app);
   lhmap::cli::RegisterSimulate(app);
   lhmap::cli::RegisterBuildMap(app);
+  lhmap::cli::RegisterRefinePoses(app);
   lhmap::cli::RegisterOverlay(app);
   lhmap::cli::RegisterTrain(app);
   lhmap::cli::RegisterMakeLHMap(app);

@@ -27,3 +27,8 @@ if(LHMAP_WITH_TORCH)
   target_link_libraries(localizer_long_run PRIVATE lhmap_pipeline lhmap_nn CLI11::CLI11)
   lhmap_target_warnings(localizer_long_run)
 endif()
+
+# Not a timing: how far the edge alignment moves a pose that starts at the truth (docs/real_frames.md).
+add_executable(edge_alignment_at_truth edge_alignment_at_truth.cc)
+target_link_libraries(edge_alignment_at_truth PRIVATE lhmap_solver CLI11::CLI11 opencv_imgproc)
+lhmap_target_warnings(edge_alignment_at_truth)

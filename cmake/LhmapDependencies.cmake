@@ -53,12 +53,13 @@ if(NOT FLANN_FOUND)
 endif()
 lhmap_require(FLANN_FOUND "FLANN" "libflann-dev")
 
-find_package(PCL 1.10 QUIET COMPONENTS common io filters kdtree)
-lhmap_require(PCL_FOUND "PCL (common io filters kdtree)" "libpcl-dev")
+find_package(PCL 1.10 QUIET COMPONENTS common io filters kdtree registration)
+lhmap_require(PCL_FOUND "PCL (common io filters kdtree registration)" "libpcl-dev")
 # Link PCL's libraries by file, not through its imported targets: on Debian 12 those drag in
 # VTK's, whose VTK::mpi target needs an MPI that nothing of ours uses.
 set(LHMAP_PCL_LIBRARIES)
-foreach(lib pcl_common pcl_io pcl_io_ply pcl_filters pcl_kdtree pcl_search pcl_octree)
+foreach(lib pcl_common pcl_io pcl_io_ply pcl_filters pcl_kdtree pcl_search pcl_octree
+            pcl_registration pcl_features pcl_sample_consensus)
   find_library(LHMAP_${lib}_LIBRARY ${lib})
   lhmap_require(LHMAP_${lib}_LIBRARY "PCL library ${lib}" "libpcl-dev")
   list(APPEND LHMAP_PCL_LIBRARIES ${LHMAP_${lib}_LIBRARY})

@@ -2,6 +2,7 @@
 # target includes PCL.
 add_library(lhmap_mapping
   src/map_build.cc
+  src/refine_poses.cc
 )
 add_library(lhmap::mapping ALIAS lhmap_mapping)
 set_target_properties(lhmap_mapping PROPERTIES EXPORT_NAME mapping OUTPUT_NAME lhmap_mapping)
@@ -12,6 +13,9 @@ target_link_libraries(lhmap_mapping PUBLIC lhmap_core PRIVATE ${LHMAP_PCL_LIBRAR
 target_include_directories(lhmap_mapping SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 target_compile_definitions(lhmap_mapping PRIVATE ${PCL_DEFINITIONS})
 lhmap_target_warnings(lhmap_mapping)
+# GCC 12 reports -Warray-bounds inside Eigen's SSE loads where PCL's registration instantiates
+# Eigen::umeyama (third-party code, a known false positive); our own code has none.
+set_source_files_properties(src/refine_poses.cc PROPERTIES COMPILE_OPTIONS -Wno-array-bounds)
 
 install(TARGETS lhmap_mapping EXPORT lhmapTargets
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}

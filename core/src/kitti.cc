@@ -227,7 +227,8 @@ void WriteVelodyneBin(const std::string& path, const LidarScan& scan) {
   });
 }
 
-KittiSequence::KittiSequence(const std::string& root, const std::string& sequence)
+KittiSequence::KittiSequence(const std::string& root, const std::string& sequence,
+                             const std::string& poses_file)
     : root_(root), sequence_(sequence) {
   RequireDirectory(root, "dataset root");
   RequireDirectory((fs::path(root) / "sequences").string(), "sequences");
@@ -247,9 +248,11 @@ KittiSequence::KittiSequence(const std::string& root, const std::string& sequenc
   image_paths_ = ListFiles(image_dir, ".png");
   scan_paths_ = ListFiles(velo_dir, ".bin");
 
-  const std::string poses_path = (fs::path(root) / "poses" / (sequence + ".txt")).string();
+  // The dataset's poses, or the file given instead (which must exist).
+  const std::string poses_path =
+      poses_file.empty() ? (fs::path(root) / "poses" / (sequence + ".txt")).string() : poses_file;
   std::error_code ec;
-  const bool poses_exist = fs::exists(poses_path, ec);
+  const bool poses_exist = !poses_file.empty() || fs::exists(poses_path, ec);
   if (poses_exist) map_from_cam0_ = ReadKittiPoses(poses_path);
 
   if (image_paths_.empty()) throw FileError(image_dir + ": no .png images");
@@ -267,6 +270,15 @@ KittiSequence::KittiSequence(const std::string& root, const std::string& sequenc
   const cv::Mat first = cv::imread(image_paths_[0], cv::IMREAD_UNCHANGED);
   if (first.empty()) throw FileError(image_paths_[0] + ": cannot decode image");
   camera2_ = PinholeCamera::FromProjectionMatrix(calibration_.p2, first.cols, first.rows);
+}
+
+void KittiSequence::UsePoses(const std::string& path) {
+  std::vector<Rigid3d> poses = ReadKittiPoses(path);
+  if (poses.size() != image_paths_.size()) {
+    throw FileError(path + ": " + std::to_string(poses.size()) + " poses for sequence " +
+                    sequence_ + " of " + std::to_string(image_paths_.size()) + " frames");
+  }
+  map_from_cam0_ = std::move(poses);
 }
 
 void KittiSequence::CheckIndex(size_t index) const {

@@ -24,8 +24,9 @@ void SampleOptions::Check() const {
 }
 
 SequenceSamples::SequenceSamples(const std::string& root, const std::string& sequence,
-                                 const std::string& map_pcd, const SampleOptions& options)
-    : options_(options), sequence_(std::make_unique<KittiSequence>(root, sequence)) {
+                                 const std::string& map_pcd, const SampleOptions& options,
+                                 const std::string& poses_path)
+    : options_(options), sequence_(std::make_unique<KittiSequence>(root, sequence, poses_path)) {
   options_.Check();
   if (!sequence_->has_poses()) {
     throw std::invalid_argument("sequence " + sequence + " has no poses: it cannot be trained on");

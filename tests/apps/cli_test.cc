@@ -218,6 +218,40 @@ TEST(Cli, BadInputGivesOneLineAndNoPartialOutput) {
   r = RunCli("simulate --config " + tiny + " --set sim.lidar.beams=1 --out " + dir / "x");
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_NE(r.out.find("sim.lidar.beams must be in [2, 256], got 1"), std::string::npos) << r.out;
+  // --poses: a file of the wrong length, or none, is named; refine-poses writes nothing then.
+  test::WriteText(dir / "short.txt", "1 0 0 0 0 1 0 0 0 0 1 0\n");
+  r = RunCli("build-map --dataset " + dir.path() + " --poses " + dir / "short.txt" +
+             " --quiet --out " + dir / "m.pcd");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.out.find("short.txt"), std::string::npos) << r.out;
+  EXPECT_FALSE(std::filesystem::exists(dir / "m.pcd"));
+  r = RunCli("refine-poses --dataset " + dir.path() + " --poses " + dir / "missing.txt" +
+             " --quiet --out " + dir / "refined.txt");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.out.find("missing.txt"), std::string::npos) << r.out;
+  EXPECT_FALSE(std::filesystem::exists(dir / "refined.txt"));
+  r = RunCli("refine-poses --dataset " + dir.path() + " --set refine_poses.method=icp --out " +
+             dir / "refined.txt");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.out.find("'refine_poses.method': expected gicp or ndt, got 'icp'"),
+            std::string::npos)
+      << r.out;
+}
+
+// refine-poses end to end on two simulated frames: KITTI poses out, the overlap before and after.
+TEST(Cli, RefinePosesWritesKittiPosesAndTheOverlap) {
+  test::TempDir dir;
+  const std::string tiny = std::string(LHMAP_SOURCE_DIR) + "/configs/sim/tiny.yaml";
+  ASSERT_EQ(
+      RunCli("simulate --config " + tiny + " --set sim.frames=[3] --quiet --out " + dir.path())
+          .exit_code,
+      0);
+  const CliRun r = RunCli("refine-poses --dataset " + dir.path() +
+                          " --set overlap.frame_gap=1 --quiet --out " + dir / "refined.txt");
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  EXPECT_NE(r.out.find("point-to-plane overlap of scans 1 frames apart"), std::string::npos)
+      << r.out;
+  EXPECT_EQ(ReadKittiPoses(dir / "refined.txt").size(), 3u);
 }
 
 TEST(Cli, LocalizeAndEvaluateWithTheShippedModel) {

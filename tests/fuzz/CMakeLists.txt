@@ -4,15 +4,14 @@
 set(LHMAP_FUZZ_TARGETS calib poses velodyne config pcd lhmap perturbations checkpoint_header)
 foreach(name IN LISTS LHMAP_FUZZ_TARGETS)
   add_executable(fuzz_${name} fuzz_${name}.cc)
-  # Each parser's library alone: core, and the simulator's and the map builder's options for the
-  # config target.
+  # Each parser's library alone: core, and for the config target every library with options.
   target_link_libraries(fuzz_${name} PRIVATE lhmap_core)
   target_link_options(fuzz_${name} PRIVATE -fsanitize=fuzzer)
   lhmap_target_warnings(fuzz_${name})
   add_test(NAME fuzz_${name}_corpus
            COMMAND fuzz_${name} -runs=0 ${CMAKE_CURRENT_SOURCE_DIR}/corpus/${name})
 endforeach()
-target_link_libraries(fuzz_config PRIVATE lhmap_sim lhmap_mapping)
+target_link_libraries(fuzz_config PRIVATE lhmap_sim lhmap_mapping lhmap_pipeline)
 
 # The checkpoint reader needs LibTorch: its own target, built from nn's checkpoint code when
 # LibTorch is found (the sanitizer tree builds lhmap without lhmap::nn).

@@ -211,7 +211,7 @@ EvalReport Evaluate(const EvalOptions& eval, const LocalizerOptions& localizer,
                     const PoseNetworkSource& networks, bool progress) {
   eval.Check();
   localizer.Check();
-  const KittiSequence sequence(eval.dataset, eval.sequence);
+  const KittiSequence sequence(eval.dataset, eval.sequence, eval.poses);
   if (!sequence.has_poses()) {
     throw std::invalid_argument("sequence " + eval.sequence + " of " + eval.dataset +
                                 " has no ground-truth poses: it cannot be evaluated");

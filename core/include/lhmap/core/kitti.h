@@ -61,8 +61,14 @@ void WriteVelodyneBin(const std::string& path, const LidarScan& scan);
 class KittiSequence {
  public:
   /// Throws FileError for a missing folder or file, a malformed text file or different numbers of
-  /// images, scans, timestamps and poses.
-  KittiSequence(const std::string& root, const std::string& sequence);
+  /// images, scans, timestamps and poses. `poses_path` (optional) replaces root/poses/XX.txt, e.g.
+  /// poses refined by `lhmap refine-poses` (UsePoses).
+  KittiSequence(const std::string& root, const std::string& sequence,
+                const std::string& poses_path = "");
+
+  /// Replaces the sequence's poses with a KITTI poses file (map_from_cam0 per frame); throws
+  /// FileError naming the file for a missing or malformed file or another number of poses.
+  void UsePoses(const std::string& path);
 
   const std::string& root() const { return root_; }
   const std::string& sequence() const { return sequence_; }

@@ -70,8 +70,9 @@ struct MappingSample {
 /// a PCD is given).
 class SequenceSamples {
  public:
+  /// `poses_path` (optional) replaces the sequence's poses (KittiSequence::UsePoses).
   SequenceSamples(const std::string& root, const std::string& sequence, const std::string& map_pcd,
-                  const SampleOptions& options);
+                  const SampleOptions& options, const std::string& poses_path = "");
   size_t size() const { return sequence_->size(); }
   const KittiSequence& sequence() const { return *sequence_; }
   const PointMap& map() const { return *map_; }

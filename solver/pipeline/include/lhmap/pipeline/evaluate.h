@@ -17,6 +17,7 @@ namespace lhmap::pipeline {
 struct EvalOptions {
   std::string dataset = "data/kitti";
   std::string sequence = "00";
+  std::string poses;     // ground truth: a KITTI poses file ("": the dataset's poses/XX.txt)
   std::string map;       // .lhmap or .pcd
   std::string full_map;  // optional: also hybrid on this map (the "no loss" check)
   int first_frame = 0, frame_count = -1, frame_step = 1;
@@ -35,6 +36,7 @@ struct EvalOptions {
   void VisitFields(Visitor& v) {
     v("dataset", dataset);
     v("sequence", sequence);
+    v("poses", poses);
     v("map", map);
     v("full_map", full_map);
     v("first_frame", first_frame);

@@ -1,6 +1,7 @@
 // The localizer's YAML sections in one place (docs/config.md): `localizer`, `crop`, `projection`,
 // `refiner` and `edge_alignment` into LocalizerOptions, and `eval`. The network's own sections
-// (`network`, `torch`) belong to the network's library (lhmap/nn/network_config.h).
+// (`network`, `torch`) belong to the network's library (lhmap/nn/pose_net_options.h,
+// LoadPoseNetOptions).
 #pragma once
 
 #include "lhmap/core/config.h"

@@ -1,0 +1,27 @@
+# The README's main job: the paper's protocol on the simulated demo test sequence
+# (configs/sim/demo.yaml, never trained on) with the shipped model. Paths as scripts/demo.sh
+# writes them.
+eval:
+  dataset: out/demo/dataset
+  sequence: "00"
+  map: out/demo/demo.lhmap            # random LHMap, 1500 points per frame
+  full_map: out/demo/map.pcd          # hybrid on the full voxel map too, every 4th frame
+  full_map_frame_step: 4
+  seed: 1
+  max_t_m: 2.0                        # iteration 1 of the protocol
+  max_r_deg: 10.0
+  modes: [hybrid, mlp]
+  overlays: 3
+  report: markdown
+  out_dir: out/demo/eval
+localizer:
+  mode: hybrid
+  passes: 3
+  models: [models/posenet_cpu.ckpt]
+  resize_scale: 0.5
+  prior_sigma_t_m: 0.3
+  prior_sigma_r_deg: 1.0
+network:
+  preset: cpu
+torch:
+  num_threads: 2
