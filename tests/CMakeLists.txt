@@ -26,7 +26,6 @@ lhmap_add_test_binary(core_tests
   core/perturbation_test.cc
   core/progress_test.cc
   core/simulator_test.cc
-  mapping/refine_poses_test.cc
 )
 target_link_libraries(core_tests PRIVATE lhmap_mapping opencv_imgproc)
 
@@ -37,6 +36,18 @@ lhmap_add_test_binary(solver_tests
   solver/residuals_test.cc
 )
 target_link_libraries(solver_tests PRIVATE opencv_imgproc)
+
+# Pose refinement: GICP and NDT over simulated scans take ~30 s each here and ~7 min under ASan
+# (PCL's registration templates are instantiated, and instrumented, in our translation unit), so
+# the sanitizer tree runs only its error checks.
+add_executable(mapping_tests mapping/refine_poses_test.cc)
+target_link_libraries(mapping_tests PRIVATE lhmap_test_util lhmap_mapping GTest::gtest_main)
+lhmap_target_warnings(mapping_tests)
+if(LHMAP_SANITIZE)
+  gtest_discover_tests(mapping_tests DISCOVERY_TIMEOUT 60 TEST_FILTER "*BadInput*")
+else()
+  gtest_discover_tests(mapping_tests DISCOVERY_TIMEOUT 60)
+endif()
 
 # The pipeline's rules with a scripted network: no LibTorch, so the sanitizer tree runs them too.
 lhmap_add_test_binary(pipeline_tests

@@ -19,6 +19,11 @@ localizer:
   passes: 3
   models: [models/posenet_cpu.ckpt]
   resize_scale: 0.5
+  # A pass whose solve fails the inlier check keeps its start: on the real drive (its 51 frames,
+  # the validation data for real frames) every final solve fails it, and without this the hybrid
+  # ends 2.79 m off from a 1.58 m start; with it 1.47 m (docs/real_frames.md). min_inlier_ratio
+  # 0.1 and 0.2 gave the same there; 0.05 is kept.
+  hold_low_inlier_passes: true
 network:
   preset: cpu
 torch:

@@ -274,6 +274,37 @@ TEST_F(LocalizerRulesTest, EdgeAlignmentFollowsOnlyALastSolveThatPassedTheInlier
   EXPECT_FALSE(Run(o, {ToTruth(prior), clean}, prior).passes[2].edge_alignment_ran);
 }
 
+// localizer.hold_low_inlier_passes: a pass whose solve too few correspondences agree with keeps
+// its start; off, the solve moves the estimate (and only the final status flags it).
+TEST_F(LocalizerRulesTest, ALowInlierPassHoldsItsStartWhenAsked) {
+  const Rigid3d prior = Shift(0.2, 0.0, 0.3);
+  test::ScriptedStep noisy;
+  noisy.outlier_fraction = 0.75;
+  noisy.flow_correction = Shift(0.0, 0.0, -1.0);  // what its inliers say: 1 m forward
+  LocalizerOptions o = Options();
+  o.min_inlier_ratio = 0.5;
+  test::ScriptedStep clean;
+  const std::vector<test::ScriptedStep> script = {ToTruth(prior), clean, noisy};
+  const LocalizationResult moved = Run(o, script, prior);
+  ASSERT_EQ(moved.passes.size(), 3u) << moved.reason;
+  EXPECT_FALSE(moved.passes[2].held);
+  EXPECT_GT(TranslationDistance(moved.cam_from_map, moved.passes[1].cam_from_map), 0.5);
+  o.hold_low_inlier_passes = true;
+  const LocalizationResult held = Run(o, script, prior);
+  ASSERT_EQ(held.passes.size(), 3u) << held.reason;
+  EXPECT_FALSE(held.passes[0].held);
+  EXPECT_FALSE(held.passes[1].held);
+  EXPECT_TRUE(held.passes[2].held);
+  EXPECT_TRUE(held.passes[2].solver_used);
+  EXPECT_LT(TranslationDistance(held.cam_from_map, held.passes[1].cam_from_map), kExact);
+  EXPECT_EQ(held.status, LocalizationStatus::kLowInliers);
+  EXPECT_NE(held.reason.find("kept its start"), std::string::npos) << held.reason;
+  const double sr = o.prior_sigma_r_deg * M_PI / 180.0;  // the prior's spread, not the solve's
+  EXPECT_NEAR(held.covariance(0, 0), sr * sr, 1e-15);
+  // A clean last pass is not held.
+  EXPECT_FALSE(Run(o, {ToTruth(prior), clean, clean}, prior).passes[2].held);
+}
+
 TEST_F(LocalizerRulesTest, BadInputsGiveErrorsOrReasons) {
   test::ScriptedStep stay;
   cv::Mat small;

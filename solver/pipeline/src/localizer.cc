@@ -277,6 +277,13 @@ void Localizer::SolvePass(int pass, const Rigid3d& from, const DepthImage& depth
       outcome->covariance = cov;
       outcome->covariance_valid = true;
     }
+    // A solve that too few of its correspondences agree with: the pass keeps its start.
+    pr.held = options_.hold_low_inlier_passes &&
+              pr.inliers < options_.min_inlier_ratio * std::max(1, pr.correspondences);
+    if (pr.held) {
+      outcome->next = from;
+      outcome->covariance_valid = false;  // the solve's, not the start's
+    }
   }
 }
 
@@ -329,7 +336,8 @@ bool Localizer::AcceptPass(int pass, const PassOutcome& outcome, const Rigid3d& 
 }
 
 bool Localizer::WantsSecondStart(int pass, const PassResult& pr) const {
-  return pass == 0 && options_.two_hypotheses && pr.solver_used && options_.passes > 1 &&
+  return pass == 0 && options_.two_hypotheses && pr.solver_used && !pr.held &&
+         options_.passes > 1 &&
          ComputePoseError(pr.cam_from_map, pr.mlp_cam_from_map).translation_m >
              options_.two_hypotheses_min_distance_m;
 }
@@ -373,7 +381,8 @@ void Localizer::Finish(const Rigid3d& estimate, const LastSolve& last,
   if (!result->reason.empty()) return;  // stopped: no covariance
   const bool mlp = options_.mode == LocalizerMode::kMlp;
   // No solve at the end: the prior's spread is what we know.
-  result->covariance = mlp || !last.solved || !options_.refiner.compute_covariance
+  const bool held = !result->passes.empty() && result->passes.back().held;
+  result->covariance = mlp || !last.solved || !options_.refiner.compute_covariance || held
                            ? Matrix6d(PriorSigmas(options_).cwiseAbs2().asDiagonal())
                            : last.covariance;
   if (!mlp && !last.solved) {
@@ -385,7 +394,10 @@ void Localizer::Finish(const Rigid3d& estimate, const LastSolve& last,
     result->status = LocalizationStatus::kLowInliers;
     result->reason = "only " + std::to_string(last.inliers) + " of " +
                      std::to_string(last.correspondences) +
-                     " correspondences agree with the final pose (localizer.min_inlier_ratio)";
+                     (held ? " correspondences agree with the last pass's solve; the pass kept its "
+                             "start (localizer.hold_low_inlier_passes)"
+                           : " correspondences agree with the final pose "
+                             "(localizer.min_inlier_ratio)");
     return;
   }
   result->success = true;

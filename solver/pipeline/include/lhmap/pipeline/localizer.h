@@ -66,6 +66,11 @@ struct LocalizerOptions {
   double max_pass_step_m = 5.0;    // a solve that moves the estimate further is dropped for the
                                    // MLP pose; a pass that does fails (divergence)
   double min_inlier_ratio = 0.05;  // final solve: inliers / correspondences below this -> flagged
+  /// A pass whose solve agrees with fewer than min_inlier_ratio of its correspondences keeps the
+  /// pose it started from instead of the solve's (PassResult::held), so that a pass the flow
+  /// cannot support does not move the estimate. Off by default (the simulated sequences' setting);
+  /// on in configs/eval/kitti.yaml (docs/real_frames.md).
+  bool hold_low_inlier_passes = false;
   CropOptions crop;
   ProjectionOptions projection;
   RefinerOptions refiner;
@@ -92,6 +97,7 @@ struct LocalizerOptions {
     v("min_projected_points", min_projected_points);
     v("max_pass_step_m", max_pass_step_m);
     v("min_inlier_ratio", min_inlier_ratio);
+    v("hold_low_inlier_passes", hold_low_inlier_passes);
   }
   void Check() const;
 };
@@ -120,6 +126,9 @@ struct PassResult {
   /// The solve moved the estimate further than max_pass_step_m while the MLP pose did not: the
   /// solve was dropped and the MLP pose kept (solver_used false).
   bool solve_ran_off = false;
+  /// localizer.hold_low_inlier_passes: the solve agreed with too few of its correspondences and
+  /// the pass kept its start pose (solver_used stays true: the solve ran, its counts are kept).
+  bool held = false;
   int hypotheses = 1;  // starts this pass ran from (2: localizer.two_hypotheses' pass 2)
   bool took_mlp_hypothesis = false;  // of 2: the previous pass's MLP pose won (else its solve)
   /// The last pass with edge_alignment enabled: whether the alignment ran (after a solve) and
