@@ -233,8 +233,7 @@ TEST(Cli, BadInputGivesOneLineAndNoPartialOutput) {
   r = RunCli("refine-poses --dataset " + dir.path() + " --set refine_poses.method=icp --out " +
              dir / "refined.txt");
   EXPECT_EQ(r.exit_code, 1);
-  EXPECT_NE(r.out.find("'refine_poses.method': expected gicp or ndt, got 'icp'"),
-            std::string::npos)
+  EXPECT_NE(r.out.find("'refine_poses.method': expected gicp or ndt, got 'icp'"), std::string::npos)
       << r.out;
 }
 
