@@ -152,6 +152,49 @@ std::vector<Rigid3d> ReadKittiPoses(const std::string& path) {
   return poses;
 }
 
+namespace {
+constexpr char kCmrnetPosesHeader[] = "timestamp,x,y,z,qx,qy,qz,qw";
+}  // namespace
+
+std::vector<Rigid3d> ReadCmrnetPoses(const std::string& path) {
+  const std::vector<std::string> lines = RecordLines(path);
+  if (lines.empty() || lines[0] != kCmrnetPosesHeader) {
+    throw FileError(path + ":1: expected CMRNet's header '" + kCmrnetPosesHeader + "'");
+  }
+  std::vector<Rigid3d> poses;
+  poses.reserve(lines.size() - 1);
+  std::vector<double> numbers;
+  for (size_t i = 1; i < lines.size(); ++i) {
+    std::string row = lines[i];
+    std::replace(row.begin(), row.end(), ',', ' ');
+    if (!ParseNumbers(row, &numbers) || numbers.size() != 8) {
+      throw FileError(Where(path, i) +
+                      ": expected 8 comma-separated numbers (frame,x,y,z,qx,qy,qz,qw)");
+    }
+    if (!AllFinite(numbers)) throw FileError(Where(path, i) + ": NaN or infinite value");
+    if (numbers[0] != static_cast<double>(i - 1)) {
+      throw FileError(Where(path, i) + ": expected frame " + std::to_string(i - 1) + ", got " +
+                      lines[i].substr(0, lines[i].find(',')));
+    }
+    const Eigen::Quaterniond q(numbers[7], numbers[4], numbers[5], numbers[6]);  // w, x, y, z
+    if (std::abs(q.norm() - 1.0) > 1e-3) {
+      throw FileError(Where(path, i) + ": the quaternion is not of unit norm (" +
+                      std::to_string(q.norm()) + ")");
+    }
+    poses.emplace_back(q.normalized(), Eigen::Vector3d(numbers[1], numbers[2], numbers[3]));
+  }
+  return poses;
+}
+
+std::vector<Rigid3d> ReadPosesFile(const std::string& path, const Rigid3d& cam0_from_velo) {
+  const std::vector<std::string> lines = RecordLines(path);
+  if (lines.empty() || lines[0].rfind("timestamp,", 0) != 0) return ReadKittiPoses(path);
+  std::vector<Rigid3d> map_from_cam0 = ReadCmrnetPoses(path);
+  const Rigid3d velo_from_cam0 = cam0_from_velo.Inverse();
+  for (Rigid3d& p : map_from_cam0) p = p * velo_from_cam0;
+  return map_from_cam0;
+}
+
 void WriteKittiPoses(const std::string& path, const std::vector<Rigid3d>& map_from_cam0) {
   std::string out;
   char buf[64];
@@ -253,7 +296,10 @@ KittiSequence::KittiSequence(const std::string& root, const std::string& sequenc
       poses_file.empty() ? (fs::path(root) / "poses" / (sequence + ".txt")).string() : poses_file;
   std::error_code ec;
   const bool poses_exist = !poses_file.empty() || fs::exists(poses_path, ec);
-  if (poses_exist) map_from_cam0_ = ReadKittiPoses(poses_path);
+  if (poses_exist) {
+    map_from_cam0_ = poses_file.empty() ? ReadKittiPoses(poses_path)
+                                        : ReadPosesFile(poses_path, calibration_.cam0_from_velo);
+  }
 
   if (image_paths_.empty()) throw FileError(image_dir + ": no .png images");
   auto mismatch = [&](const std::string& what, size_t n) {
@@ -273,7 +319,7 @@ KittiSequence::KittiSequence(const std::string& root, const std::string& sequenc
 }
 
 void KittiSequence::UsePoses(const std::string& path) {
-  std::vector<Rigid3d> poses = ReadKittiPoses(path);
+  std::vector<Rigid3d> poses = ReadPosesFile(path, calibration_.cam0_from_velo);
   if (poses.size() != image_paths_.size()) {
     throw FileError(path + ": " + std::to_string(poses.size()) + " poses for sequence " +
                     sequence_ + " of " + std::to_string(image_paths_.size()) + " frames");

@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <fstream>
 #include <opencv2/imgcodecs.hpp>
+#include <random>
 
 #include "test_util.h"
 
@@ -106,6 +107,52 @@ TEST(KittiPoses, WriteReadRoundTrip) {
     EXPECT_LT(TranslationDistance(read[i], poses[i]), 1e-6);
     EXPECT_LT(RotationAngle(read[i], poses[i]), 1e-8);
   }
+}
+
+// CMRNet's LiDAR-SLAM CSV (map_from_velo rows, reference/kitti00): read as map_from_cam0 through
+// Tr, told apart from the KITTI format by its header; bad rows name the file and line.
+TEST(CmrnetPoses, ReadAsMapFromCam0AndRejectsBadRows) {
+  test::TempDir dir;
+  std::mt19937_64 rng(3);
+  const Rigid3d cam0_from_velo = test::RandomRigid(rng, 1.0);
+  std::vector<Rigid3d> map_from_velo;
+  std::string csv = "timestamp,x,y,z,qx,qy,qz,qw\r\n";  // CRLF, as LHMap-loc ships them
+  for (int i = 0; i < 3; ++i) {
+    map_from_velo.push_back(test::RandomRigid(rng, 50.0));
+    const Rigid3d& p = map_from_velo.back();
+    char row[256];
+    std::snprintf(row, sizeof(row), "%06d,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g\r\n", i,
+                  p.translation.x(), p.translation.y(), p.translation.z(), p.rotation.x(),
+                  p.rotation.y(), p.rotation.z(), p.rotation.w());
+    csv += row;
+  }
+  test::WriteText(dir / "cmrnet.csv", csv);
+  constexpr double kSame = 1e-9;
+  const std::vector<Rigid3d> read = ReadCmrnetPoses(dir / "cmrnet.csv");
+  const std::vector<Rigid3d> cam0 = ReadPosesFile(dir / "cmrnet.csv", cam0_from_velo);
+  ASSERT_EQ(read.size(), 3u);
+  ASSERT_EQ(cam0.size(), 3u);
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_LT(TranslationDistance(read[i], map_from_velo[i]), kSame);
+    // map_from_cam0 * cam0_from_velo is the row's map_from_velo.
+    EXPECT_LT(TranslationDistance(cam0[i] * cam0_from_velo, map_from_velo[i]), kSame);
+    EXPECT_LT(ComputePoseError(cam0[i] * cam0_from_velo, map_from_velo[i]).rotation_deg, 1e-7);
+  }
+  // A KITTI poses file goes through ReadPosesFile unchanged.
+  WriteKittiPoses(dir / "kitti.txt", cam0);
+  const std::vector<Rigid3d> kitti = ReadPosesFile(dir / "kitti.txt", cam0_from_velo);
+  ASSERT_EQ(kitti.size(), 3u);
+  EXPECT_LT(TranslationDistance(kitti[2], cam0[2]), 1e-6);
+  const std::string header = "timestamp,x,y,z,qx,qy,qz,qw\n";
+  test::WriteText(dir / "seven.csv", header + "000000,1,2,3,0,0,0\n");
+  EXPECT_FILE_ERROR(ReadCmrnetPoses(dir / "seven.csv"), "seven.csv:2: expected 8 comma-separated");
+  test::WriteText(dir / "order.csv", header + "000000,1,2,3,0,0,0,1\n000002,1,2,3,0,0,0,1\n");
+  EXPECT_FILE_ERROR(ReadCmrnetPoses(dir / "order.csv"),
+                    "order.csv:3: expected frame 1, got 000002");
+  test::WriteText(dir / "norm.csv", header + "000000,1,2,3,0,0,0,2\n");
+  EXPECT_FILE_ERROR(ReadCmrnetPoses(dir / "norm.csv"), "norm.csv:2: the quaternion is not of unit");
+  test::WriteText(dir / "header.csv", "time,x,y,z,qx,qy,qz,qw\n");
+  EXPECT_FILE_ERROR(ReadCmrnetPoses(dir / "header.csv"), "header.csv:1: expected CMRNet's header");
 }
 
 TEST(Velodyne, RoundTripAndBadFiles) {

@@ -40,6 +40,14 @@ KittiCalibration ReadKittiCalibration(const std::string& path);
 std::vector<Rigid3d> ReadKittiPoses(const std::string& path);
 /// Writes poses in the same format (12 numbers per line, %.9e), atomically.
 void WriteKittiPoses(const std::string& path, const std::vector<Rigid3d>& map_from_cam0);
+/// Parses CMRNet's LiDAR-SLAM pose CSV (docs/conventions.md, "Pose files"): the header
+/// `timestamp,x,y,z,qx,qy,qz,qw`, then one row per frame (the frame's name, then map_from_velo:
+/// translation, unit quaternion x y z w) in CMRNet's map frame; rows must name frames 0, 1, 2 ...
+/// in order. Returns map_from_velo per frame. Errors name the file and line.
+std::vector<Rigid3d> ReadCmrnetPoses(const std::string& path);
+/// A pose file of either format, told apart by its first line (CMRNet's header or 12 numbers), as
+/// map_from_cam0 per frame: CMRNet's map_from_velo rows become map_from_velo * cam0_from_velo^-1.
+std::vector<Rigid3d> ReadPosesFile(const std::string& path, const Rigid3d& cam0_from_velo);
 /// Parses times.txt: one timestamp in seconds per line.
 std::vector<double> ReadKittiTimes(const std::string& path);
 
