@@ -48,8 +48,9 @@ void RegisterBuildMap(CLI::App& app) {
   args->config.Register(sub, "map.* keys of configs/map.yaml");
   sub->add_option("--dataset", args->dataset, "KITTI dataset root")->required();
   sub->add_option("--sequence,-s", args->sequence, "Sequence name")->capture_default_str();
-  sub->add_option("--poses", args->poses,
-                  "KITTI poses file instead of the dataset's poses/XX.txt (e.g. refine-poses')");
+  sub->add_option(
+      "--poses", args->poses,
+      "Poses instead of the dataset's poses/XX.txt: KITTI or CMRNet CSV (e.g. refine-poses')");
   sub->add_option("--out", args->out, "PCD file to write");
   sub->add_flag("--quiet", args->quiet, "No progress bar");
   sub->callback([args] { Run(*args); });

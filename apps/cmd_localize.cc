@@ -2,7 +2,6 @@
 // (docs/localizer.md).
 #include <algorithm>
 #include <cstdio>
-#include <filesystem>
 #include <memory>
 
 #include "cli_common.h"
@@ -151,7 +150,7 @@ void RegisterLocalize(CLI::App& app) {
   sub->add_option("--sequence,-s", args->sequence, "Sequence name")->capture_default_str();
   sub->add_option("--map", args->map, "LHMap file (.lhmap) or map PCD")->required();
   sub->add_option("--poses", args->poses,
-                  "Ground-truth KITTI poses file instead of the dataset's poses/XX.txt");
+                  "Ground truth instead of the dataset's poses/XX.txt: KITTI or CMRNet CSV");
   sub->add_option("--frame", args->frame, "One frame (default: --first/--count/--step)");
   sub->add_option("--first", args->first, "First frame")->capture_default_str();
   sub->add_option("--count", args->count, "Number of frames (-1: to the end)")

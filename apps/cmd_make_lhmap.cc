@@ -64,8 +64,9 @@ void RegisterMakeLHMap(CLI::App& app) {
   sub->add_option("--dataset", args->dataset, "KITTI dataset root")->required();
   sub->add_option("--sequence,-s", args->sequence, "Sequence name")->capture_default_str();
   sub->add_option("--map", args->map, "Map PCD from build-map (default: built from the scans)");
-  sub->add_option("--poses", args->poses,
-                  "KITTI poses file instead of the dataset's poses/XX.txt (e.g. refine-poses')");
+  sub->add_option(
+      "--poses", args->poses,
+      "Poses instead of the dataset's poses/XX.txt: KITTI or CMRNet CSV (e.g. refine-poses')");
   sub->add_option("--model", args->model, "LHMap network checkpoint (lhmap train, model lhmap)");
   sub->add_option("--select", args->select, "network | random")->capture_default_str();
   sub->add_option("--points-per-frame", args->points_per_frame, "N")->capture_default_str();

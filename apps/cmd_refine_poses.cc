@@ -63,7 +63,7 @@ void RegisterRefinePoses(CLI::App& app) {
   sub->add_option("--dataset", args->dataset, "KITTI dataset root")->required();
   sub->add_option("--sequence,-s", args->sequence, "Sequence name")->capture_default_str();
   sub->add_option("--poses", args->poses,
-                  "KITTI poses file to refine (default: the dataset's poses/XX.txt)");
+                  "Poses to refine, KITTI or CMRNet CSV (default: the dataset's poses/XX.txt)");
   sub->add_option("--out", args->out, "Refined poses to write (KITTI poses format)")->required();
   sub->add_flag("--quiet", args->quiet, "No progress bar");
   sub->callback([args] { Run(*args); });
