@@ -64,15 +64,15 @@ class ScanCache {
   ScanCache(const KittiSequence& sequence, double min_range_m, double max_range_m, double voxel_m)
       : sequence_(sequence), min_r_(min_range_m), max_r_(max_range_m), voxel_m_(voxel_m) {}
 
-  const Cloud& Get(size_t frame) {
+  Cloud::ConstPtr Get(size_t frame) {
     auto it = scans_.find(frame);
-    if (it != scans_.end()) return *it->second;
+    if (it != scans_.end()) return it->second;
     Cloud::Ptr raw(new Cloud);
     for (const Eigen::Vector3f& p : sequence_.ReadScan(frame).points) {
       const float r = p.norm();
       if (r >= min_r_ && r <= max_r_) raw->push_back(pcl::PointXYZ(p.x(), p.y(), p.z()));
     }
-    return *(scans_[frame] = VoxelDown(raw, voxel_m_));
+    return scans_[frame] = VoxelDown(raw, voxel_m_);
   }
   /// Forgets the scans outside [first, last].
   void Keep(size_t first, size_t last) {
@@ -84,20 +84,20 @@ class ScanCache {
  private:
   const KittiSequence& sequence_;
   double min_r_, max_r_, voxel_m_;
-  std::map<size_t, Cloud::Ptr> scans_;
+  std::map<size_t, Cloud::ConstPtr> scans_;
 };
 
 // The union of `frames`' scans in the map frame, voxelized.
 Cloud::Ptr LocalMap(ScanCache* cache, const std::vector<Rigid3d>& map_from_velo,
                     const std::vector<size_t>& frames, double voxel_m) {
   Cloud::Ptr all(new Cloud);
-  for (size_t f : frames) *all += *Transformed(cache->Get(f), map_from_velo[f]);
+  for (size_t f : frames) *all += *Transformed(*cache->Get(f), map_from_velo[f]);
   return VoxelDown(all, voxel_m);
 }
 
 // Registers `scan` (LiDAR frame) to `map` (map frame) from `seed` (map_from_velo). False when the
 // method did not converge or its result lies beyond the correction limits from the seed.
-bool Register(const PoseRefinementOptions& o, const Cloud::Ptr& scan, const Cloud::Ptr& map,
+bool Register(const PoseRefinementOptions& o, const Cloud::ConstPtr& scan, const Cloud::Ptr& map,
               const Rigid3d& seed, Rigid3d* map_from_velo) {
   Cloud aligned;
   Eigen::Matrix4f result;
@@ -213,8 +213,8 @@ double MedianPointToPlaneOverlap(const KittiSequence& sequence,
   std::vector<double> distances;
   const size_t gap = static_cast<size_t>(options.frame_gap);
   for (size_t i = 0; i + gap < sequence.size(); ++i) {
-    const Cloud::Ptr earlier = Transformed(cache.Get(i), map_from_velo[i]);
-    PlaneDistances(earlier, *Transformed(cache.Get(i + gap), map_from_velo[i + gap]), options,
+    const Cloud::Ptr earlier = Transformed(*cache.Get(i), map_from_velo[i]);
+    PlaneDistances(earlier, *Transformed(*cache.Get(i + gap), map_from_velo[i + gap]), options,
                    &distances);
     cache.Keep(i + 1, i + gap);
   }
@@ -235,8 +235,7 @@ PoseRefinementResult RefinePoses(const KittiSequence& sequence,
   const size_t n = sequence.size(), k = static_cast<size_t>(options.neighbours);
   ScanCache scans(sequence, options.min_range_m, options.max_range_m, options.scan_voxel_m);
   auto register_frame = [&](size_t i, const std::vector<size_t>& neighbours, const Rigid3d& seed) {
-    const Cloud& scan = scans.Get(i);
-    const Cloud::Ptr source(new Cloud(scan));
+    const Cloud::ConstPtr source = scans.Get(i);  // the cached scan itself, not a copy
     const Cloud::Ptr map = LocalMap(&scans, refined, neighbours, options.map_voxel_m);
     ++result.registrations;
     refined[i] = seed;

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <opencv2/imgproc.hpp>
+#include <optional>
 #include <stdexcept>
 
 #include "lhmap/core/config.h"
@@ -142,23 +143,19 @@ LocalizationResult Localizer::Localize(const cv::Mat& image_bgr, const PinholeCa
   // The passes (docs/localizer.md): each projects the map at the estimate, runs the network and
   // solves the flow's correspondences with the MLP pose as prior.
   Rigid3d estimate = cam_from_map_prior;
-  Rigid3d second_start;  // two_hypotheses: pass 1's MLP pose, beside its solve
-  bool second_hypothesis = false;
+  std::optional<Rigid3d> second_start;  // two_hypotheses: pass 1's MLP pose, beside its solve
   LastSolve last;
   for (int pass = 0; pass < options_.passes; ++pass) {
     PassOutcome outcome = RunPass(pass, estimate, &frame);
     if (pass == 0) outcome.pr.times.preprocess_s += frame.image_s;
     // Choose between two starts: pass 1's solve and its MLP pose (localizer.two_hypotheses).
-    if (second_hypothesis && outcome.failure == LocalizationStatus::kOk) {
-      outcome = ChooseBetweenStarts(pass, std::move(outcome), second_start, &frame, &estimate);
-      second_hypothesis = false;
+    if (second_start && outcome.failure == LocalizationStatus::kOk) {
+      outcome = ChooseBetweenStarts(pass, std::move(outcome), *second_start, &frame, &estimate);
     }
+    second_start.reset();
     // Accept the pass, or stop: no map near the estimate, or a step beyond max_pass_step_m.
     if (!AcceptPass(pass, outcome, estimate, &last, &result)) break;
-    if (WantsSecondStart(pass, outcome.pr)) {
-      second_start = outcome.pr.mlp_cam_from_map;
-      second_hypothesis = true;
-    }
+    if (WantsSecondStart(pass, outcome.pr)) second_start = outcome.pr.mlp_cam_from_map;
     estimate = outcome.next;
   }
   // Align to the image's edges: a last solve that passed the inlier check, at full resolution.
