@@ -25,6 +25,7 @@ lhmap_add_test_binary(core_tests
   core/map_test.cc
   core/perturbation_test.cc
   core/progress_test.cc
+  core/random_test.cc
   core/simulator_test.cc
 )
 target_link_libraries(core_tests PRIVATE lhmap_mapping opencv_imgproc)

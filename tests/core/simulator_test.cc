@@ -199,6 +199,28 @@ TEST_F(SimulatorTest, TheSameSeedGivesIdenticalFilesAnotherSeedAnotherWorld) {
             ReadAll(other.path() + "/sequences/00/image_2/000000.png"));
 }
 
+// The tiny world of seed 1 as the g++ build made it before its draws were put in statements:
+// the trajectory (roads, speeds) and the first scan (every object the world builder placed) must
+// come out the same from every compiler, so a seed names one world. Printed to 12 digits.
+TEST(SimWorld, TheTinyWorldIsPinnedAcrossCompilers) {
+  const SequenceSimulator sim(TinyOptions(), 0);
+  ASSERT_EQ(sim.num_frames(), 5u);
+  const Eigen::Vector3d last = sim.map_from_cam0().back().translation;
+  const LidarScan scan = sim.Scan(0);
+  double sum_x = 0, sum_range = 0;
+  for (const Eigen::Vector3f& p : scan.points) {
+    sum_x += p.x();
+    sum_range += p.norm();
+  }
+  constexpr double kPinned = 1e-9;  // relative; the values below carry 12 digits
+  EXPECT_NEAR(last.x(), 0.00562316299173, kPinned);
+  EXPECT_NEAR(last.y(), -0.0362676554424, kPinned);
+  EXPECT_NEAR(last.z(), 4.06031755633, 4.1 * kPinned);
+  EXPECT_EQ(scan.size(), 113400u);
+  EXPECT_NEAR(sum_x, -33751.8116192, 33752 * kPinned);
+  EXPECT_NEAR(sum_range, 1547094.88177, 1547095 * kPinned);
+}
+
 TEST(SimOptions, BadConfigsNameTheKey) {
   Config config = Config::FromString("sim: {sequences: ['00', '01'], seeds: [1]}", "s.yaml");
   SimOptions o;

@@ -4,20 +4,21 @@
 #include <cmath>
 #include <random>
 
+#include "lhmap/core/random.h"
+
 namespace lhmap::sim {
 
 Trajectory PlanTrajectory(const World& world, const SimTrajectoryOptions& o, int frames,
                           uint64_t seed) {
   std::mt19937_64 rng(Hash64(seed, 7));
-  std::uniform_real_distribution<double> u(0.0, 1.0);
   // Drivable intersections exclude the outermost (virtual) roads.
   const int nx = static_cast<int>(world.road_x.size()) - 2,
             ny = static_cast<int>(world.road_y.size()) - 2;
   auto node = [&](int i, int j) {
     return Eigen::Vector2d(world.road_x[i + 1], world.road_y[j + 1]);
   };
-  const int i0 = std::uniform_int_distribution<int>(0, nx - 2)(rng);
-  const int j0 = std::uniform_int_distribution<int>(0, ny - 2)(rng);
+  const int i0 = static_cast<int>(UniformIndex(rng, nx - 1));
+  const int j0 = static_cast<int>(UniformIndex(rng, ny - 1));
   std::vector<std::pair<int, int>> route = {
       {i0, j0}, {i0 + 1, j0}, {i0 + 1, j0 + 1}, {i0, j0 + 1}, {i0, j0}};
   const double needed = frames * o.speed_max_mps / o.frame_rate_hz + 200.0;
@@ -37,7 +38,7 @@ Trajectory PlanTrajectory(const World& world, const SimTrajectoryOptions& o, int
       if (ni < 0 || nj < 0 || ni >= nx || nj >= ny || (ni == pi && nj == pj)) continue;
       options.emplace_back(ni, nj);
     }
-    const auto next = options[std::uniform_int_distribution<size_t>(0, options.size() - 1)(rng)];
+    const auto next = options[UniformIndex(rng, options.size())];
     length += (node(next.first, next.second) - node(ci, cj)).norm();
     route.push_back(next);
   }

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <map>
 
+#include "lhmap/core/random.h"
 #include "sim_world.h"
 
 namespace lhmap::sim {
@@ -22,7 +23,10 @@ class Builder {
     w_.objects.push_back(o);
     return static_cast<uint32_t>(w_.objects.size() - 1);
   }
-  double U(double a, double b) { return std::uniform_real_distribution<double>(a, b)(rng_); }
+  // Every draw goes through U (or UniformIndex), one per statement (lhmap/core/random.h): where
+  // several used to be the arguments of one call, they are drawn in the order g++ evaluated them
+  // (right to left), so worlds generated before keep their geometry.
+  double U(double a, double b) { return UniformReal(rng_, a, b); }
   bool Chance(double p) { return U(0, 1) < p; }
   float Z(double x, double y) { return static_cast<float>(w_.TerrainHeight(x, y)); }
 
@@ -106,15 +110,16 @@ class Builder {
     const uint32_t trunk = NewObject(Material::kTrunk, Rgb(0.25f, 0.17f, 0.1f));
     w_.static_mesh.AddPrism({static_cast<float>(x), static_cast<float>(y), z - 0.3f},
                             static_cast<float>(U(0.15, 0.3)), trunk_h + 0.8f, 6, trunk);
-    const uint32_t crown = NewObject(
-        Material::kFoliage, Rgb(static_cast<float>(U(0.1, 0.2)), static_cast<float>(U(0.25, 0.4)),
-                                static_cast<float>(U(0.05, 0.12))));
+    const float blue = static_cast<float>(U(0.05, 0.12));
+    const float green = static_cast<float>(U(0.25, 0.4));
+    const float red = static_cast<float>(U(0.1, 0.2));
+    const uint32_t crown = NewObject(Material::kFoliage, Rgb(red, green, blue));
     const float r = static_cast<float>(U(1.6, 3.2) * scale);
-    w_.static_mesh.AddBlob(
-        {static_cast<float>(x + U(-0.3, 0.3)), static_cast<float>(y + U(-0.3, 0.3)),
-         z + trunk_h + 0.8f * r},
-        {r, r * static_cast<float>(U(0.8, 1.2)), r * static_cast<float>(U(0.8, 1.1))}, 0.35f, rng_,
-        crown);
+    const float ry = r * static_cast<float>(U(0.8, 1.2));
+    const float rz = r * static_cast<float>(U(0.8, 1.1));
+    const float cx = static_cast<float>(x + U(-0.3, 0.3));
+    const float cy = static_cast<float>(y + U(-0.3, 0.3));
+    w_.static_mesh.AddBlob({cx, cy, z + trunk_h + 0.8f * r}, {r, ry, rz}, 0.35f, rng_, crown);
   }
 
   void AddBush(double x, double y) {
@@ -249,15 +254,26 @@ class Builder {
       BuildFrontage(false, ly0 + depth, ly1 - depth, lx0, +1, depth);
       BuildFrontage(false, ly0 + depth, ly1 - depth, lx1, -1, depth);
       for (int t = 0; t < 4; ++t) {  // courtyard trees
-        AddTree(U(lx0 + depth + 2, lx1 - depth - 2), U(ly0 + depth + 2, ly1 - depth - 2), 1.0);
+        const double y = U(ly0 + depth + 2, ly1 - depth - 2);
+        const double x = U(lx0 + depth + 2, lx1 - depth - 2);
+        AddTree(x, y, 1.0);
       }
       return;
     }
     // Park: trees and bushes, often fenced or walled.
     const int trees = static_cast<int>(lot_w * lot_h / U(150.0, 400.0));
-    for (int t = 0; t < trees; ++t) AddTree(U(lx0 + 2, lx1 - 2), U(ly0 + 2, ly1 - 2), U(0.8, 1.4));
+    for (int t = 0; t < trees; ++t) {
+      const double scale = U(0.8, 1.4);
+      const double y = U(ly0 + 2, ly1 - 2);
+      const double x = U(lx0 + 2, lx1 - 2);
+      AddTree(x, y, scale);
+    }
     const int bushes = static_cast<int>(lot_w * lot_h / U(150.0, 300.0));
-    for (int b = 0; b < bushes; ++b) AddBush(U(lx0 + 1, lx1 - 1), U(ly0 + 1, ly1 - 1));
+    for (int b = 0; b < bushes; ++b) {
+      const double y = U(ly0 + 1, ly1 - 1);
+      const double x = U(lx0 + 1, lx1 - 1);
+      AddBush(x, y);
+    }
     if (Chance(0.6)) {
       const bool wall = Chance(0.4);
       const uint32_t id = NewObject(wall ? Material::kWall : Material::kFence,
@@ -279,7 +295,7 @@ class Builder {
     static const Eigen::Vector3f palette[] = {
         {0.8f, 0.8f, 0.82f},  {0.1f, 0.1f, 0.12f}, {0.55f, 0.05f, 0.05f}, {0.1f, 0.2f, 0.5f},
         {0.5f, 0.52f, 0.55f}, {0.9f, 0.9f, 0.88f}, {0.2f, 0.35f, 0.2f}};
-    return palette[std::uniform_int_distribution<int>(0, 6)(rng_)];
+    return palette[UniformIndex(rng_, 7)];
   }
 
   uint32_t NewCar() {
@@ -325,8 +341,7 @@ class Builder {
       MovingCar car;
       car.along_x = Chance(0.5);
       const auto& roads = car.along_x ? w_.road_y : w_.road_x;
-      car.road_coordinate =
-          roads[1 + std::uniform_int_distribution<size_t>(0, roads.size() - 3)(rng_)];
+      car.road_coordinate = roads[1 + UniformIndex(rng_, roads.size() - 2)];
       const double speed = U(5.0, 12.0);
       car.speed_mps = Chance(0.5) ? speed : -speed;
       // Right-hand traffic: the lane to the right of the direction of travel.
@@ -349,12 +364,13 @@ World GenerateWorld(const SimWorldOptions& options, const SimRenderOptions& rend
   w.seed = seed;
   Builder(&w, seed).Build();
   std::mt19937_64 sun_rng(Hash64(seed, 99));
-  std::uniform_real_distribution<double> u(0.0, 1.0);
   const double elevation =
-      (render.sun_elevation_deg >= 0 ? render.sun_elevation_deg : 25.0 + 40.0 * u(sun_rng)) * M_PI /
-      180.0;
-  const double azimuth =
-      (render.sun_azimuth_deg >= 0 ? render.sun_azimuth_deg : 360.0 * u(sun_rng)) * M_PI / 180.0;
+      (render.sun_elevation_deg >= 0 ? render.sun_elevation_deg
+                                     : 25.0 + 40.0 * UniformReal(sun_rng, 0.0, 1.0)) *
+      M_PI / 180.0;
+  const double azimuth = (render.sun_azimuth_deg >= 0 ? render.sun_azimuth_deg
+                                                      : 360.0 * UniformReal(sun_rng, 0.0, 1.0)) *
+                         M_PI / 180.0;
   w.sun_direction = Eigen::Vector3f(static_cast<float>(std::cos(elevation) * std::cos(azimuth)),
                                     static_cast<float>(std::cos(elevation) * std::sin(azimuth)),
                                     static_cast<float>(std::sin(elevation)));
