@@ -7,17 +7,22 @@
 #include <stdexcept>
 
 #include "lhmap/core/io.h"
+#include "lhmap/core/random.h"
 
 namespace lhmap {
 
 Rigid3d SamplePerturbation(std::mt19937_64& rng, double max_t_m, double max_r_deg,
                            double vertical_cap_m) {
-  std::uniform_real_distribution<double> t(-max_t_m, max_t_m), r(-max_r_deg, max_r_deg);
-  std::uniform_real_distribution<double> t_up(-std::min(max_t_m, vertical_cap_m), max_t_m);
+  // One draw per statement, in the order g++ evaluated them when they were the arguments of two
+  // constructors (right to left): every perturbation file written before keeps its values.
   const double k = M_PI / 180.0;
-  const Eigen::Vector3d euler(r(rng) * k, r(rng) * k, r(rng) * k);
-  const Eigen::Vector3d translation(t(rng), t_up(rng), t(rng));
-  return Rigid3d::FromEulerXYZ(euler, translation);
+  const double rz = UniformReal(rng, -max_r_deg, max_r_deg) * k;
+  const double ry = UniformReal(rng, -max_r_deg, max_r_deg) * k;
+  const double rx = UniformReal(rng, -max_r_deg, max_r_deg) * k;
+  const double tz = UniformReal(rng, -max_t_m, max_t_m);
+  const double ty = UniformReal(rng, -std::min(max_t_m, vertical_cap_m), max_t_m);
+  const double tx = UniformReal(rng, -max_t_m, max_t_m);
+  return Rigid3d::FromEulerXYZ(Eigen::Vector3d(rx, ry, rz), Eigen::Vector3d(tx, ty, tz));
 }
 
 void ParsePerturbation(const std::string& text, double* max_t_m, double* max_r_deg) {
@@ -78,46 +83,85 @@ void WritePerturbations(const std::string& path, const std::vector<FramePerturba
   WriteTextFileAtomically(path, text);
 }
 
+Rigid3d DeltaFromCmrnetRow(const Eigen::Vector3d& t, const Eigen::Vector3d& euler_xyz_rad) {
+  // CMRNet (DatasetVisibilityKitti.py, utils.py): H = [Euler(rx, ry, rz, 'XYZ') | t], and the
+  // local map's points, stored as (z, x, y) of camera 2, are moved by inverse(H). In camera
+  // coordinates that is delta = P^T * inverse(H) * P with P: camera -> (z, x, y).
+  Eigen::Matrix3d p;
+  p << 0, 0, 1, 1, 0, 0, 0, 1, 0;
+  const Rigid3d stored_from_cam(Eigen::Quaterniond(p), Eigen::Vector3d::Zero());
+  const Rigid3d h = Rigid3d::FromEulerXYZ(euler_xyz_rad, t);
+  return stored_from_cam.Inverse() * h.Inverse() * stored_from_cam;
+}
+
+namespace {
+
+constexpr char kCmrnetHeader[] = "id,tx,ty,tz,rx,ry,rz";
+
+// The numbers of a data line, each finite, or a FileError naming `where`.
+std::vector<double> ParseRow(const std::string& line, size_t count, const std::string& fields,
+                             const std::string& where) {
+  std::string spaced = line;
+  std::replace(spaced.begin(), spaced.end(), ',', ' ');
+  std::vector<double> v;
+  if (!ParseNumbers(spaced, &v) || v.size() != count) {
+    throw FileError(where + "expected " + std::to_string(count) + " comma-separated numbers (" +
+                    fields + ")");
+  }
+  for (double x : v) {
+    if (!std::isfinite(x)) throw FileError(where + "a number is not finite");
+  }
+  if (v[0] < 0 || v[0] != std::floor(v[0]) || v[0] > 1e9) {
+    throw FileError(where + "the frame must be a non-negative integer");
+  }
+  return v;
+}
+
+FramePerturbation LhmapRow(const std::vector<double>& v, const std::string& where) {
+  const Eigen::Quaterniond q(v[7], v[4], v[5], v[6]);
+  if (std::abs(q.norm() - 1.0) > 1e-6) {
+    throw FileError(where + "the quaternion (qx,qy,qz,qw) is not of unit norm");
+  }
+  return {static_cast<size_t>(v[0]), Rigid3d(q, Eigen::Vector3d(v[1], v[2], v[3]))};
+}
+
+FramePerturbation CmrnetRow(const std::vector<double>& v) {
+  return {static_cast<size_t>(v[0]),
+          DeltaFromCmrnetRow(Eigen::Vector3d(v[1], v[2], v[3]), Eigen::Vector3d(v[4], v[5], v[6]))};
+}
+
+}  // namespace
+
 std::vector<FramePerturbation> ReadPerturbations(const std::string& path) {
   const std::vector<std::string> lines = SplitLines(ReadTextFile(path));
   std::vector<FramePerturbation> out;
   std::set<size_t> seen;
-  bool header = false;
+  std::string header;
   for (size_t i = 0; i < lines.size(); ++i) {
     const std::string where = path + ":" + std::to_string(i + 1) + ": ";
     const std::string& line = lines[i];
     if (line.empty() || line[0] == '#') continue;
-    if (!header) {
-      if (line != kPerturbationHeader) {
-        throw FileError(where + "expected the header '" + kPerturbationHeader + "', got '" +
-                        line.substr(0, 80) + "'");
+    if (header.empty()) {
+      if (line != kPerturbationHeader && line != kCmrnetHeader) {
+        throw FileError(where + "expected the header '" + kPerturbationHeader + "' (lhmap) or '" +
+                        kCmrnetHeader + "' (CMRNet's test_RT), got '" + line.substr(0, 80) + "'");
       }
-      header = true;
+      header = line;
       continue;
     }
-    std::string spaced = line;
-    std::replace(spaced.begin(), spaced.end(), ',', ' ');
-    std::vector<double> v;
-    if (!ParseNumbers(spaced, &v) || v.size() != 8) {
-      throw FileError(where + "expected 8 comma-separated numbers (frame,tx,ty,tz,qx,qy,qz,qw)");
+    const FramePerturbation p =
+        header == kCmrnetHeader
+            ? CmrnetRow(ParseRow(line, 7, "id,tx,ty,tz,rx,ry,rz", where))
+            : LhmapRow(ParseRow(line, 8, "frame,tx,ty,tz,qx,qy,qz,qw", where), where);
+    if (!seen.insert(p.frame).second) {
+      throw FileError(where + "frame " + std::to_string(p.frame) + " appears twice");
     }
-    for (double x : v) {
-      if (!std::isfinite(x)) throw FileError(where + "a number is not finite");
-    }
-    if (v[0] < 0 || v[0] != std::floor(v[0]) || v[0] > 1e9) {
-      throw FileError(where + "the frame must be a non-negative integer");
-    }
-    const Eigen::Quaterniond q(v[7], v[4], v[5], v[6]);
-    if (std::abs(q.norm() - 1.0) > 1e-6) {
-      throw FileError(where + "the quaternion (qx,qy,qz,qw) is not of unit norm");
-    }
-    const size_t frame = static_cast<size_t>(v[0]);
-    if (!seen.insert(frame).second) {
-      throw FileError(where + "frame " + std::to_string(frame) + " appears twice");
-    }
-    out.push_back({frame, Rigid3d(q, Eigen::Vector3d(v[1], v[2], v[3]))});
+    out.push_back(p);
   }
-  if (!header) throw FileError(path + ": no header line '" + kPerturbationHeader + "' found");
+  if (header.empty()) {
+    throw FileError(path + ": no header line '" + kPerturbationHeader + "' or '" + kCmrnetHeader +
+                    "' found");
+  }
   return out;
 }
 

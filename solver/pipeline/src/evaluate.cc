@@ -175,7 +175,8 @@ std::vector<std::string> WriteOverlays(const EvalOptions& eval, const LocalizerO
 std::string ReportIntro(const EvalOptions& eval, const EvalReport& report, size_t frames,
                         int passes) {
   return "Sequence " + eval.sequence + " of " + eval.dataset + ", " + std::to_string(frames) +
-         " frames, initial poses from " + report.perturbations_path + ". Map: " + eval.map + " (" +
+         " frames, initial poses from " + report.perturbations_path + " (" +
+         report.perturbations_source + "). Map: " + eval.map + " (" +
          std::to_string(report.runs.front().map_points) + " points, " +
          std::to_string(report.runs.front().map_points * 16) +
          " bytes as float32 x y z intensity). Failure: translation error above 4 m (CMRNet++) or "
@@ -219,6 +220,11 @@ EvalReport Evaluate(const EvalOptions& eval, const LocalizerOptions& localizer,
   std::filesystem::create_directories(eval.out_dir);
   EvalReport report;
   report.perturbations_path = eval.out_dir + "/perturbations.csv";
+  report.perturbations_source = eval.perturbations.empty()
+                                    ? "drawn with seed " + std::to_string(eval.seed) +
+                                          ", uniform +-" + Format("%g", eval.max_t_m) + " m, +-" +
+                                          Format("%g", eval.max_r_deg) + " deg"
+                                    : "read from " + eval.perturbations;
   const std::vector<FramePerturbation> perturbations =
       PreparePerturbations(eval, sequence, report.perturbations_path);
 

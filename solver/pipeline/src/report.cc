@@ -194,6 +194,7 @@ void WriteJsonReport(const std::string& out_dir, const ReportContext& c, EvalRep
   nlohmann::ordered_json j = {{"sequence", c.sequence},
                               {"dataset", c.dataset},
                               {"perturbations", report->perturbations_path},
+                              {"perturbations_source", report->perturbations_source},
                               {"frames", c.frames},
                               {"passes", c.passes}};
   nlohmann::ordered_json& runs = j["runs"] = nlohmann::ordered_json::array();

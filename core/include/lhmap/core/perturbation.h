@@ -41,8 +41,18 @@ std::vector<FramePerturbation> SamplePerturbations(const std::vector<size_t>& fr
 /// rerun reproduces the poses exactly. Written atomically.
 void WritePerturbations(const std::string& path, const std::vector<FramePerturbation>& list,
                         const std::string& comment);
-/// Throws FileError naming the file and line for a missing header, a wrong field count, a
-/// non-finite number, a quaternion far from unit norm or a repeated frame.
+/// Reads a perturbation file in either format, told apart by its header: lhmap's own (above) or
+/// CMRNet's `test_RT` (`id,tx,ty,tz,rx,ry,rz`, metres and radians; each row becomes
+/// DeltaFromCmrnetRow, its id the frame). Throws FileError naming the file and line for a missing
+/// header, a wrong field count, a non-finite number, a quaternion far from unit norm or a
+/// repeated frame.
 std::vector<FramePerturbation> ReadPerturbations(const std::string& path);
+
+/// A row of CMRNet's `test_RT` file as this project's delta (docs/conventions.md, "CMRNet's
+/// perturbation files"): CMRNet builds H = [Rz(rz) Ry(ry) Rx(rx) | t] and moves the local map,
+/// stored in camera 2's axes reordered as (z, x, y), by inverse(H); so
+/// delta = P^T * inverse(H) * P with P the reordering. |delta's translation| = |t| and
+/// delta's rotation angle is that of H, CMRNet's initial error of the row.
+Rigid3d DeltaFromCmrnetRow(const Eigen::Vector3d& t, const Eigen::Vector3d& euler_xyz_rad);
 
 }  // namespace lhmap

@@ -77,6 +77,8 @@ struct EvalRun {
 struct EvalReport {
   std::vector<EvalRun> runs;
   std::string report_path, json_path, perturbations_path;
+  // Where the perturbations came from: the file eval.perturbations named, or the seeded draw.
+  std::string perturbations_source;
   std::string table_markdown, timing_markdown;  // what the report shows
   std::string axes_markdown;                    // initial and last pass, per axis
   std::string edge_note;  // edge alignment's time and share of frames moved, per run ("" without)
