@@ -1,6 +1,8 @@
 // lhmap train --config configs/train/NAME.yaml: trains PoseNet (docs/network.md).
 #include <cstdio>
 #include <memory>
+#include <string>
+#include <vector>
 
 #include "cli_common.h"
 #include "lhmap/nn/train.h"
@@ -12,6 +14,7 @@ struct TrainArgs {
   ConfigArgs config;
   int max_steps = -2;
   double max_minutes = -2.0;
+  std::vector<std::string> poses;  // SEQ=FILE
   bool quiet = false;
 };
 
@@ -29,6 +32,14 @@ void Run(const TrainArgs& args) {
     config.ApplyOverride("train.max_minutes=" + std::to_string(args.max_minutes));
   }
   config.Load("train", &train);
+  for (const std::string& item : args.poses) {
+    const size_t eq = item.find('=');
+    if (eq == std::string::npos || eq == 0 || eq + 1 == item.size()) {
+      throw std::invalid_argument("--poses '" + item +
+                                  "': expected SEQ=FILE, e.g. 03=data/kitti00/kitti-03.csv");
+    }
+    train.SetPoses(item.substr(0, eq), item.substr(eq + 1));
+  }
   network = nn::LoadPoseNetOptions(config);  // the preset's defaults, then the keys
   config.Load("lhmap", &lhmap);
   config.Load("loss", &loss);
@@ -81,6 +92,9 @@ void RegisterTrain(CLI::App& app) {
   args->config.Register(sub, "configs/train/cpu.yaml keys");
   sub->add_option("--max-steps", args->max_steps, "Stop after this many steps (train.max_steps)");
   sub->add_option("--max-minutes", args->max_minutes, "Stop after this many minutes");
+  sub->add_option("--poses", args->poses,
+                  "SEQ=FILE: ground-truth poses of training or validation sequence SEQ, a KITTI "
+                  "poses file or CMRNet's CSV (train.train_poses / train.val_poses); repeatable");
   sub->add_flag("--quiet", args->quiet, "No progress bar");
   sub->callback([args] { Run(*args); });
 }

@@ -207,6 +207,10 @@ void TrainOptions::Check() const {
   if (!train_maps.empty() && train_maps.size() != train_sequences.size()) {
     throw std::invalid_argument("train_maps must be empty or have one PCD per training sequence");
   }
+  if (!train_poses.empty() && train_poses.size() != train_sequences.size()) {
+    throw std::invalid_argument(
+        "train_poses must be empty or have one pose file (or \"\") per training sequence");
+  }
   CheckInRange("val_frames", val_frames, 0, 1e6);
   CheckInRange("batch_size", batch_size, 1, 1024);
   CheckPositive("learning_rate", learning_rate);
@@ -225,6 +229,24 @@ void TrainOptions::Check() const {
   if (out_dir.empty()) throw std::invalid_argument("out_dir must not be empty");
   if (!init_zero.empty() && init_from.empty()) {
     throw std::invalid_argument("init_zero needs init_from");
+  }
+}
+
+void TrainOptions::SetPoses(const std::string& sequence, const std::string& file) {
+  bool used = false;
+  for (size_t k = 0; k < train_sequences.size(); ++k) {
+    if (train_sequences[k] != sequence) continue;
+    train_poses.resize(train_sequences.size());
+    train_poses[k] = file;
+    used = true;
+  }
+  if (sequence == val_sequence) {
+    val_poses = file;
+    used = true;
+  }
+  if (!used) {
+    throw std::invalid_argument("--poses " + sequence + "=" + file + ": sequence " + sequence +
+                                " is neither a training sequence nor the validation sequence");
   }
 }
 
@@ -253,12 +275,14 @@ TrainResult Train(const TrainOptions& o, const PoseNetOptions& network,
   std::vector<std::pair<size_t, size_t>> items;  // (sequence, frame)
   for (size_t k = 0; k < o.train_sequences.size(); ++k) {
     train.push_back(std::make_unique<SequenceSamples>(
-        o.dataset, o.train_sequences[k], o.train_maps.empty() ? "" : o.train_maps[k], samples));
+        o.dataset, o.train_sequences[k], o.train_maps.empty() ? "" : o.train_maps[k], samples,
+        o.train_poses.empty() ? "" : o.train_poses[k]));
     for (size_t f = 0; f < train.back()->size(); ++f) items.emplace_back(k, f);
   }
   std::unique_ptr<SequenceSamples> val;
   if (!o.val_sequence.empty() && o.val_frames > 0) {
-    val = std::make_unique<SequenceSamples>(o.dataset, o.val_sequence, o.val_map, samples);
+    val = std::make_unique<SequenceSamples>(o.dataset, o.val_sequence, o.val_map, samples,
+                                            o.val_poses);
   }
 
   torch::manual_seed(static_cast<uint64_t>(o.seed));

@@ -176,6 +176,22 @@ TEST(Cli, TrainWritesCheckpointAndLogs) {
   r = RunCli("train --config " + dir / "train.yaml" + " --set network.preset=gpu");
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_NE(r.out.find("network.preset must be one of {paper, cpu}"), std::string::npos) << r.out;
+
+  // --poses SEQ=FILE: the file is what training reads (a short one is named), and it is recorded.
+  WriteKittiPoses(dir / "short.txt", {Rigid3d()});
+  r = RunCli("train --config " + dir / "train.yaml" + " --poses 00=" + dir / "short.txt" +
+             " --max-steps 1 --quiet");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.out.find("short.txt"), std::string::npos) << r.out;
+  r = RunCli("train --config " + dir / "train.yaml" + " --poses 00=" + dir / "p.txt" +
+             " --print-config");
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  EXPECT_NE(r.out.find("val_poses: " + dir / "p.txt"), std::string::npos) << r.out;
+  r = RunCli("train --config " + dir / "train.yaml" + " --poses 07=" + dir / "p.txt");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.out.find("sequence 07 is neither a training sequence nor the validation sequence"),
+            std::string::npos)
+      << r.out;
 }
 
 TEST(Cli, MakeLHMapRandomBaseline) {
@@ -253,6 +269,48 @@ TEST(Cli, RefinePosesWritesKittiPosesAndTheOverlap) {
   EXPECT_EQ(ReadKittiPoses(dir / "refined.txt").size(), 3u);
 }
 
+// CMRNet's LiDAR-SLAM CSV (map_from_velo rows) and a KITTI poses file that describe the same
+// poses give the same map; a malformed row is one error line naming the file and line.
+TEST(Cli, BuildMapFromCmrnetPosesEqualsTheKittiPoses) {
+  test::TempDir dir;
+  test::SimulateTiny(dir / "data", 3);
+  const KittiSequence sequence(dir / "data", "00");
+  std::vector<Rigid3d> map_from_cam0;
+  std::string csv = "timestamp,x,y,z,qx,qy,qz,qw\r\n";
+  for (size_t i = 0; i < sequence.size(); ++i) {
+    // A turn and an offset of the map frame, so that the two files differ in every number.
+    map_from_cam0.push_back(Rigid3d::FromEulerXYZ({0.01, 0.3, -0.02}, {12, -3, 40}) *
+                            sequence.map_from_cam0()[i]);
+    const Rigid3d v = map_from_cam0.back() * sequence.calibration().cam0_from_velo;
+    char row[256];
+    std::snprintf(row, sizeof(row), "%06zu,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g\r\n", i,
+                  v.translation.x(), v.translation.y(), v.translation.z(), v.rotation.x(),
+                  v.rotation.y(), v.rotation.z(), v.rotation.w());
+    csv += row;
+  }
+  WriteKittiPoses(dir / "poses.txt", map_from_cam0);
+  test::WriteText(dir / "kitti-00.csv", csv);
+  const std::string build = "build-map --dataset " + dir / "data" + " --quiet --poses ";
+  ASSERT_EQ(RunCli(build + dir / "poses.txt --out " + dir / "a.pcd").exit_code, 0);
+  ASSERT_EQ(RunCli(build + dir / "kitti-00.csv --out " + dir / "b.pcd").exit_code, 0);
+  const PointMap a = ReadPcd(dir / "a.pcd"), b = ReadPcd(dir / "b.pcd");
+  ASSERT_GT(a.size(), 1000u);
+  ASSERT_EQ(a.size(), b.size());
+  constexpr double kSameMapM = 1e-5;  // float32 coordinates of one computation, two routes
+  double largest = 0;
+  for (size_t i = 0; i < a.size(); ++i) {
+    largest = std::max(largest, (a.points[i] - b.points[i]).cast<double>().norm());
+  }
+  EXPECT_LT(largest, kSameMapM);
+
+  const size_t second_row = csv.find('\n') + 1;
+  test::WriteText(dir / "bad.csv", csv.substr(0, csv.find('\n', second_row) + 1) + "000001,1,2\n");
+  const CliRun r = RunCli(build + dir / "bad.csv --out " + dir / "c.pcd");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.out.find("bad.csv:3: expected 8 comma-separated"), std::string::npos) << r.out;
+  EXPECT_FALSE(std::filesystem::exists(dir / "c.pcd"));
+}
+
 TEST(Cli, LocalizeAndEvaluateWithTheShippedModel) {
   test::TempDir dir;
   test::SimulateTiny(dir / "data", 3);
@@ -290,6 +348,44 @@ TEST(Cli, LocalizeAndEvaluateWithTheShippedModel) {
   r = RunCli(eval + " --perturbations " + dir / "e1/perturbations.csv --out-dir " + dir / "e2");
   ASSERT_EQ(r.exit_code, 0) << r.out;
   EXPECT_EQ(ReadTextFile(dir / "e1/mlp_errors.csv"), ReadTextFile(dir / "e2/mlp_errors.csv"));
+
+  // CMRNet's test_RT format: every frame starts at its row's translation norm and Euler angle.
+  const double rows[2][7] = {{0, -0.67, -0.70, -1.13, -0.084, -0.017, -0.157},
+                             {1, 1.21, 0.35, 0.92, 0.12, -0.07, 0.03}};
+  std::string rt = "id,tx,ty,tz,rx,ry,rz\r\n";
+  for (const auto& row : rows) {
+    char line[256];
+    std::snprintf(line, sizeof(line), "%.0f,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g\r\n", row[0],
+                  row[1], row[2], row[3], row[4], row[5], row[6]);
+    rt += line;
+  }
+  test::WriteText(dir / "test_RT_seq00_10.00_2.00.csv", rt);
+  r = RunCli(eval + " --perturbations " + dir / "test_RT_seq00_10.00_2.00.csv --out-dir " +
+             dir / "e3");
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  const nlohmann::json report = nlohmann::json::parse(ReadTextFile(dir / "e3/report.json"));
+  EXPECT_EQ(report["perturbations_source"].get<std::string>(),
+            "read from " + dir / "test_RT_seq00_10.00_2.00.csv");
+  EXPECT_NE(ReadTextFile(dir / "e3/report.md").find("test_RT_seq00_10.00_2.00.csv"),
+            std::string::npos);
+  constexpr double kPrintedError = 1e-6;  // the errors CSV prints 6 decimals
+  int initial_rows = 0;
+  for (const std::string& line : SplitLines(ReadTextFile(dir / "e3/mlp_errors.csv"))) {
+    std::vector<double> v;
+    std::string spaced = line;
+    std::replace(spaced.begin(), spaced.end(), ',', ' ');
+    if (!ParseNumbers(spaced.substr(0, spaced.rfind(' ')), &v) || v.size() != 5 || v[1] != 0) {
+      continue;
+    }
+    const auto& row = rows[static_cast<int>(v[0])];
+    const Eigen::AngleAxisd angle(Eigen::AngleAxisd(row[6], Eigen::Vector3d::UnitZ()) *
+                                  Eigen::AngleAxisd(row[5], Eigen::Vector3d::UnitY()) *
+                                  Eigen::AngleAxisd(row[4], Eigen::Vector3d::UnitX()));
+    EXPECT_NEAR(v[2], Eigen::Vector3d(row[1], row[2], row[3]).norm(), kPrintedError) << line;
+    EXPECT_NEAR(v[3], angle.angle() * 180.0 / M_PI, kPrintedError) << line;
+    ++initial_rows;
+  }
+  EXPECT_EQ(initial_rows, 2);
 
   // Bad inputs: one line naming the file, line or key; no output written.
   test::WriteText(dir / "bad.csv", "frame,tx_m,ty_m,tz_m,qx,qy,qz,qw\n1,0,0,0,0,0,0\n");

@@ -17,9 +17,13 @@ struct TrainOptions {
   std::string dataset;            // KITTI-format root
   std::vector<std::string> train_sequences = {"03", "05", "06", "07", "08", "09"};
   std::vector<std::string> train_maps;  // PCDs per training sequence; empty: build
-  std::string val_sequence = "00";      // "" for none
+  // Ground-truth pose files per training sequence, KITTI poses or CMRNet's CSV
+  // (docs/conventions.md, "Pose files"); empty (or "" for one): the dataset's poses/XX.txt.
+  std::vector<std::string> train_poses;
+  std::string val_sequence = "00";  // "" for none
   std::string val_map;
-  int val_frames = 50;  // evenly spread validation frames
+  std::string val_poses;  // as train_poses, for the validation sequence
+  int val_frames = 50;    // evenly spread validation frames
   int batch_size = 8;
   double learning_rate = 1e-4;  // Adam, constant (as the authors' runs) unless decayed
   // >= 0: the learning rate decays along a half cosine from learning_rate at step 0 to this at
@@ -57,8 +61,10 @@ struct TrainOptions {
     v("dataset", dataset);
     v("train_sequences", train_sequences);
     v("train_maps", train_maps);
+    v("train_poses", train_poses);
     v("val_sequence", val_sequence);
     v("val_map", val_map);
+    v("val_poses", val_poses);
     v("val_frames", val_frames);
     v("batch_size", batch_size);
     v("learning_rate", learning_rate);
@@ -77,6 +83,9 @@ struct TrainOptions {
     v("train_only", train_only);
   }
   void Check() const;
+  // Sets the pose file of the training or validation sequence `sequence` (the CLI's
+  // `--poses SEQ=FILE`); throws std::invalid_argument when neither is `sequence`.
+  void SetPoses(const std::string& sequence, const std::string& file);
   // The learning rate of the step that starts at `step` (steps done before it).
   double LearningRateAt(int64_t step) const;
 };
