@@ -10,6 +10,7 @@
 
 #include "fake_network.h"
 #include "lhmap/core/io.h"
+#include "lhmap/core/perturbation.h"
 #include "lhmap/pipeline/localizer_config.h"
 #include "lhmap/pipeline/statistics.h"
 #include "test_util.h"
@@ -171,6 +172,21 @@ TEST(EvaluateTest, WritesParsableReportsThatItsPerturbationFileReproduces) {
   const std::string html = ReadTextFile(again.out_dir + "/report.html");
   EXPECT_NE(html.find("<th>run</th>"), std::string::npos);
   EXPECT_NE(html.find("<td>hybrid (full map)</td>"), std::string::npos);
+  EXPECT_EQ(second.perturbations_source, "read from " + first.perturbations_path);
+
+  // The frame keys select the file's rows by position: rows 1 and 3 of the four.
+  EvalOptions some = again;
+  some.out_dir = dir / "eval3";
+  some.modes = {LocalizerMode::kMlp};
+  some.full_map.clear();
+  some.first_frame = 1;
+  some.frame_step = 2;
+  const EvalReport third = Evaluate(some, o, networks, false);
+  const std::vector<FramePerturbation> written = ReadPerturbations(third.perturbations_path);
+  ASSERT_EQ(written.size(), 2u);
+  EXPECT_EQ(written[0].frame, 1u);
+  EXPECT_EQ(written[1].frame, 3u);
+  EXPECT_EQ(third.runs.front().frames.size(), 2u);
 }
 
 }  // namespace

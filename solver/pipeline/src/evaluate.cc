@@ -42,7 +42,14 @@ std::vector<FramePerturbation> PreparePerturbations(const EvalOptions& eval,
                            "init_cam_from_map = delta * gt_cam_from_map");
     perturbations = ReadPerturbations(path);
   } else {
-    perturbations = ReadPerturbations(eval.perturbations);
+    // The file's rows, selected by position with the same keys (all of them by default).
+    const std::vector<FramePerturbation> rows = ReadPerturbations(eval.perturbations);
+    if (rows.empty())
+      throw FileError(eval.perturbations + ": the perturbation file lists no frames");
+    for (size_t k :
+         SelectFrames(rows.size(), eval.first_frame, eval.frame_count, eval.frame_step)) {
+      perturbations.push_back(rows[k]);
+    }
     if (std::filesystem::absolute(eval.perturbations) != std::filesystem::absolute(path)) {
       WritePerturbations(path, perturbations, "lhmap evaluate: copied from " + eval.perturbations);
     }
