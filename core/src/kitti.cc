@@ -211,6 +211,19 @@ void WriteKittiPoses(const std::string& path, const std::vector<Rigid3d>& map_fr
   WriteTextFileAtomically(path, out);
 }
 
+void WriteCmrnetPoses(const std::string& path, const std::vector<Rigid3d>& map_from_velo) {
+  std::string out = "timestamp,x,y,z,qx,qy,qz,qw\r\n";
+  char buf[256];
+  for (size_t i = 0; i < map_from_velo.size(); ++i) {
+    const Eigen::Vector3d& t = map_from_velo[i].translation;
+    const Eigen::Quaterniond& q = map_from_velo[i].rotation;
+    std::snprintf(buf, sizeof(buf), "%06zu,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g\r\n", i, t.x(),
+                  t.y(), t.z(), q.x(), q.y(), q.z(), q.w());
+    out += buf;
+  }
+  WriteTextFileAtomically(path, out);
+}
+
 std::vector<double> ReadKittiTimes(const std::string& path) {
   const std::vector<std::string> lines = RecordLines(path);
   std::vector<double> times;

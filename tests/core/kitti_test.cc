@@ -7,6 +7,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <random>
 
+#include "lhmap/core/io.h"
 #include "test_util.h"
 
 namespace lhmap {
@@ -143,6 +144,14 @@ TEST(CmrnetPoses, ReadAsMapFromCam0AndRejectsBadRows) {
   const std::vector<Rigid3d> kitti = ReadPosesFile(dir / "kitti.txt", cam0_from_velo);
   ASSERT_EQ(kitti.size(), 3u);
   EXPECT_LT(TranslationDistance(kitti[2], cam0[2]), 1e-6);
+  // WriteCmrnetPoses writes what ReadCmrnetPoses reads back (17 digits), CMRNet's CR LF kept.
+  WriteCmrnetPoses(dir / "written.csv", map_from_velo);
+  const std::vector<Rigid3d> again = ReadCmrnetPoses(dir / "written.csv");
+  ASSERT_EQ(again.size(), 3u);
+  EXPECT_LT(TranslationDistance(again[1], map_from_velo[1]), 1e-12);
+  EXPECT_LT(again[1].rotation.angularDistance(map_from_velo[1].rotation), 1e-12);
+  EXPECT_EQ(ReadTextFile(dir / "written.csv").rfind("timestamp,x,y,z,qx,qy,qz,qw\r\n000000,", 0),
+            0u);
   const std::string header = "timestamp,x,y,z,qx,qy,qz,qw\n";
   test::WriteText(dir / "seven.csv", header + "000000,1,2,3,0,0,0\n");
   EXPECT_FILE_ERROR(ReadCmrnetPoses(dir / "seven.csv"), "seven.csv:2: expected 8 comma-separated");

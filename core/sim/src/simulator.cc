@@ -290,6 +290,14 @@ void SequenceSimulator::Write(const std::string& root, bool progress) const {
     bar.Update(f + 1);
   }
   // Poses last: a sequence without its poses file was interrupted.
+  if (s.options.cmrnet_poses) {
+    std::vector<Rigid3d> map_from_velo;
+    for (const Rigid3d& p : s.map_from_cam0) {
+      map_from_velo.push_back(p * s.calibration.cam0_from_velo);
+    }
+    WriteCmrnetPoses((fs::path(root) / "poses" / ("kitti-" + s.name + ".csv")).string(),
+                     map_from_velo);
+  }
   WriteKittiPoses((fs::path(root) / "poses" / (s.name + ".txt")).string(), s.map_from_cam0);
   bar.Finish();
 }

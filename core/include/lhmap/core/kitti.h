@@ -45,6 +45,9 @@ void WriteKittiPoses(const std::string& path, const std::vector<Rigid3d>& map_fr
 /// translation, unit quaternion x y z w) in CMRNet's map frame; rows must name frames 0, 1, 2 ...
 /// in order. Returns map_from_velo per frame. Errors name the file and line.
 std::vector<Rigid3d> ReadCmrnetPoses(const std::string& path);
+/// Writes map_from_velo per frame in CMRNet's CSV format (CR LF, as CMRNet ships its files;
+/// 17 significant digits, so ReadCmrnetPoses gives the poses back to ~1e-16). Atomically.
+void WriteCmrnetPoses(const std::string& path, const std::vector<Rigid3d>& map_from_velo);
 /// A pose file of either format, told apart by its first line (CMRNet's header or 12 numbers), as
 /// map_from_cam0 per frame: CMRNet's map_from_velo rows become map_from_velo * cam0_from_velo^-1.
 std::vector<Rigid3d> ReadPosesFile(const std::string& path, const Rigid3d& cam0_from_velo);

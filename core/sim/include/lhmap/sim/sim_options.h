@@ -158,6 +158,9 @@ struct SimOptions {
   std::vector<std::string> sequences = {"00"};
   std::vector<int> seeds = {1};
   std::vector<int> frames = {100};
+  // Also write poses/kitti-XX.csv, the ground truth as CMRNet's LiDAR-SLAM CSV (map_from_velo
+  // rows): a stand-in for data/kitti00's files (docs/kitti00.md).
+  bool cmrnet_poses = false;
   SimWorldOptions world;
   SimCameraOptions camera;
   SimLidarOptions lidar;
@@ -169,6 +172,7 @@ struct SimOptions {
     v("sequences", sequences);
     v("seeds", seeds);
     v("frames", frames);
+    v("cmrnet_poses", cmrnet_poses);
   }
   void Check() const;
 };
