@@ -54,10 +54,7 @@ std::vector<FramePerturbation> PreparePerturbations(const EvalOptions& eval,
       WritePerturbations(path, perturbations, "lhmap evaluate: copied from " + eval.perturbations);
     }
   }
-  if (perturbations.empty()) {
-    throw FileError(eval.perturbations + ": the perturbation file lists no frames");
-  }
-  return perturbations;
+  return perturbations;  // never empty: SelectFrames throws on an empty selection
 }
 
 // Statistics of a run from its frames: errors per pass, stage-time quantiles, success rate, and
