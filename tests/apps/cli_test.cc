@@ -275,21 +275,16 @@ TEST(Cli, BuildMapFromCmrnetPosesEqualsTheKittiPoses) {
   test::TempDir dir;
   test::SimulateTiny(dir / "data", 3);
   const KittiSequence sequence(dir / "data", "00");
-  std::vector<Rigid3d> map_from_cam0;
-  std::string csv = "timestamp,x,y,z,qx,qy,qz,qw\r\n";
+  std::vector<Rigid3d> map_from_cam0, map_from_velo;
   for (size_t i = 0; i < sequence.size(); ++i) {
     // A turn and an offset of the map frame, so that the two files differ in every number.
     map_from_cam0.push_back(Rigid3d::FromEulerXYZ({0.01, 0.3, -0.02}, {12, -3, 40}) *
                             sequence.map_from_cam0()[i]);
-    const Rigid3d v = map_from_cam0.back() * sequence.calibration().cam0_from_velo;
-    char row[256];
-    std::snprintf(row, sizeof(row), "%06zu,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g\r\n", i,
-                  v.translation.x(), v.translation.y(), v.translation.z(), v.rotation.x(),
-                  v.rotation.y(), v.rotation.z(), v.rotation.w());
-    csv += row;
+    map_from_velo.push_back(map_from_cam0.back() * sequence.calibration().cam0_from_velo);
   }
   WriteKittiPoses(dir / "poses.txt", map_from_cam0);
-  test::WriteText(dir / "kitti-00.csv", csv);
+  WriteCmrnetPoses(dir / "kitti-00.csv", map_from_velo);
+  const std::string csv = ReadTextFile(dir / "kitti-00.csv");
   const std::string build = "build-map --dataset " + dir / "data" + " --quiet --poses ";
   ASSERT_EQ(RunCli(build + dir / "poses.txt --out " + dir / "a.pcd").exit_code, 0);
   ASSERT_EQ(RunCli(build + dir / "kitti-00.csv --out " + dir / "b.pcd").exit_code, 0);
