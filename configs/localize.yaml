@@ -33,6 +33,8 @@ edge_alignment:
   pair_reach_u_px: 3      # edge point (their midpoint), the partner searched up to 3 px across
   pair_reach_v_px: 6      # and 6 px up and down (KITTI's beams lie ~5 px apart)
   max_points: 2000
+  min_contrast: 0.1       # the gate: keeps the start unless the image's edges single out the
+                          # aligned pose over the same pose turned by 3 px each way
 network:
   preset: cpu             # flow_decoder: match with match_refine_displacement: 3 and
                           # match_coarse_displacement: 6 (the shipped model's)

@@ -51,6 +51,15 @@ void EdgeAlignOptions::Check() const {
   }
   CheckPositive("edge_alignment.max_step_m", max_step_m);
   CheckPositive("edge_alignment.max_step_deg", max_step_deg);
+  if (!depth_edges && !reflectance_edges) {
+    throw std::invalid_argument(
+        "edge_alignment: depth_edges and reflectance_edges are both false: no edge points");
+  }
+  CheckPositive("edge_alignment.depth_step", depth_step);
+  CheckInRange("edge_alignment.depth_step_min_m", depth_step_min_m, 0.0, 1e3);
+  CheckInRange("edge_alignment.contour_stride_px", contour_stride_px, 1, 100);
+  CheckInRange("edge_alignment.min_contrast", min_contrast, 0.0, 1.0);
+  CheckInRange("edge_alignment.contrast_shift_px", contrast_shift_px, 0.1, 100.0);
 }
 
 cv::Mat EdgeDistanceField(const EdgeAlignOptions& options, const cv::Mat& grey) {
@@ -98,6 +107,111 @@ std::vector<Projected> ProjectInto(const EdgeAlignOptions& o, const PinholeCamer
   return out;
 }
 
+// The reflectance-edge points (EdgeAlignOptions::reflectance_edges), appended to `edge_points`:
+// each visible point pairs with its nearest visible brighter partner on the same surface, and the
+// pair's midpoint is the edge point. `nearest` and `owner` are the z-buffer and its points'
+// indices into `projected`, `nearest_around` its erosion over the occlusion window.
+void AppendReflectancePairs(const EdgeAlignOptions& o, const PinholeCamera& camera,
+                            const std::vector<Eigen::Vector3f>& points_in_map,
+                            const std::vector<float>& intensity,
+                            const std::vector<Projected>& projected, const cv::Mat& nearest,
+                            const cv::Mat& owner, const cv::Mat& nearest_around,
+                            cv::Mat* seen_buffer, cv::Mat* brightest_buffer,
+                            std::vector<Eigen::Vector3d>* edge_points) {
+  constexpr float kInf = std::numeric_limits<float>::infinity();
+  std::vector<char> visible(projected.size());
+  // seen: the intensity of each pixel's nearest point where that point is visible, -inf
+  // elsewhere; brightest: its maximum within a partner's reach, so that the points with no
+  // bright enough partner (most) skip the search.
+  cv::Mat& seen = *seen_buffer;
+  seen.create(camera.height, camera.width, CV_32F);
+  seen.setTo(cv::Scalar(-kInf));
+  for (size_t k = 0; k < projected.size(); ++k) {
+    const Projected& p = projected[k];
+    visible[k] = p.z <= nearest_around.at<float>(p.v, p.u) * (1.0 + o.depth_tolerance) + 0.1;
+    if (visible[k] && owner.at<int>(p.v, p.u) == static_cast<int>(k)) {
+      seen.at<float>(p.v, p.u) = intensity[p.index];
+    }
+  }
+  cv::Mat& brightest = *brightest_buffer;
+  cv::dilate(seen, brightest,
+             cv::Mat::ones(2 * o.pair_reach_v_px + 1, 2 * o.pair_reach_u_px + 1, CV_8U));
+  // Each visible point pairs with its nearest brighter partner; the pair's midpoint is the edge
+  // point (each pair once: from its darker side).
+  struct Offset {
+    int du, dv, d2;
+  };
+  std::vector<Offset> offsets;
+  for (int dv = -o.pair_reach_v_px; dv <= o.pair_reach_v_px; ++dv) {
+    for (int du = -o.pair_reach_u_px; du <= o.pair_reach_u_px; ++du) {
+      if (du != 0 || dv != 0) offsets.push_back({du, dv, du * du + dv * dv});
+    }
+  }
+  std::stable_sort(offsets.begin(), offsets.end(),
+                   [](const Offset& a, const Offset& b) { return a.d2 < b.d2; });
+  for (size_t k = 0; k < projected.size(); ++k) {
+    if (!visible[k]) continue;
+    const Projected& p = projected[k];
+    const float brighter = intensity[p.index] + static_cast<float>(o.intensity_step);
+    if (!(brightest.at<float>(p.v, p.u) > brighter)) continue;
+    const float max_dz = static_cast<float>(o.depth_tolerance) * p.z + 0.1f;
+    int partner = -1;
+    for (const Offset& d : offsets) {  // nearest first: the first match is the partner
+      const int u = p.u + d.du, v = p.v + d.dv;
+      if (u < 0 || v < 0 || u >= camera.width || v >= camera.height) continue;
+      if (seen.at<float>(v, u) > brighter && std::abs(nearest.at<float>(v, u) - p.z) <= max_dz) {
+        partner = owner.at<int>(v, u);
+        break;
+      }
+    }
+    if (partner < 0) continue;
+    edge_points->push_back(
+        0.5 * (points_in_map[p.index] + points_in_map[projected[partner].index]).cast<double>());
+  }
+}
+
+// The occluding contours of the visible map (EdgeAlignOptions::depth_edges), appended to `out`.
+// `nearest_around` is the z-buffer eroded over the occlusion window; dilating it back gives the
+// z-buffer's opening, in which a surface's own gaps hold its depth and only what shows through
+// them is gone. A contour lies between two neighbouring pixels of that image whose depths both
+// are finite and differ by more than the step.
+void AppendContourPoints(const EdgeAlignOptions& o, const PinholeCamera& camera,
+                         const cv::Mat& nearest_around, const Rigid3d& cam_from_map,
+                         cv::Mat* opened, std::vector<Eigen::Vector3d>* out) {
+  cv::dilate(nearest_around, *opened,
+             cv::Mat::ones(o.occlusion_window_px, o.occlusion_window_px, CV_8U));
+  const Rigid3d map_from_cam = cam_from_map.Inverse();
+  const float step = static_cast<float>(o.depth_step);
+  const float step_min = static_cast<float>(o.depth_step_min_m);
+  // One point at the nearer depth on the ray through the midpoint (u, v) of the two pixels.
+  auto add = [&](double u, double v, float near) {
+    const Eigen::Vector3d in_cam((u - camera.cx) / camera.fx * near,
+                                 (v - camera.cy) / camera.fy * near, near);
+    out->push_back(map_from_cam * in_cam);
+  };
+  auto contour_between = [&](float a, float b, float* near) {
+    if (!std::isfinite(a) || !std::isfinite(b)) return false;
+    *near = std::min(a, b);
+    return std::max(a, b) - *near > step * *near + step_min;
+  };
+  const int stride = o.contour_stride_px;
+  for (int v = 0; v < opened->rows; ++v) {
+    const float* row = opened->ptr<float>(v);
+    const float* below = v + 1 < opened->rows ? opened->ptr<float>(v + 1) : nullptr;
+    for (int u = 0; u < opened->cols; ++u) {
+      float near = 0.0f;
+      // Across the columns (a vertical contour): every stride-th row; across the rows: every
+      // stride-th column.
+      if (v % stride == 0 && u + 1 < opened->cols && contour_between(row[u], row[u + 1], &near)) {
+        add(u + 0.5, v, near);
+      }
+      if (below != nullptr && u % stride == 0 && contour_between(row[u], below[u], &near)) {
+        add(u, v + 0.5, near);
+      }
+    }
+  }
+}
+
 }  // namespace
 
 std::vector<Eigen::Vector3d> SelectEdgePoints(const EdgeAlignOptions& o,
@@ -115,7 +229,7 @@ std::vector<Eigen::Vector3d> SelectEdgePoints(const EdgeAlignOptions& o,
   // Full-image buffers, kept per thread between calls: allocating and first touching them anew
   // in every call made the selection ~2.5x slower (edge_align_benchmark, docs/solver.md).
   struct Buffers {
-    cv::Mat nearest, owner, nearest_around, seen, brightest;
+    cv::Mat nearest, owner, nearest_around, seen, brightest, opened;
   };
   thread_local Buffers buffers;
   // The nearest point of each pixel (z-buffer), and which point it is.
@@ -137,55 +251,13 @@ std::vector<Eigen::Vector3d> SelectEdgePoints(const EdgeAlignOptions& o,
   cv::Mat& nearest_around = buffers.nearest_around;
   cv::erode(nearest, nearest_around,
             cv::Mat::ones(o.occlusion_window_px, o.occlusion_window_px, CV_8U));
-  std::vector<char> visible(projected.size());
-  // seen: the intensity of each pixel's nearest point where that point is visible, -inf
-  // elsewhere; brightest: its maximum within a partner's reach, so that the points with no
-  // bright enough partner (most) skip the search.
-  cv::Mat& seen = buffers.seen;
-  seen.create(camera.height, camera.width, CV_32F);
-  seen.setTo(cv::Scalar(-kInf));
-  for (size_t k = 0; k < projected.size(); ++k) {
-    const Projected& p = projected[k];
-    visible[k] = p.z <= nearest_around.at<float>(p.v, p.u) * (1.0 + o.depth_tolerance) + 0.1;
-    if (visible[k] && owner.at<int>(p.v, p.u) == static_cast<int>(k)) {
-      seen.at<float>(p.v, p.u) = intensity[p.index];
-    }
-  }
-  cv::Mat& brightest = buffers.brightest;
-  cv::dilate(seen, brightest,
-             cv::Mat::ones(2 * o.pair_reach_v_px + 1, 2 * o.pair_reach_u_px + 1, CV_8U));
-  // Each visible point pairs with its nearest brighter partner; the pair's midpoint is the edge
-  // point (each pair once: from its darker side).
-  struct Offset {
-    int du, dv, d2;
-  };
-  std::vector<Offset> offsets;
-  for (int dv = -o.pair_reach_v_px; dv <= o.pair_reach_v_px; ++dv) {
-    for (int du = -o.pair_reach_u_px; du <= o.pair_reach_u_px; ++du) {
-      if (du != 0 || dv != 0) offsets.push_back({du, dv, du * du + dv * dv});
-    }
-  }
-  std::stable_sort(offsets.begin(), offsets.end(),
-                   [](const Offset& a, const Offset& b) { return a.d2 < b.d2; });
   std::vector<Eigen::Vector3d> edge_points;
-  for (size_t k = 0; k < projected.size(); ++k) {
-    if (!visible[k]) continue;
-    const Projected& p = projected[k];
-    const float brighter = intensity[p.index] + static_cast<float>(o.intensity_step);
-    if (!(brightest.at<float>(p.v, p.u) > brighter)) continue;
-    const float max_dz = static_cast<float>(o.depth_tolerance) * p.z + 0.1f;
-    int partner = -1;
-    for (const Offset& d : offsets) {  // nearest first: the first match is the partner
-      const int u = p.u + d.du, v = p.v + d.dv;
-      if (u < 0 || v < 0 || u >= camera.width || v >= camera.height) continue;
-      if (seen.at<float>(v, u) > brighter && std::abs(nearest.at<float>(v, u) - p.z) <= max_dz) {
-        partner = owner.at<int>(v, u);
-        break;
-      }
-    }
-    if (partner < 0) continue;
-    edge_points.push_back(
-        0.5 * (points_in_map[p.index] + points_in_map[projected[partner].index]).cast<double>());
+  if (o.reflectance_edges) {
+    AppendReflectancePairs(o, camera, points_in_map, intensity, projected, nearest, owner,
+                           nearest_around, &buffers.seen, &buffers.brightest, &edge_points);
+  }
+  if (o.depth_edges) {
+    AppendContourPoints(o, camera, nearest_around, cam_from_map, &buffers.opened, &edge_points);
   }
   return edge_points;
 }
@@ -209,6 +281,29 @@ double MeanDistance(const cv::Mat& field, const PinholeCamera& camera,
     sum += d;
   }
   return sum / static_cast<double>(points.size());
+}
+
+// EdgeAlignOptions::min_contrast: one minus the mean distance at cam_from_map over the mean of the
+// mean distances with the image shifted by contrast_shift_px each way (small turns about the
+// camera's y and x axes move every point by about that many pixels).
+double Contrast(const EdgeAlignOptions& o, const cv::Mat& field, const PinholeCamera& camera,
+                const std::vector<Eigen::Vector3d>& points, const Rigid3d& cam_from_map,
+                double distance_at_pose) {
+  const double yaw = std::atan(o.contrast_shift_px / camera.fx);
+  const double pitch = std::atan(o.contrast_shift_px / camera.fy);
+  double shifted = 0.0;
+  for (const Eigen::Vector3d& axis_angle :
+       {Eigen::Vector3d(0.0, yaw, 0.0), Eigen::Vector3d(0.0, -yaw, 0.0),
+        Eigen::Vector3d(pitch, 0.0, 0.0), Eigen::Vector3d(-pitch, 0.0, 0.0)}) {
+    Rigid3d turned = cam_from_map;
+    turned.rotation =
+        Eigen::Quaterniond(Eigen::AngleAxisd(axis_angle.norm(), axis_angle.normalized())) *
+        cam_from_map.rotation;
+    turned.translation =
+        Eigen::AngleAxisd(axis_angle.norm(), axis_angle.normalized()) * cam_from_map.translation;
+    shifted += 0.25 * MeanDistance(field, camera, points, turned, o.truncate_px);
+  }
+  return shifted > 0.0 ? 1.0 - distance_at_pose / shifted : 0.0;
 }
 
 }  // namespace
@@ -299,6 +394,8 @@ EdgeAlignSummary AlignToImageEdges(const EdgeAlignOptions& options, const Pinhol
       MeanDistance(field, camera, edge_points, start, options.truncate_px);
   summary.final_mean_distance_px =
       MeanDistance(field, camera, edge_points, aligned, options.truncate_px);
+  summary.contrast =
+      Contrast(options, field, camera, edge_points, aligned, summary.final_mean_distance_px);
   if (!IsFinite(aligned)) {
     summary.reason = "the aligned pose is not finite";
   } else if (step.translation_m > options.max_step_m || step.rotation_deg > options.max_step_deg) {
@@ -306,6 +403,10 @@ EdgeAlignSummary AlignToImageEdges(const EdgeAlignOptions& options, const Pinhol
                      std::to_string(step.rotation_deg) + " deg (max " +
                      std::to_string(options.max_step_m) + " m / " +
                      std::to_string(options.max_step_deg) + " deg)";
+  } else if (summary.contrast < options.min_contrast) {
+    summary.reason = "the image's edges do not single out the aligned pose: contrast " +
+                     std::to_string(summary.contrast) + " (min_contrast " +
+                     std::to_string(options.min_contrast) + ")";
   } else {
     summary.aligned = true;
     *cam_from_map = aligned;

@@ -2,8 +2,10 @@
 // painted panels, seen by a pinhole camera. The image is ray-cast from the same geometry, so its
 // edges lie where the map's reflectance changes. Checks: the one-block cost equals per-point
 // EdgeDistanceError blocks under the same loss, its gradient matches numeric differentiation, the
-// edge points are the visible reflectance edges, the alignment recovers the pose from a start off
-// by the localizer's typical last-pass error, and every guard keeps the start.
+// edge points are the visible reflectance edges, the occluding contours lie on a panel's outline
+// at its depth, the alignment recovers the pose from a start off by the localizer's typical
+// last-pass error, the gate keeps the start where the image's edges single out no pose, and every
+// guard keeps the start.
 #include "lhmap/solver/edge_align.h"
 
 #include <gtest/gtest.h>
@@ -34,6 +36,14 @@ constexpr double kStartT = 0.15;      // m per axis
 constexpr float kMedianEdgeDistancePx = 1.0f;
 constexpr float kP90EdgeDistancePx = 2.0f;
 constexpr double kStartR = 0.4;  // deg per axis
+// The gate (EdgeAlignOptions::min_improvement): from kStartT / kStartR the solve lowers the mean
+// edge distance by far more than this share (measured: 0.5-0.7), at the truth by far less
+// (0.0-0.02).
+constexpr double kGate = 0.1;
+// Occluding contours of a panel 10 m ahead of a wall: a point between the panel's last pixel
+// and the wall's first, to half a pixel, and at the panel's depth.
+constexpr double kContourPx = 1.0;
+constexpr double kContourDepthM = 0.05;
 
 // The scene of solver/synthetic.h at a small camera (fast tests).
 SyntheticEdgeScene MakeScene() {
@@ -150,6 +160,63 @@ TEST(SelectEdgePoints, KeepsVisibleReflectanceEdgesOnly) {
   EXPECT_TRUE(SelectEdgePoints(TestOptions(), s.camera, s.points, flat, s.gt_cam_from_map).empty());
 }
 
+// A panel (x in [-2, 2] m, y in [-3, 0] m) 10 m ahead of a wall 25 m away, both of one
+// intensity, seen from the origin; points every 0.05 m on the panel and 0.1 m on the wall.
+struct PanelScene {
+  PinholeCamera camera = PinholeCamera(250.0, 250.0, 200.0, 75.0, 400, 150);
+  std::vector<Eigen::Vector3f> points;
+  std::vector<float> intensity;
+};
+
+PanelScene MakePanelScene() {
+  PanelScene s;
+  for (double x = -2.0; x <= 2.0 + 1e-9; x += 0.05) {
+    for (double y = -3.0; y <= 1e-9; y += 0.05) s.points.emplace_back(x, y, 10.0);
+  }
+  for (double x = -15.0; x <= 15.0; x += 0.1) {
+    for (double y = -6.0; y <= 3.0; y += 0.1) {
+      if (std::abs(x) > 2.05 || y < -3.05 || y > 0.05) s.points.emplace_back(x, y, 25.0);
+    }
+  }
+  s.intensity.assign(s.points.size(), 0.3f);
+  return s;
+}
+
+TEST(SelectEdgePoints, FindsOccludingContoursOnTheNearSide) {
+  const PanelScene s = MakePanelScene();
+  EdgeAlignOptions o = TestOptions();
+  EXPECT_TRUE(SelectEdgePoints(o, s.camera, s.points, s.intensity, Rigid3d()).empty())
+      << "one intensity: no reflectance edges";
+  o.depth_edges = true;
+  const std::vector<Eigen::Vector3d> contour =
+      SelectEdgePoints(o, s.camera, s.points, s.intensity, Rigid3d());
+  // The panel's outline in the image: u in [150, 250], v in [0, 75] (its top edge at v = 0 is
+  // the image's border: no wall above it in sight).
+  const double u0 = s.camera.cx - 2.0 / 10.0 * s.camera.fx, u1 = s.camera.cx + 0.2 * s.camera.fx;
+  const double v1 = s.camera.cy;
+  int left = 0, right = 0, bottom = 0;
+  for (const Eigen::Vector3d& x : contour) {
+    EXPECT_NEAR(x.z(), 10.0, kContourDepthM);
+    const Eigen::Vector2d uv = s.camera.Project(x);
+    const double to_outline =
+        std::min({std::abs(uv.x() - u0), std::abs(uv.x() - u1), std::abs(uv.y() - v1)});
+    EXPECT_LE(to_outline, kContourPx) << uv.transpose();
+    left += std::abs(uv.x() - u0) <= kContourPx;
+    right += std::abs(uv.x() - u1) <= kContourPx;
+    bottom += std::abs(uv.y() - v1) <= kContourPx;
+  }
+  // Every other row of the two sides (75 rows), every other column of the bottom (100 columns).
+  EXPECT_GE(left, 30);
+  EXPECT_GE(right, 30);
+  EXPECT_GE(bottom, 40);
+  o.contour_stride_px = 4;
+  EXPECT_LT(SelectEdgePoints(o, s.camera, s.points, s.intensity, Rigid3d()).size(),
+            contour.size() * 6 / 10);
+  // A step smaller than the panel's 15 m: a contour; larger: none.
+  o.depth_step = 2.0;  // 2 x 10 m + 0.5 m > 15 m
+  EXPECT_TRUE(SelectEdgePoints(o, s.camera, s.points, s.intensity, Rigid3d()).empty());
+}
+
 TEST(AlignToImageEdges, RecoversThePoseFromTheLastPassesTypicalError) {
   const SyntheticEdgeScene s = MakeScene();
   PoseError sum_before, sum_after;
@@ -175,6 +242,33 @@ TEST(AlignToImageEdges, RecoversThePoseFromTheLastPassesTypicalError) {
   }
   EXPECT_LT(sum_after.translation_m, kGain * sum_before.translation_m);
   EXPECT_LT(sum_after.rotation_deg, kGain * sum_before.rotation_deg);
+}
+
+TEST(AlignToImageEdges, GateKeepsTheStartWhereTheEdgesSingleOutNoPose) {
+  const SyntheticEdgeScene s = MakeScene();
+  EdgeAlignOptions o = TestOptions();
+  o.min_contrast = kGate;
+  for (uint64_t seed = 1; seed <= 3; ++seed) {  // the scene's own image: aligned
+    const Rigid3d start = Perturbed(s.gt_cam_from_map, kStartT, kStartR, seed);
+    Rigid3d x = start;
+    const EdgeAlignSummary summary =
+        AlignToImageEdges(o, s.camera, s.grey, s.points, s.intensity, &x);
+    ASSERT_TRUE(summary.aligned) << "seed " << seed << ": " << summary.reason;
+    EXPECT_GT(summary.contrast, kGate);
+    EXPECT_LT(ComputePoseError(x, s.gt_cam_from_map).translation_m, kRecoveredT);
+  }
+  // An image whose edges have nothing to do with the map (another scene's, turned upside down):
+  // the solve still finds a minimum, but no pose stands out, so the start is kept.
+  cv::Mat unrelated;
+  cv::flip(MakeSyntheticEdgeScene(s.camera, 9).grey, unrelated, -1);
+  const Rigid3d start = Perturbed(s.gt_cam_from_map, kStartT, kStartR, 1);
+  Rigid3d x = start;
+  const EdgeAlignSummary summary =
+      AlignToImageEdges(o, s.camera, unrelated, s.points, s.intensity, &x);
+  EXPECT_FALSE(summary.aligned);
+  EXPECT_LT(summary.contrast, kGate);
+  EXPECT_NE(summary.reason.find("min_contrast"), std::string::npos) << summary.reason;
+  EXPECT_EQ(ToPoseBlock(x), ToPoseBlock(start));
 }
 
 TEST(AlignToImageEdges, GuardsKeepTheStart) {
@@ -212,6 +306,14 @@ TEST(AlignToImageEdges, GuardsKeepTheStart) {
     EXPECT_FALSE(
         AlignToImageEdges(TestOptions(), s.camera, s.grey, s.points, s.intensity, &not_finite)
             .aligned);
+    EdgeAlignOptions neither = TestOptions();
+    neither.reflectance_edges = false;
+    EXPECT_THROW(AlignToImageEdges(neither, s.camera, s.grey, s.points, s.intensity, &x),
+                 std::invalid_argument);
+    EdgeAlignOptions bad_gate = TestOptions();
+    bad_gate.min_contrast = 1.5;
+    EXPECT_THROW(AlignToImageEdges(bad_gate, s.camera, s.grey, s.points, s.intensity, &x),
+                 std::invalid_argument);
     const std::vector<float> short_intensity(3, 0.1f);
     EXPECT_THROW(AlignToImageEdges(TestOptions(), s.camera, s.grey, s.points, short_intensity, &x),
                  std::invalid_argument);

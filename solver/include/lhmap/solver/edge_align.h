@@ -44,6 +44,18 @@ struct EdgeAlignOptions {
   double depth_tolerance = 0.05;  // relative, plus 0.1 m
   double min_depth_m = 0.5;
   double max_depth_m = 60.0;
+  /// The map's occluding contours as edge points too: where the visible map's depth (the z-buffer
+  /// opened over occlusion_window_px, which fills the gaps between a surface's points) jumps
+  /// between neighbouring pixels by more than depth_step times the nearer depth plus
+  /// depth_step_min_m, both sides seen, one point on the nearer side's depth through the midpoint
+  /// of the two pixels, every contour_stride_px-th along the contour's rows and columns. An edge
+  /// between an object and what lies behind it shows in the image whatever the two surfaces'
+  /// reflectances are.
+  bool depth_edges = false;
+  bool reflectance_edges = true;
+  double depth_step = 0.3;
+  double depth_step_min_m = 0.5;
+  int contour_stride_px = 2;
   // The solve: residual = distance / pixel_sigma_px under a Cauchy loss of scale loss_scale_px,
   // and the start pose as a prior with these standard deviations per axis.
   double pixel_sigma_px = 5.0;
@@ -60,6 +72,13 @@ struct EdgeAlignOptions {
   /// kept).
   double max_step_m = 1.0;
   double max_step_deg = 3.0;
+  /// The gate: the evidence of the image's edges for the aligned pose is its contrast, one minus
+  /// the edge points' mean capped distance there (unblurred field) over their mean distance with
+  /// the image shifted by contrast_shift_px left, right, up and down (the pose turned by that
+  /// many pixels' angle). An alignment whose contrast is below min_contrast keeps the start (0:
+  /// no gate): where the edges do not single out a pose, the start is the better guess.
+  double min_contrast = 0.1;  // docs/training.md, "Edge alignment"
+  double contrast_shift_px = 3.0;
 
   template <typename Visitor>
   void VisitFields(Visitor& v) {
@@ -76,6 +95,11 @@ struct EdgeAlignOptions {
     v("depth_tolerance", depth_tolerance);
     v("min_depth_m", min_depth_m);
     v("max_depth_m", max_depth_m);
+    v("depth_edges", depth_edges);
+    v("reflectance_edges", reflectance_edges);
+    v("depth_step", depth_step);
+    v("depth_step_min_m", depth_step_min_m);
+    v("contour_stride_px", contour_stride_px);
     v("pixel_sigma_px", pixel_sigma_px);
     v("loss_scale_px", loss_scale_px);
     v("prior_sigma_t_m", prior_sigma_t_m);
@@ -86,6 +110,8 @@ struct EdgeAlignOptions {
     v("max_points", max_points);
     v("max_step_m", max_step_m);
     v("max_step_deg", max_step_deg);
+    v("min_contrast", min_contrast);
+    v("contrast_shift_px", contrast_shift_px);
   }
   void Check() const;
 };
@@ -94,10 +120,11 @@ struct EdgeAlignOptions {
 /// 8-bit grey image.
 cv::Mat EdgeDistanceField(const EdgeAlignOptions& options, const cv::Mat& grey);
 
-/// The map's reflectance-edge points visible at cam_from_map (map frame): midpoints of neighbour
-/// pairs across an intensity step (EdgeAlignOptions), which lie on the edge itself where either
-/// point of the pair lies up to a LiDAR step beside it. Keeps its full-image buffers per thread
-/// between calls (about 9 MB at KITTI's size).
+/// The map's edge points visible at cam_from_map (map frame): with reflectance_edges, midpoints of
+/// neighbour pairs across an intensity step (EdgeAlignOptions), which lie on the edge itself where
+/// either point of the pair lies up to a LiDAR step beside it; with depth_edges, points on the
+/// occluding contours (after the reflectance points). Keeps its full-image buffers per thread
+/// between calls (about 11 MB at KITTI's size).
 std::vector<Eigen::Vector3d> SelectEdgePoints(const EdgeAlignOptions& options,
                                               const PinholeCamera& camera,
                                               const std::vector<Eigen::Vector3f>& points_in_map,
@@ -109,6 +136,7 @@ struct EdgeAlignSummary {
   int num_points = 0;                   // edge points of the last solve
   double start_mean_distance_px = 0.0;  // over those points, unblurred field, capped
   double final_mean_distance_px = 0.0;
+  double contrast = 0.0;                // at the aligned pose (EdgeAlignOptions::min_contrast)
   double step_m = 0.0, step_deg = 0.0;  // from the start
   double time_s = 0.0;
   std::string reason;
