@@ -275,7 +275,8 @@ TEST_F(LocalizerRulesTest, EdgeAlignmentFollowsOnlyALastSolveThatPassedTheInlier
 }
 
 // localizer.hold_low_inlier_passes: a pass whose solve too few correspondences agree with keeps
-// its start; off, the solve moves the estimate (and only the final status flags it).
+// its start (or, with held_pass_takes_mlp, takes its MLP pose); off, the solve moves the estimate
+// (and only the final status flags it).
 TEST_F(LocalizerRulesTest, ALowInlierPassHoldsItsStartWhenAsked) {
   const Rigid3d prior = Shift(0.2, 0.0, 0.3);
   test::ScriptedStep noisy;
@@ -303,6 +304,16 @@ TEST_F(LocalizerRulesTest, ALowInlierPassHoldsItsStartWhenAsked) {
   EXPECT_NEAR(held.covariance(0, 0), sr * sr, 1e-15);
   // A clean last pass is not held.
   EXPECT_FALSE(Run(o, {ToTruth(prior), clean, clean}, prior).passes[2].held);
+  // localizer.held_pass_takes_mlp: the held pass takes its MLP pose instead.
+  o.held_pass_takes_mlp = true;
+  test::ScriptedStep noisy_with_mlp = noisy;
+  noisy_with_mlp.mlp_correction = Shift(0.3, 0.0, 0.0);
+  const LocalizationResult took = Run(o, {ToTruth(prior), clean, noisy_with_mlp}, prior);
+  ASSERT_EQ(took.passes.size(), 3u) << took.reason;
+  EXPECT_TRUE(took.passes[2].held);
+  EXPECT_LT(TranslationDistance(took.cam_from_map, took.passes[2].mlp_cam_from_map), kExact);
+  EXPECT_NEAR(TranslationDistance(took.cam_from_map, took.passes[1].cam_from_map), 0.3, kExact);
+  EXPECT_NE(took.reason.find("took its MLP pose"), std::string::npos) << took.reason;
 }
 
 TEST_F(LocalizerRulesTest, BadInputsGiveErrorsOrReasons) {

@@ -274,11 +274,12 @@ void Localizer::SolvePass(int pass, const Rigid3d& from, const DepthImage& depth
       outcome->covariance = cov;
       outcome->covariance_valid = true;
     }
-    // A solve that too few of its correspondences agree with: the pass keeps its start.
+    // A solve that too few of its correspondences agree with: the pass keeps its start (or
+    // takes its MLP pose).
     pr.held = options_.hold_low_inlier_passes &&
               pr.inliers < options_.min_inlier_ratio * std::max(1, pr.correspondences);
     if (pr.held) {
-      outcome->next = from;
+      outcome->next = options_.held_pass_takes_mlp ? pr.mlp_cam_from_map : from;
       outcome->covariance_valid = false;  // the solve's, not the start's
     }
   }
@@ -391,10 +392,13 @@ void Localizer::Finish(const Rigid3d& estimate, const LastSolve& last,
     result->status = LocalizationStatus::kLowInliers;
     result->reason = "only " + std::to_string(last.inliers) + " of " +
                      std::to_string(last.correspondences) +
-                     (held ? " correspondences agree with the last pass's solve; the pass kept its "
-                             "start (localizer.hold_low_inlier_passes)"
-                           : " correspondences agree with the final pose "
-                             "(localizer.min_inlier_ratio)");
+                     (!held ? " correspondences agree with the final pose "
+                              "(localizer.min_inlier_ratio)"
+                      : options_.held_pass_takes_mlp
+                          ? " correspondences agree with the last pass's solve; the pass took its "
+                            "MLP pose (localizer.held_pass_takes_mlp)"
+                          : " correspondences agree with the last pass's solve; the pass kept its "
+                            "start (localizer.hold_low_inlier_passes)");
     return;
   }
   result->success = true;

@@ -71,6 +71,9 @@ struct LocalizerOptions {
   /// cannot support does not move the estimate. Off by default (the simulated sequences' setting);
   /// on in configs/eval/kitti.yaml (docs/real_frames.md).
   bool hold_low_inlier_passes = false;
+  /// With hold_low_inlier_passes: such a pass takes its MLP pose (the network's direct pose)
+  /// instead of its start, for a network whose pose is better than its flow (docs/real_frames.md).
+  bool held_pass_takes_mlp = false;
   CropOptions crop;
   ProjectionOptions projection;
   RefinerOptions refiner;
@@ -98,6 +101,7 @@ struct LocalizerOptions {
     v("max_pass_step_m", max_pass_step_m);
     v("min_inlier_ratio", min_inlier_ratio);
     v("hold_low_inlier_passes", hold_low_inlier_passes);
+    v("held_pass_takes_mlp", held_pass_takes_mlp);
   }
   void Check() const;
 };
@@ -127,7 +131,8 @@ struct PassResult {
   /// solve was dropped and the MLP pose kept (solver_used false).
   bool solve_ran_off = false;
   /// localizer.hold_low_inlier_passes: the solve agreed with too few of its correspondences and
-  /// the pass kept its start pose (solver_used stays true: the solve ran, its counts are kept).
+  /// the pass kept its start pose, or with held_pass_takes_mlp took its MLP pose (solver_used
+  /// stays true: the solve ran, its counts are kept).
   bool held = false;
   int hypotheses = 1;  // starts this pass ran from (2: localizer.two_hypotheses' pass 2)
   bool took_mlp_hypothesis = false;  // of 2: the previous pass's MLP pose won (else its solve)
