@@ -1,16 +1,19 @@
 #!/usr/bin/env bash
 # The shipped model on the 51 real KITTI frames of ../shared/data/kitti-raw-0009 (docs/real_frames.md):
 # refines the drive's drifting GPS/IMU poses by LiDAR registration, builds the map from the refined
-# poses, makes a random LHMap, and evaluates with configs/eval/kitti.yaml from the protocol's
-# +-2 m / +-10 deg and from a tracking prior (+-0.3 m / +-1.5 deg). Outputs under out/real/.
-# Environment: DRIVE (default ../shared/data/kitti-raw-0009), SEQ (90), OUT (out/real), SEED (1).
+# poses, makes a random LHMap, and evaluates the validation block (frames 36-50; the model was
+# fine-tuned on frames 0-35, scripts/real_finetune.sh) with configs/eval/kitti.yaml from the
+# protocol's +-2 m / +-10 deg and with configs/eval/kitti_tracking.yaml from a tracking prior
+# (+-0.3 m / +-1.5 deg), once per perturbation seed, and prints the medians pooled over the seeds.
+# Outputs under out/real/. Environment: DRIVE (default ../shared/data/kitti-raw-0009), SEQ (90),
+# OUT (out/real), SEEDS ("1 2 3").
 set -euo pipefail
 cd "$(dirname "$0")/.."
 BUILD_DIR=${BUILD_DIR:-build}
 DRIVE=${DRIVE:-../shared/data/kitti-raw-0009}
 SEQ=${SEQ:-90}
 OUT=${OUT:-out/real}
-SEED=${SEED:-1}
+SEEDS=${SEEDS:-1 2 3}
 [[ -d "$DRIVE/sequences/$SEQ" ]] || { echo "real_drive.sh: no sequence $SEQ under $DRIVE" >&2; exit 1; }
 bash scripts/build.sh
 LHMAP="$BUILD_DIR/apps/lhmap"
@@ -31,14 +34,41 @@ if [[ ! -f "$OUT/map.lhmap" ]]; then
     --map "$OUT/map.pcd" --select random --points-per-frame 1500 --out "$OUT/map.lhmap"
 fi
 
-echo "== 3/4 Evaluate from +-2 m / +-10 deg (the protocol's iteration 1) =="
-"$LHMAP" evaluate --config configs/eval/kitti.yaml --set eval.dataset="$DRIVE" \
-  --set eval.sequence="$SEQ" --set eval.poses="$OUT/poses_refined.txt" \
-  --set eval.map="$OUT/map.lhmap" --set eval.seed="$SEED" --set eval.out_dir="$OUT/eval_2m" --quiet
+# pooled_medians FILES: per pass, the median translation and rotation error over every row of the
+# errors CSVs FILES names (the seeds' runs pooled) and how many end beyond 3 m; then how many frames
+# the localizer flagged successful.
+pooled_medians() {
+  # column_medians COL: "pass median" per pass of the errors CSVs' column COL (3: m, 4: deg).
+  column_medians() {
+    # shellcheck disable=SC2086
+    awk -F, -v c="$1" 'FNR > 1 { print $2, $c }' $FILES | sort -k1,1n -k2,2g |
+      awk '{ n[$1]++; v[$1, n[$1]] = $2 } END { for (q = 0; q in n; q++) print q, v[q, int((n[q] + 1) / 2)], n[q] }'
+  }
+  local FILES=$1
+  # shellcheck disable=SC2086
+  join <(column_medians 3) <(column_medians 4) | join - <(awk -F, 'FNR > 1 { far[$2] += ($3 > 3); ok[$2] += $5 } END { for (q in far) print q, far[q], ok[q] }' $FILES | sort -k1,1) |
+    sort -k1,1n | awk '{ printf "  pass %d: %.3f m / %.2f deg (median of %d), %d beyond 3 m\n", $1, $2, $4, $3, $6; ok = $7 }
+      END { printf "  flagged successful: %d\n", ok }'
+}
 
-echo "== 4/4 Evaluate from a tracking prior (+-0.3 m / +-1.5 deg) =="
-"$LHMAP" evaluate --config configs/eval/kitti.yaml --set eval.dataset="$DRIVE" \
-  --set eval.sequence="$SEQ" --set eval.poses="$OUT/poses_refined.txt" \
-  --set eval.map="$OUT/map.lhmap" --set eval.seed="$SEED" --set eval.max_t_m=0.3 \
-  --set eval.max_r_deg=1.5 --set eval.modes=[hybrid] --set eval.out_dir="$OUT/eval_0.3m" --quiet
+# seed_files NAME CSV: the errors CSV of each of this run's seeds.
+seed_files() { for seed in $SEEDS; do printf '%s ' "$OUT/$1_s$seed/$2"; done; }
+
+# evaluate_seeds CONFIG NAME: the config on the drive once per seed, into $OUT/NAME_sSEED.
+evaluate_seeds() {
+  for seed in $SEEDS; do
+    "$LHMAP" evaluate --config "$1" --set eval.dataset="$DRIVE" --set eval.sequence="$SEQ" \
+      --set eval.poses="$OUT/poses_refined.txt" --set eval.map="$OUT/map.lhmap" \
+      --set eval.seed="$seed" --set eval.out_dir="$OUT/$2_s$seed" --quiet
+  done
+}
+
+echo "== 3/4 Evaluate from +-2 m / +-10 deg (the protocol's iteration 1), validation block, seeds $SEEDS =="
+evaluate_seeds configs/eval/kitti.yaml eval_2m
+echo "hybrid, pooled over the seeds:"; pooled_medians "$(seed_files eval_2m hybrid_errors.csv)"
+echo "mlp, pooled over the seeds:"; pooled_medians "$(seed_files eval_2m mlp_errors.csv)"
+
+echo "== 4/4 Evaluate from a tracking prior (+-0.3 m / +-1.5 deg), configs/eval/kitti_tracking.yaml =="
+evaluate_seeds configs/eval/kitti_tracking.yaml eval_tracking
+echo "hybrid, pooled over the seeds:"; pooled_medians "$(seed_files eval_tracking hybrid_errors.csv)"
 echo "outputs in $OUT"

@@ -1,12 +1,15 @@
 # The localizer on real KITTI frames (docs/real_frames.md): the paper's protocol on a KITTI-format
-# sequence with the shipped model. scripts/real_drive.sh runs it on the raw drive in
-# ../shared/data/kitti-raw-0009 (sequence 90, poses refined by `lhmap refine-poses`); for
-# KITTI-00 set eval.dataset, eval.sequence, eval.map (and eval.poses for other ground truth).
+# sequence with the model fine-tuned on real frames (models/posenet_kitti.ckpt, docs/training.md).
+# scripts/real_drive.sh runs it on the raw drive in ../shared/data/kitti-raw-0009 (sequence 90,
+# poses refined by `lhmap refine-poses`), on its validation block (frames 36-50; frames 0-35
+# trained the model); for KITTI-00 set eval.dataset, eval.sequence, eval.map, eval.first_frame=0
+# (and eval.poses for other ground truth). From a tracking prior: configs/eval/kitti_tracking.yaml.
 eval:
   dataset: ../shared/data/kitti-raw-0009
   sequence: "90"
   poses: out/real/poses_refined.txt   # the refined poses ("": the dataset's poses/XX.txt)
   map: out/real/map.lhmap             # random LHMap of the map built from those poses
+  first_frame: 36                     # the validation block
   seed: 1
   max_t_m: 2.0                        # iteration 1 of the protocol
   max_r_deg: 10.0
@@ -17,13 +20,14 @@ eval:
 localizer:
   mode: hybrid
   passes: 3
-  models: [models/posenet_cpu.ckpt]
+  models: [models/posenet_kitti.ckpt]
   resize_scale: 0.5
-  # A pass whose solve fails the inlier check keeps its start: on the real drive (its 51 frames,
-  # the validation data for real frames) every final solve fails it, and without this the hybrid
-  # ends 2.79 m off from a 1.58 m start; with it 1.47 m (docs/real_frames.md). min_inlier_ratio
-  # 0.1 and 0.2 gave the same there; 0.05 is kept.
+  # A pass whose flow solve fails the inlier check takes the network's direct pose instead of the
+  # solve's: on real frames the fine-tuned network's pose is good to about 1 m and 1 deg, its flow
+  # agrees with a pose on a quarter of the frames (docs/real_frames.md; chosen on the raw drive's
+  # validation block: 0.81 m against 1.81 m keeping the start and 1.08 m with min_inlier_ratio 0.1).
   hold_low_inlier_passes: true
+  held_pass_takes_mlp: true
 network:
   preset: cpu
 torch:

@@ -20,9 +20,10 @@ eval:
 localizer:
   mode: hybrid
   passes: 3
-  models: [models/posenet_cpu.ckpt]
+  models: [models/posenet_kitti.ckpt]   # fine-tuned on real frames (docs/training.md)
   resize_scale: 0.5
-  hold_low_inlier_passes: true   # the real-frame setting of configs/eval/kitti.yaml
+  hold_low_inlier_passes: true   # the real-frame settings of configs/eval/kitti.yaml
+  held_pass_takes_mlp: true
 network:
   preset: cpu
 torch:

@@ -42,6 +42,8 @@ PoseNetworkSource CpuNetworks(const PoseNetOptions& options = PoseNetOptions::Pr
 }
 
 const std::string kShippedModel = std::string(LHMAP_SOURCE_DIR) + "/models/posenet_cpu.ckpt";
+// The same network fine-tuned on real frames (configs/eval/kitti.yaml, docs/training.md).
+const std::string kShippedKittiModel = std::string(LHMAP_SOURCE_DIR) + "/models/posenet_kitti.ckpt";
 
 // One tiny sequence and its map for the whole suite (the simulation takes a few seconds).
 class LocalizerTest : public ::testing::Test {
@@ -253,22 +255,29 @@ TEST_F(LocalizerTest, GreyImagesReachTheNetwork) {
   // twice gives the same poses. The shipped model reads the image (an untrained network's pose
   // hardly depends on it: below float resolution with some BLAS kernels, e.g. OpenBLAS' Haswell
   // ones), so its MLP pose moves by far more than kImageEffect on any BLAS.
-  ASSERT_TRUE(std::filesystem::exists(kShippedModel)) << kShippedModel;
-  auto loc = ShippedLocalizer(ShippedOptions(LocalizerMode::kMlp));
-  const std::vector<FramePerturbation> perturbations =
-      SamplePerturbations({0, 1}, 5, /*max_t_m=*/1.0, /*max_r_deg=*/2.0);
-  const auto camera = pipeline::LocalizeFrames(*loc, *sequence_, perturbations, "", false);
-  const auto grey = pipeline::LocalizeFrames(*loc, *sequence_, perturbations, "", false, true);
-  const auto grey_again =
-      pipeline::LocalizeFrames(*loc, *sequence_, perturbations, "", false, true);
-  ASSERT_EQ(camera.size(), 2u);
-  constexpr double kImageEffect = 1e-3;  // m
-  for (size_t i = 0; i < camera.size(); ++i) {
-    EXPECT_GT(TranslationDistance(camera[i].result.passes[0].mlp_cam_from_map,
-                                  grey[i].result.passes[0].mlp_cam_from_map),
-              kImageEffect);
-    EXPECT_EQ(grey[i].result.cam_from_map.translation,
-              grey_again[i].result.cam_from_map.translation);
+  // Both shipped models (the fine-tuned one loads with the same network options).
+  for (const std::string& model : {kShippedModel, kShippedKittiModel}) {
+    ASSERT_TRUE(std::filesystem::exists(model)) << model;
+    LocalizerOptions o = ShippedOptions(LocalizerMode::kMlp);
+    o.models = {model};
+    auto loc = ShippedLocalizer(o);
+    const std::vector<FramePerturbation> perturbations =
+        SamplePerturbations({0, 1}, 5, /*max_t_m=*/1.0, /*max_r_deg=*/2.0);
+    const auto camera = pipeline::LocalizeFrames(*loc, *sequence_, perturbations, "", false);
+    const auto grey = pipeline::LocalizeFrames(*loc, *sequence_, perturbations, "", false, true);
+    const auto grey_again =
+        pipeline::LocalizeFrames(*loc, *sequence_, perturbations, "", false, true);
+    ASSERT_EQ(camera.size(), 2u);
+    constexpr double kImageEffect = 1e-3;  // m
+    for (size_t i = 0; i < camera.size(); ++i) {
+      EXPECT_GT(TranslationDistance(camera[i].result.passes[0].mlp_cam_from_map,
+                                    grey[i].result.passes[0].mlp_cam_from_map),
+                kImageEffect)
+          << model;
+      EXPECT_EQ(grey[i].result.cam_from_map.translation,
+                grey_again[i].result.cam_from_map.translation)
+          << model;
+    }
   }
 }
 
