@@ -46,6 +46,29 @@ TEST(Cli, HelpListsSubcommands) {
   EXPECT_NE(RunCli("no-such-command").exit_code, 0);
 }
 
+// Every config the project ships loads with its command: known keys, values in range (a renamed
+// or retired key, or a bad value, is an error there).
+TEST(Cli, EveryShippedConfigLoads) {
+  namespace fs = std::filesystem;
+  const fs::path configs = fs::path(LHMAP_SOURCE_DIR) / "configs";
+  const std::vector<std::pair<std::string, std::string>> command_of = {
+      {"eval", "evaluate"}, {"train", "train"}, {"sim", "simulate"}};
+  int checked = 0;
+  for (const auto& [folder, command] : command_of) {
+    for (const fs::directory_entry& e : fs::directory_iterator(configs / folder)) {
+      if (e.path().extension() != ".yaml") continue;
+      const CliRun r = RunCli(command + " --config " + e.path().string() + " --print-config");
+      EXPECT_EQ(r.exit_code, 0) << e.path() << ": " << r.out;
+      ++checked;
+    }
+  }
+  // (localize requires its inputs on the command line; --print-config reads none of them)
+  const CliRun r = RunCli("localize --config " + (configs / "localize.yaml").string() +
+                          " --dataset unused --map unused --out unused --print-config");
+  EXPECT_EQ(r.exit_code, 0) << r.out;
+  EXPECT_GT(checked, 20);
+}
+
 TEST(Cli, DatasetInfoTextAndJson) {
   test::TempDir dir;
   test::KittiFixtureOptions o;
