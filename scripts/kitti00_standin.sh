@@ -1,14 +1,15 @@
 #!/usr/bin/env bash
 # Runs every command of docs/kitti00.md on a simulated stand-in of KITTI odometry
 # (configs/sim/kitti00_standin.yaml: sequences 00, 03, 05-09, CMRNet-format pose files) and
-# times each step: wall time and peak memory into $OUT/steps.md. Sequence 00 has 600 frames, so
-# the evaluation reads the first 600 rows of the shipped fixed perturbations. The KITTI-00 figures
-# of docs/kitti00.md are these times scaled to 4541 frames.
+# times each step: wall time and peak memory into $OUT/steps.md. Sequence 00 has FRAMES frames
+# (600 by default; 4541 is KITTI-00's length), and the evaluation reads the first FRAMES rows of the
+# shipped fixed perturbations. A rerun skips the simulation when $OUT/dataset exists.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 BUILD_DIR=${BUILD_DIR:-build}
 OUT=${OUT:-out/kitti00_standin}
 TRAIN_STEPS=${TRAIN_STEPS:-2}
+FRAMES=${FRAMES:-600}
 bash scripts/build.sh
 LHMAP="$BUILD_DIR/apps/lhmap"
 mkdir -p "$OUT"
@@ -24,7 +25,10 @@ step() {  # step NAME COMMAND...: runs and times one command of the recipe
   echo "| $name | $wall | $((kb / 1024)) |" >> "$OUT/steps.md"
 }
 
-step simulate "$LHMAP" simulate --config configs/sim/kitti00_standin.yaml --out "$OUT/dataset" --quiet
+if [[ ! -f "$OUT/dataset/poses/00.txt" ]]; then
+  step "simulate ($FRAMES + 6 x 20 frames)" "$LHMAP" simulate --config configs/sim/kitti00_standin.yaml \
+    --set "sim.frames=[$FRAMES, 20, 20, 20, 20, 20, 20]" --out "$OUT/dataset" --quiet
+fi
 # The recipe's variables, pointed at the stand-in (docs/kitti00.md sets them for real KITTI).
 KITTI="$OUT/dataset"
 POSES="$OUT/dataset/poses"
@@ -47,10 +51,10 @@ step "train (paper preset, $TRAIN_STEPS steps, batch 2, CPU)" "$LHMAP" train \
   --poses 03="$POSES/kitti-03.csv" --poses 05="$POSES/kitti-05.csv" --poses 06="$POSES/kitti-06.csv" \
   --poses 07="$POSES/kitti-07.csv" --poses 08="$POSES/kitti-08.csv" --poses 09="$POSES/kitti-09.csv" \
   --set train.batch_size=2 --set train.out_dir="$OUT/train" --max-steps "$TRAIN_STEPS" --quiet
-step "evaluate (600 frames, hybrid + mlp, full map every 10th)" "$LHMAP" evaluate \
+step "evaluate ($FRAMES frames, hybrid + mlp, full map every 10th)" "$LHMAP" evaluate \
   --config configs/eval/kitti00.yaml --set eval.dataset="$KITTI" \
   --set eval.poses="$POSES/kitti-00.csv" --set eval.perturbations="$RT" \
-  --set eval.frame_count=600 --set eval.map="$MAPS/map00.lhmap" \
+  --set eval.frame_count="$FRAMES" --set eval.map="$MAPS/map00.lhmap" \
   --set eval.full_map="$MAPS/map00.pcd" --set eval.out_dir="$OUT/eval" --quiet
 rm -f "$OUT/time.txt"
 echo
