@@ -63,9 +63,11 @@ TEST(Cli, EveryShippedConfigLoads) {
     }
   }
   // (localize requires its inputs on the command line; --print-config reads none of them)
-  const CliRun r = RunCli("localize --config " + (configs / "localize.yaml").string() +
-                          " --dataset unused --map unused --out unused --print-config");
-  EXPECT_EQ(r.exit_code, 0) << r.out;
+  for (const char* name : {"localize.yaml", "localize_kitti.yaml"}) {
+    const CliRun r = RunCli("localize --config " + (configs / name).string() +
+                            " --dataset unused --map unused --out unused --print-config");
+    EXPECT_EQ(r.exit_code, 0) << name << ": " << r.out;
+  }
   EXPECT_GT(checked, 20);
 }
 
