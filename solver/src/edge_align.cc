@@ -292,15 +292,12 @@ double Contrast(const EdgeAlignOptions& o, const cv::Mat& field, const PinholeCa
   const double yaw = std::atan(o.contrast_shift_px / camera.fx);
   const double pitch = std::atan(o.contrast_shift_px / camera.fy);
   double shifted = 0.0;
-  for (const Eigen::Vector3d& axis_angle :
-       {Eigen::Vector3d(0.0, yaw, 0.0), Eigen::Vector3d(0.0, -yaw, 0.0),
-        Eigen::Vector3d(pitch, 0.0, 0.0), Eigen::Vector3d(-pitch, 0.0, 0.0)}) {
-    Rigid3d turned = cam_from_map;
-    turned.rotation =
-        Eigen::Quaterniond(Eigen::AngleAxisd(axis_angle.norm(), axis_angle.normalized())) *
-        cam_from_map.rotation;
-    turned.translation =
-        Eigen::AngleAxisd(axis_angle.norm(), axis_angle.normalized()) * cam_from_map.translation;
+  for (const Eigen::AngleAxisd& turn : {Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitY()),
+                                        Eigen::AngleAxisd(-yaw, Eigen::Vector3d::UnitY()),
+                                        Eigen::AngleAxisd(pitch, Eigen::Vector3d::UnitX()),
+                                        Eigen::AngleAxisd(-pitch, Eigen::Vector3d::UnitX())}) {
+    const Rigid3d turned =
+        Rigid3d(Eigen::Quaterniond(turn), Eigen::Vector3d::Zero()) * cam_from_map;
     shifted += 0.25 * MeanDistance(field, camera, points, turned, o.truncate_px);
   }
   return shifted > 0.0 ? 1.0 - distance_at_pose / shifted : 0.0;
