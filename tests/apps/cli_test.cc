@@ -62,10 +62,16 @@ TEST(Cli, EveryShippedConfigLoads) {
       ++checked;
     }
   }
-  // (localize requires its inputs on the command line; --print-config reads none of them)
-  for (const char* name : {"localize.yaml", "localize_kitti.yaml"}) {
-    const CliRun r = RunCli("localize --config " + (configs / name).string() +
-                            " --dataset unused --map unused --out unused --print-config");
+  // The top-level ones (localize requires its inputs on the command line; --print-config reads
+  // none of them).
+  const std::string localize = "localize --dataset unused --map unused --out unused";
+  const std::vector<std::pair<std::string, std::string>> top_level = {
+      {"localize.yaml", localize},
+      {"localize_kitti.yaml", localize},
+      {"refiner.yaml", localize},
+      {"posegraph_demo.yaml", "posegraph-demo"}};
+  for (const auto& [name, command] : top_level) {
+    const CliRun r = RunCli(command + " --config " + (configs / name).string() + " --print-config");
     EXPECT_EQ(r.exit_code, 0) << name << ": " << r.out;
   }
   EXPECT_GT(checked, 20);
