@@ -80,7 +80,7 @@ int main(int argc, char** argv) {
   app.add_option("--step", step, "Every k-th frame")->capture_default_str();
   app.add_option("--csv", csv_path,
                  "Per-frame rows: frame, aligned, edge points, mean edge distance at the start and "
-                 "after (px), step (m, deg), error after (m, deg)");
+                 "after (px), contrast, step (m, deg), error after (m, deg)");
   app.add_option("--overlays", overlay_dir,
                  "Folder for one PNG per frame: the image's edges (white) and the edge points at "
                  "the start, reflectance pairs (red) and occluding contours (green)");
