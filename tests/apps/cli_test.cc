@@ -353,9 +353,22 @@ TEST(Cli, LocalizeAndEvaluateWithTheShippedModel) {
   EXPECT_NE(r.out.find("localized 1 frame(s)"), std::string::npos) << r.out;
   EXPECT_EQ(ReadKittiPoses(dir / "poses.txt").size(), 1u);
   const std::string errors = ReadTextFile(dir / "errors.csv");
-  EXPECT_EQ(errors.rfind("frame,pass,translation_error_m,rotation_error_deg,success,reason\n", 0),
+  EXPECT_EQ(errors.rfind("frame,pass,translation_error_m,rotation_error_deg,success,"
+                         "mlp_translation_error_m,mlp_rotation_error_deg,correspondences,inliers,"
+                         "held,reason\n",
+                         0),
             0u);
   EXPECT_EQ(std::count(errors.begin(), errors.end(), '\n'), 5);  // header, initial, 3 passes
+  const std::vector<std::string> error_rows = SplitLines(errors);
+  ASSERT_EQ(error_rows.size(), 5u);
+  EXPECT_EQ(error_rows[1].rfind("1,0,", 0), 0u)
+      << error_rows[1];  // the initial pose: the pass's columns empty
+  EXPECT_NE(error_rows[1].find(",,,,,"), std::string::npos) << error_rows[1];
+  for (size_t i = 2; i < error_rows.size();
+       ++i) {  // every pass: its MLP error, counts and held flag
+    EXPECT_EQ(std::count(error_rows[i].begin(), error_rows[i].end(), ','), 10) << error_rows[i];
+    EXPECT_EQ(error_rows[i].find(",,"), std::string::npos) << error_rows[i];
+  }
 
   // evaluate on two frames, MLP only, then the same perturbations again.
   const std::string eval = "evaluate --set eval.dataset=" + dir / "data" +

@@ -62,16 +62,28 @@ void WriteEstimatedPoses(const std::string& path, const KittiSequence& sequence,
 }
 
 void WriteErrorsCsv(const std::string& path, const std::vector<FrameRun>& runs) {
-  std::string csv = "frame,pass,translation_error_m,rotation_error_deg,success,reason\n";
+  std::string csv =
+      "frame,pass,translation_error_m,rotation_error_deg,success,mlp_translation_error_m,"
+      "mlp_rotation_error_deg,correspondences,inliers,held,reason\n";
   for (const FrameRun& r : runs) {
+    std::string reason = r.result.reason;
+    std::replace(reason.begin(), reason.end(), ',', ';');
     for (size_t pass = 0; pass <= r.result.passes.size(); ++pass) {
       const PoseError e = ComputePoseError(PoseAfter(r, static_cast<int>(pass)), r.gt_cam_from_map);
-      std::string reason = r.result.reason;
-      std::replace(reason.begin(), reason.end(), ',', ';');
-      char buf[128];
+      char buf[256];
       std::snprintf(buf, sizeof(buf), "%zu,%zu,%.6f,%.6f,%d,", r.frame, pass, e.translation_m,
                     e.rotation_deg, r.result.success ? 1 : 0);
-      csv += buf + reason + "\n";
+      csv += buf;
+      if (pass == 0) {  // the initial pose: no network, no solve
+        csv += ",,,,,";
+      } else {
+        const PassResult& p = r.result.passes[pass - 1];
+        const PoseError mlp = ComputePoseError(p.mlp_cam_from_map, r.gt_cam_from_map);
+        std::snprintf(buf, sizeof(buf), "%.6f,%.6f,%d,%d,%d,", mlp.translation_m, mlp.rotation_deg,
+                      p.correspondences, p.inliers, p.held ? 1 : 0);
+        csv += buf;
+      }
+      csv += reason + "\n";
     }
   }
   WriteTextFileAtomically(path, csv);

@@ -33,8 +33,10 @@ Rigid3d PoseAfter(const FrameRun& run, int pass);
 /// Writes estimated poses (map_from_cam0, KITTI poses format, one line per run) atomically.
 void WriteEstimatedPoses(const std::string& path, const KittiSequence& sequence,
                          const std::vector<FrameRun>& runs);
-/// Per frame and pass: frame,pass,translation_error_m,rotation_error_deg,success,reason (pass 0 is
-/// the initial pose). Written atomically.
+/// Per frame and pass: frame,pass,translation_error_m,rotation_error_deg,success,
+/// mlp_translation_error_m,mlp_rotation_error_deg,correspondences,inliers,held,reason (pass 0 is
+/// the initial pose and leaves the pass's columns empty; success and reason are the frame's).
+/// Written atomically.
 void WriteErrorsCsv(const std::string& path, const std::vector<FrameRun>& runs);
 
 }  // namespace lhmap::pipeline
