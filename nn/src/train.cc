@@ -230,6 +230,14 @@ void TrainOptions::Check() const {
   if (!init_zero.empty() && init_from.empty()) {
     throw std::invalid_argument("init_zero needs init_from");
   }
+  if (!freeze.empty() && !train_only.empty()) {
+    throw std::invalid_argument(
+        "freeze and train_only cannot both be set (one is the other's "
+        "complement)");
+  }
+  if (!init_localization_from.empty() && model != "lhmap") {
+    throw std::invalid_argument("init_localization_from needs model lhmap");
+  }
 }
 
 void TrainOptions::SetPoses(const std::string& sequence, const std::string& file) {
@@ -302,16 +310,23 @@ TrainResult Train(const TrainOptions& o, const PoseNetOptions& network,
   // train_only: the named modules' parameters alone are optimised; the rest is frozen.
   std::vector<torch::Tensor> trained;
   const auto parameters = module.named_parameters();
-  for (const std::string& name : o.train_only) {
-    if (std::none_of(parameters.begin(), parameters.end(),
-                     [&](const auto& p) { return InModule(p.key(), name); })) {
-      throw std::invalid_argument("train.train_only: the network has no module '" + name + "'");
+  for (const auto& [key, names] :
+       {std::pair{"train_only", &o.train_only}, std::pair{"freeze", &o.freeze}}) {
+    for (const std::string& name : *names) {
+      if (std::none_of(parameters.begin(), parameters.end(),
+                       [&](const auto& p) { return InModule(p.key(), name); })) {
+        throw std::invalid_argument(std::string("train.") + key + ": the network has no module '" +
+                                    name + "'");
+      }
     }
   }
+  const auto in_any = [](const std::vector<std::string>& names, const std::string& key) {
+    return std::any_of(names.begin(), names.end(),
+                       [&](const std::string& name) { return InModule(key, name); });
+  };
   for (auto& p : module.named_parameters()) {
-    const bool kept = o.train_only.empty() ||
-                      std::any_of(o.train_only.begin(), o.train_only.end(),
-                                  [&](const std::string& name) { return InModule(p.key(), name); });
+    const bool kept =
+        (o.train_only.empty() || in_any(o.train_only, p.key())) && !in_any(o.freeze, p.key());
     p.value().set_requires_grad(kept);
     if (kept) trained.push_back(p.value());
   }
@@ -330,15 +345,26 @@ TrainResult Train(const TrainOptions& o, const PoseNetOptions& network,
     for (auto& group : adam.param_groups()) {
       static_cast<torch::optim::AdamOptions&>(group.options()).weight_decay(o.weight_decay);
     }
-  } else if (!o.init_from.empty()) {
+  } else if (!o.init_from.empty() || !o.init_localization_from.empty()) {
     std::vector<std::string> missing;
-    LoadModuleWeights(o.init_from, module, identity, &missing);
+    if (!o.init_from.empty()) LoadModuleWeights(o.init_from, module, identity, &missing);
+    if (!o.init_localization_from.empty()) {  // its weights replace init_from's there
+      std::vector<std::string> missing_there;
+      LoadModuleWeights(o.init_localization_from, *lhmap_net->localization(),
+                        PoseNetIdentity(network), &missing_there);
+      missing.erase(
+          std::remove_if(missing.begin(), missing.end(),
+                         [](const std::string& n) { return InModule(n, "localization"); }),
+          missing.end());
+      for (const std::string& name : missing_there) missing.push_back("localization." + name);
+    }
     if (progress && !missing.empty()) {
       std::string names;
       for (const std::string& name : missing) names += " " + name;
       std::fprintf(stderr,
-                   "init_from %s: %zu parameters it does not hold keep their initial values:%s\n",
-                   o.init_from.c_str(), missing.size(), names.c_str());
+                   "initial weights: %zu parameters no checkpoint holds keep their initial "
+                   "values:%s\n",
+                   missing.size(), names.c_str());
     }
     torch::NoGradGuard no_grad;
     for (const std::string& name : o.init_zero) {

@@ -259,6 +259,50 @@ TEST_F(TinySequenceTest, TrainingWritesCheckpointLogsAndResumes) {
   const TrainResult mapping = Train(t, n, l, LossOptions(), s, runtime, false);
   EXPECT_EQ(mapping.steps, 2);
   EXPECT_TRUE(std::filesystem::exists(lhmap_out / "checkpoint.ckpt"));
+  // Its localization stage starts from a PoseNet's weights and stays frozen (freeze), while the
+  // heat learns: the stage keeps the PoseNet's values bit for bit, the heat head moves.
+  test::TempDir frozen_out;
+  t.out_dir = frozen_out.path();
+  t.init_localization_from = out / "model.ckpt";
+  t.freeze = {"localization"};
+  t.learning_rate = 1e-2;
+  EXPECT_EQ(Train(t, n, l, LossOptions(), s, runtime, false).steps, 2);
+  PoseNet posenet(n);
+  LoadCheckpoint(out / "model.ckpt", posenet);
+  torch::manual_seed(static_cast<uint64_t>(t.seed));
+  LHMapNet untrained(l, n);  // the initial values Train started from (the same seed)
+  LHMapNet frozen(l, n);
+  LoadModuleCheckpoint(frozen_out / "model.ckpt", *frozen, LHMapNetIdentity(l, n));
+  const auto posenet_weights = posenet->named_parameters();
+  const auto initial = untrained->named_parameters();
+  int stage_parameters = 0;
+  double heat_moved = 0;
+  for (const auto& p : frozen->named_parameters()) {
+    if (p.key().rfind("localization.", 0) == 0) {
+      const torch::Tensor* v = posenet_weights.find(p.key().substr(13));
+      ASSERT_NE(v, nullptr) << p.key();
+      EXPECT_TRUE(p.value().equal(*v)) << p.key();
+      ++stage_parameters;
+    } else if (p.key().rfind("heat_head.", 0) == 0) {
+      heat_moved =
+          std::max(heat_moved, (p.value() - *initial.find(p.key())).abs().max().item<double>());
+    }
+  }
+  EXPECT_EQ(stage_parameters, static_cast<int>(posenet_weights.size()));
+  EXPECT_GT(heat_moved, 1e-4);
+  t.freeze = {"no_such_module"};
+  EXPECT_THROW(Train(t, n, l, LossOptions(), s, runtime, false), std::invalid_argument);
+  t.freeze = {"localization"};
+  t.train_only = {"heat_head"};  // the two are each other's complement: not both
+  EXPECT_THROW(Train(t, n, l, LossOptions(), s, runtime, false), std::invalid_argument);
+  t.train_only.clear();
+  t.freeze.clear();
+  t.model = "posenet";  // a PoseNet has no localization stage to start
+  EXPECT_THROW(Train(t, n, l, LossOptions(), s, runtime, false), std::invalid_argument);
+  t.model = "lhmap";
+  t.init_localization_from.clear();
+  t.learning_rate = TrainOptions().learning_rate;
+  t.out_dir = lhmap_out.path();
   // A PoseNet cannot resume from an LHMap network's checkpoint.
   t.model = "posenet";
   t.resume = true;

@@ -54,6 +54,13 @@ struct TrainOptions {
   // others stay as they are (empty: all are trained). A head added to trained weights learns
   // without changing what the rest of the network gives.
   std::vector<std::string> train_only;
+  // Modules (names as in the checkpoint) whose parameters are not trained: the complement of
+  // train_only (which must then be empty), e.g. [localization] for the LHMap network.
+  std::vector<std::string> freeze;
+  // model lhmap: a PoseNet checkpoint (posenet kind, the network section's architecture) whose
+  // weights the LHMap network's localization stage starts from, so that the heat learns against
+  // the localizer it will serve. Ignored when resuming from out_dir's checkpoint.
+  std::string init_localization_from;
 
   template <typename Visitor>
   void VisitFields(Visitor& v) {
@@ -81,6 +88,8 @@ struct TrainOptions {
     v("init_from", init_from);
     v("init_zero", init_zero);
     v("train_only", train_only);
+    v("freeze", freeze);
+    v("init_localization_from", init_localization_from);
   }
   void Check() const;
   // Sets the pose file of the training or validation sequence `sequence` (the CLI's
