@@ -22,6 +22,7 @@ lhmap_add_test_binary(core_tests
   core/geometry_test.cc
   core/io_test.cc
   core/kitti_test.cc
+  core/lhmap_file_test.cc
   core/map_test.cc
   core/perturbation_test.cc
   core/progress_test.cc

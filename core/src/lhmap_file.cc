@@ -1,17 +1,28 @@
 #include "lhmap/core/lhmap_file.h"
 
+#include <algorithm>
+#include <array>
+#include <climits>
 #include <cmath>
+#include <cstdint>
 #include <cstring>
 #include <filesystem>
-#include <fstream>
+#include <numeric>
+#include <stdexcept>
+#include <tuple>
+#include <utility>
 
 #include "lhmap/core/io.h"
 
 namespace lhmap {
 namespace {
 
-constexpr char kMagic[8] = {'L', 'H', 'M', 'A', 'P', '\0', 'v', '1'};
-constexpr size_t kPointBytes = 20;
+constexpr char kMagicV1[8] = {'L', 'H', 'M', 'A', 'P', '\0', 'v', '1'};
+constexpr char kMagicV2[8] = {'L', 'H', 'M', 'A', 'P', '\0', 'v', '2'};
+constexpr size_t kV1PointBytes = 20;
+constexpr size_t kV2PointBytes = 7;  // uint16 x y z offsets, uint8 intensity
+constexpr int kOffsetBits = 16;
+constexpr uint32_t kHasSourceIndex = 1;
 
 template <typename T>
 void Put(std::string* out, T value) {
@@ -27,44 +38,116 @@ T Get(const std::string& in, size_t* pos, const std::string& path) {
   return value;
 }
 
-}  // namespace
-
-void WriteLHMap(const std::string& path, const LHMapFile& m) {
-  std::string out(kMagic, sizeof(kMagic));
-  Put<uint64_t>(&out, m.points.size());
-  Put<uint64_t>(&out, m.source_points);
-  Put<uint32_t>(&out, m.points_per_frame);
-  Put<uint32_t>(&out, static_cast<uint32_t>(m.selection.size()));
-  out += m.selection;
-  for (size_t i = 0; i < m.points.size(); ++i) {
-    Put<float>(&out, m.points.points[i].x());
-    Put<float>(&out, m.points.points[i].y());
-    Put<float>(&out, m.points.points[i].z());
-    Put<float>(&out, i < m.points.intensity.size() ? m.points.intensity[i] : 0.0f);
-    Put<uint32_t>(&out, i < m.source_index.size() ? m.source_index[i] : 0u);
+void PutVarint(std::string* out, uint64_t v) {
+  while (v >= 0x80) {
+    out->push_back(static_cast<char>((v & 0x7F) | 0x80));
+    v >>= 7;
   }
-  WriteTextFileAtomically(path, out);
+  out->push_back(static_cast<char>(v));
 }
 
-LHMapFile ReadLHMap(const std::string& path) {
-  std::error_code ec;
-  if (!std::filesystem::is_regular_file(path, ec)) throw FileError(path + ": LHMap file not found");
-  const std::string in = ReadTextFile(path);
-  if (in.size() < sizeof(kMagic) || std::memcmp(in.data(), kMagic, sizeof(kMagic)) != 0) {
-    throw FileError(path + ": not an LHMap file (no LHMAP v1 header)");
+uint64_t GetVarint(const std::string& in, size_t* pos, const std::string& path) {
+  uint64_t v = 0;
+  for (int shift = 0; shift < 64; shift += 7) {
+    const uint8_t byte = Get<uint8_t>(in, pos, path);
+    v |= static_cast<uint64_t>(byte & 0x7F) << shift;
+    if ((byte & 0x80) == 0) return v;
   }
-  size_t pos = sizeof(kMagic);
-  LHMapFile m;
-  const uint64_t n = Get<uint64_t>(in, &pos, path);
-  m.source_points = Get<uint64_t>(in, &pos, path);
-  m.points_per_frame = Get<uint32_t>(in, &pos, path);
-  const uint32_t text = Get<uint32_t>(in, &pos, path);
-  if (pos + text > in.size()) throw FileError(path + ": truncated LHMap file");
-  m.selection = in.substr(pos, text);
-  pos += text;
-  if (in.size() - pos != n * kPointBytes) {
+  throw FileError(path + ": a source index delta of more than 64 bits");
+}
+
+constexpr double kMaxCoordinateM = 1e7;  // beyond it a coordinate is garbage, not a map
+
+// One point on the grid: its tile, its offset in the tile in grid steps, its intensity code.
+struct GridPoint {
+  std::array<int64_t, 3> tile;
+  std::array<uint16_t, 3> offset;
+  uint8_t intensity;
+  uint32_t source_index;
+};
+
+// The range the 8-bit intensity codes span.
+std::pair<float, float> IntensityRange(const PointMap& points) {
+  if (points.intensity.empty()) return {0.0f, 0.0f};
+  const auto [lo, hi] = std::minmax_element(points.intensity.begin(), points.intensity.end());
+  return {*lo, *hi};
+}
+
+void CheckWritable(const LHMapFile& m) {
+  if (!m.source_index.empty() && m.source_index.size() != m.points.size()) {
+    throw std::invalid_argument("LHMap: " + std::to_string(m.source_index.size()) +
+                                " source indices for " + std::to_string(m.points.size()) +
+                                " points (one each, or none)");
+  }
+  if (!m.points.intensity.empty() && m.points.intensity.size() != m.points.size()) {
+    throw std::invalid_argument("LHMap: " + std::to_string(m.points.intensity.size()) +
+                                " intensities for " + std::to_string(m.points.size()) + " points");
+  }
+  for (size_t i = 0; i < m.points.size(); ++i) {
+    const bool finite_intensity =
+        m.points.intensity.empty() || std::isfinite(m.points.intensity[i]);
+    if (!m.points.points[i].allFinite() || !finite_intensity ||
+        m.points.points[i].cwiseAbs().maxCoeff() > kMaxCoordinateM) {
+      throw std::invalid_argument("LHMap: point " + std::to_string(i) +
+                                  " has a non-finite value or a coordinate beyond 1e7 m");
+    }
+  }
+}
+
+// The points on the grid of `step` metres, sorted by tile and, within one, by source index.
+std::vector<GridPoint> ToGrid(const LHMapFile& m, double step, std::pair<float, float> range) {
+  const auto [i_min, i_max] = range;
+  std::vector<GridPoint> grid(m.points.size());
+  for (size_t i = 0; i < grid.size(); ++i) {
+    for (int a = 0; a < 3; ++a) {
+      const int64_t steps = std::llround(static_cast<double>(m.points.points[i][a]) / step);
+      grid[i].tile[a] = steps >> kOffsetBits;  // floor division, also below zero
+      grid[i].offset[a] = static_cast<uint16_t>(steps & ((int64_t{1} << kOffsetBits) - 1));
+    }
+    const float intensity = m.points.intensity.empty() ? 0.0f : m.points.intensity[i];
+    const float unit = i_max > i_min ? (intensity - i_min) / (i_max - i_min) : 0.0f;
+    grid[i].intensity = static_cast<uint8_t>(std::lround(std::clamp(unit, 0.0f, 1.0f) * 255.0f));
+    grid[i].source_index = m.source_index.empty() ? 0u : m.source_index[i];
+  }
+  std::stable_sort(grid.begin(), grid.end(), [](const GridPoint& a, const GridPoint& b) {
+    return std::tie(a.tile, a.source_index) < std::tie(b.tile, b.source_index);
+  });
+  return grid;
+}
+
+// Per tile: int32 tile x y z, uint64 count, the points, then (indexed) the source indices.
+void PutTiles(const std::vector<GridPoint>& grid, bool indexed, std::string* out) {
+  for (size_t begin = 0, end = 0; begin < grid.size(); begin = end) {
+    while (end < grid.size() && grid[end].tile == grid[begin].tile) ++end;
+    for (int64_t c : grid[begin].tile) Put<int32_t>(out, static_cast<int32_t>(c));
+    Put<uint64_t>(out, end - begin);
+    for (size_t k = begin; k < end; ++k) {
+      for (uint16_t o : grid[k].offset) Put<uint16_t>(out, o);
+      Put<uint8_t>(out, grid[k].intensity);
+    }
+    for (size_t k = begin; indexed && k < end; ++k) {
+      if (k > begin && grid[k].source_index == grid[k - 1].source_index) {
+        throw std::invalid_argument("LHMap: source index " + std::to_string(grid[k].source_index) +
+                                    " appears twice");
+      }
+      PutVarint(out, k == begin ? grid[k].source_index
+                                : grid[k].source_index - grid[k - 1].source_index - 1);
+    }
+  }
+}
+
+size_t TileCount(const std::vector<GridPoint>& grid) {
+  size_t tiles = 0;
+  for (size_t k = 0; k < grid.size(); ++k) tiles += k == 0 || grid[k].tile != grid[k - 1].tile;
+  return tiles;
+}
+
+// v1: float32 x y z intensity and uint32 source index per point.
+void ReadV1Points(const std::string& in, size_t pos, uint64_t n, const std::string& path,
+                  LHMapFile* m) {
+  if (n > in.size() / kV1PointBytes || in.size() - pos != n * kV1PointBytes) {
     throw FileError(path + ": truncated LHMap file: header says " + std::to_string(n) +
-                    " points, the data holds " + std::to_string((in.size() - pos) / kPointBytes));
+                    " points, the data holds " + std::to_string((in.size() - pos) / kV1PointBytes));
   }
   for (uint64_t i = 0; i < n; ++i) {
     const float x = Get<float>(in, &pos, path), y = Get<float>(in, &pos, path),
@@ -72,9 +155,144 @@ LHMapFile ReadLHMap(const std::string& path) {
     if (!std::isfinite(x) || !std::isfinite(y) || !std::isfinite(z)) {
       throw FileError(path + ": point " + std::to_string(i) + " has a NaN or infinite coordinate");
     }
-    m.points.points.emplace_back(x, y, z);
-    m.points.intensity.push_back(intensity);
-    m.source_index.push_back(Get<uint32_t>(in, &pos, path));
+    m->points.points.emplace_back(x, y, z);
+    m->points.intensity.push_back(intensity);
+    m->source_index.push_back(Get<uint32_t>(in, &pos, path));
+  }
+}
+
+// Reorders the points (and intensities) by source index: make-lhmap's order.
+void SortBySourceIndex(LHMapFile* m) {
+  std::vector<size_t> order(m->points.size());
+  std::iota(order.begin(), order.end(), size_t{0});
+  std::sort(order.begin(), order.end(),
+            [&](size_t a, size_t b) { return m->source_index[a] < m->source_index[b]; });
+  LHMapFile sorted;
+  for (size_t i : order) {
+    sorted.points.points.push_back(m->points.points[i]);
+    sorted.points.intensity.push_back(m->points.intensity[i]);
+    sorted.source_index.push_back(m->source_index[i]);
+  }
+  m->points = std::move(sorted.points);
+  m->source_index = std::move(sorted.source_index);
+}
+
+// One tile of a v2 file: its points onto `m`, `remaining` the points the header still promises.
+void ReadV2Tile(const std::string& in, size_t* pos, double step, std::pair<float, float> range,
+                bool indexed, uint64_t remaining, const std::string& path, LHMapFile* m) {
+  std::array<int64_t, 3> tile;
+  for (int64_t& c : tile) c = Get<int32_t>(in, pos, path);
+  const uint64_t count = Get<uint64_t>(in, pos, path);
+  if (count == 0 || count > remaining) {
+    throw FileError(path + ": a tile holds " + std::to_string(count) + " points where the header " +
+                    "leaves " + std::to_string(remaining));
+  }
+  if (count > (in.size() - *pos) / kV2PointBytes) throw FileError(path + ": truncated LHMap file");
+  for (uint64_t k = 0; k < count; ++k) {
+    Eigen::Vector3f p;
+    for (int a = 0; a < 3; ++a) {
+      const int64_t steps = tile[a] * (int64_t{1} << kOffsetBits) + Get<uint16_t>(in, pos, path);
+      p[a] = static_cast<float>(static_cast<double>(steps) * step);
+    }
+    m->points.points.push_back(p);
+    const float code = static_cast<float>(Get<uint8_t>(in, pos, path)) / 255.0f;
+    m->points.intensity.push_back(range.first + (range.second - range.first) * code);
+  }
+  const uint64_t limit = std::min<uint64_t>(m->source_points, uint64_t{UINT32_MAX} + 1);
+  for (uint64_t k = 0, index = 0; indexed && k < count; ++k) {
+    const uint64_t delta = GetVarint(in, pos, path);
+    // The first of a tile as it is, then the gaps less one; each below the source map's size.
+    const uint64_t room = k == 0 ? limit : limit - index - 1;
+    if (delta >= room) {
+      throw FileError(path + ": a source index is past the " + std::to_string(m->source_points) +
+                      " source points");
+    }
+    index = k == 0 ? delta : index + delta + 1;
+    m->source_index.push_back(static_cast<uint32_t>(index));
+  }
+}
+
+// v2: the grid, then its tiles (docs/maps.md, "LHMap files").
+void ReadV2Tiles(const std::string& in, size_t pos, uint64_t n, const std::string& path,
+                 LHMapFile* m) {
+  const uint32_t flags = Get<uint32_t>(in, &pos, path);
+  const double step = Get<double>(in, &pos, path);
+  const float i_min = Get<float>(in, &pos, path), i_max = Get<float>(in, &pos, path);
+  const uint64_t tiles = Get<uint64_t>(in, &pos, path);
+  if ((flags & ~kHasSourceIndex) != 0) {
+    throw FileError(path + ": unknown LHMap flags " + std::to_string(flags));
+  }
+  if (!(step >= kLHMapMinStepM && step <= kLHMapMaxStepM) || !std::isfinite(i_min) ||
+      !std::isfinite(i_max) || i_min > i_max) {
+    throw FileError(path + ": bad LHMap grid: step " + std::to_string(step) + " m (want " +
+                    std::to_string(kLHMapMinStepM) + " to " + std::to_string(kLHMapMaxStepM) +
+                    "), intensities " + std::to_string(i_min) + " to " + std::to_string(i_max));
+  }
+  if (n > in.size() / kV2PointBytes || tiles > n || (n > 0 && tiles == 0)) {
+    throw FileError(path + ": truncated LHMap file: header says " + std::to_string(n) +
+                    " points in " + std::to_string(tiles) + " tiles");
+  }
+  const bool indexed = (flags & kHasSourceIndex) != 0;
+  m->points.points.reserve(n);
+  m->points.intensity.reserve(n);
+  for (uint64_t t = 0; t < tiles; ++t) {
+    ReadV2Tile(in, &pos, step, {i_min, i_max}, indexed, n - m->points.size(), path, m);
+  }
+  if (m->points.size() != n || pos != in.size()) {
+    throw FileError(path + ": the LHMap file's tiles hold " + std::to_string(m->points.size()) +
+                    " points and leave " + std::to_string(in.size() - pos) +
+                    " bytes; the header says " + std::to_string(n) + " points");
+  }
+  if (indexed) SortBySourceIndex(m);
+}
+
+}  // namespace
+
+void WriteLHMap(const std::string& path, const LHMapFile& m, double step_m) {
+  if (!(step_m >= kLHMapMinStepM && step_m <= kLHMapMaxStepM)) {
+    throw std::invalid_argument("LHMap grid step " + std::to_string(step_m) + " m: want " +
+                                std::to_string(kLHMapMinStepM) + " to " +
+                                std::to_string(kLHMapMaxStepM));
+  }
+  CheckWritable(m);
+  const bool indexed = !m.source_index.empty();
+  const std::pair<float, float> range = IntensityRange(m.points);
+  const std::vector<GridPoint> grid = ToGrid(m, step_m, range);
+  std::string out(kMagicV2, sizeof(kMagicV2));
+  Put<uint64_t>(&out, m.points.size());
+  Put<uint64_t>(&out, m.source_points);
+  Put<uint32_t>(&out, m.points_per_frame);
+  Put<uint32_t>(&out, static_cast<uint32_t>(m.selection.size()));
+  out += m.selection;
+  Put<uint32_t>(&out, indexed ? kHasSourceIndex : 0u);
+  Put<double>(&out, step_m);
+  Put<float>(&out, range.first);
+  Put<float>(&out, range.second);
+  Put<uint64_t>(&out, TileCount(grid));
+  PutTiles(grid, indexed, &out);
+  WriteTextFileAtomically(path, out);
+}
+
+LHMapFile ReadLHMap(const std::string& path) {
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec)) throw FileError(path + ": LHMap file not found");
+  const std::string in = ReadTextFile(path);
+  const bool v1 = in.size() >= sizeof(kMagicV1) && std::memcmp(in.data(), kMagicV1, 8) == 0;
+  const bool v2 = in.size() >= sizeof(kMagicV2) && std::memcmp(in.data(), kMagicV2, 8) == 0;
+  if (!v1 && !v2) throw FileError(path + ": not an LHMap file (no LHMAP v1 or v2 header)");
+  size_t pos = sizeof(kMagicV2);
+  LHMapFile m;
+  const uint64_t n = Get<uint64_t>(in, &pos, path);
+  m.source_points = Get<uint64_t>(in, &pos, path);
+  m.points_per_frame = Get<uint32_t>(in, &pos, path);
+  const uint32_t text = Get<uint32_t>(in, &pos, path);
+  if (text > in.size() - pos) throw FileError(path + ": truncated LHMap file");
+  m.selection = in.substr(pos, text);
+  pos += text;
+  if (v1) {
+    ReadV1Points(in, pos, n, path, &m);
+  } else {
+    ReadV2Tiles(in, pos, n, path, &m);
   }
   return m;
 }

@@ -18,10 +18,22 @@ struct LHMapFile {
   std::string selection;               // "network" or "random"
 };
 
-/// Little-endian binary: "LHMAP\0v1" (8 bytes), uint64 point count, uint64 source points, uint32
-/// points per frame, uint32 selection length, the selection text, then per point float32 x y z
-/// intensity and uint32 source index (20 bytes). Written atomically.
-void WriteLHMap(const std::string& path, const LHMapFile& lhmap);
+/// The grid a written LHMap's coordinates are rounded to: 5 mm (at most 2.5 mm off per axis, far
+/// below a LiDAR's noise), and the steps a file may use.
+inline constexpr double kLHMapStepM = 0.005;
+inline constexpr double kLHMapMinStepM = 1e-4, kLHMapMaxStepM = 1.0;
+
+/// Little-endian binary, version 2 (docs/maps.md, "LHMap files"): "LHMAP\0v2", uint64 point count,
+/// uint64 source points, uint32 points per frame, uint32 selection length, the selection text,
+/// uint32 flags (1: source indices stored), float64 grid step (m), float32 intensity min and max,
+/// uint64 tile count; per tile (65536 steps a side) int32 tile x y z, uint64 point count, per
+/// point uint16 x y z offsets in steps and uint8 intensity (7 bytes), then the tile's ascending
+/// source indices as LEB128 varints (the first, then each gap less one). Coordinates are rounded
+/// to the grid and intensities to 256 levels over their range. Written atomically; throws
+/// std::invalid_argument for non-finite points, duplicate source indices or a bad step.
+void WriteLHMap(const std::string& path, const LHMapFile& lhmap, double step_m = kLHMapStepM);
+/// Reads version 2 and the earlier version 1 (float32 x y z intensity and uint32 source index per
+/// point). Points with source indices come back in source-index order (make-lhmap's).
 /// Throws FileError naming the file for a missing, foreign or truncated file.
 LHMapFile ReadLHMap(const std::string& path);
 
