@@ -24,6 +24,7 @@ void Run(const BuildMapArgs& args) {
   effective.Store("map", options);
   if (MaybePrintConfig(args.config, effective)) return;
   if (args.out.empty()) throw std::invalid_argument("--out is required");
+  CheckWritableFolder(args.out);  // before the work (it makes a missing folder)
   const KittiSequence seq(args.dataset, args.sequence, args.poses);
   MapBuildStats stats;
   const PointMap map = BuildMap(seq, options, !args.quiet, &stats);

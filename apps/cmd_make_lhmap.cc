@@ -1,6 +1,10 @@
 // lhmap make-lhmap --dataset ROOT --sequence XX --map map.pcd --model FILE --out seq.lhmap
+#include <algorithm>
+#include <chrono>
 #include <cstdio>
+#include <filesystem>
 #include <memory>
+#include <string>
 
 #include "cli_common.h"
 #include "lhmap/nn/make_lhmap.h"
@@ -11,9 +15,37 @@ namespace {
 struct MakeLHMapArgs {
   ConfigArgs config;
   std::string dataset, sequence = "00", map, model, out, poses, select = "network";
-  int points_per_frame = 5000;
+  int points_per_frame = 5000, max_points = 0;
   bool quiet = false;
 };
+
+// The LHMap against the voxel map, in points and in bytes (the map's PCD as given, or as a binary
+// PCD of x y z intensity when the map was built from the scans), and the time per frame.
+void PrintSizes(const MakeLHMapArgs& args, const LHMapFile& lhmap, const nn::MakeLHMapOptions& o,
+                double seconds_per_frame) {
+  std::error_code ec;
+  const auto map_file = std::filesystem::file_size(args.map, ec);
+  const double map_mb = (ec || args.map.empty() ? 16.0 * lhmap.source_points : map_file) / 1e6;
+  const double lhmap_mb = std::filesystem::file_size(args.out) / 1e6;
+  const double kept = lhmap.source_points ? double(lhmap.points.size()) / lhmap.source_points : 0;
+  std::printf("voxel map: %llu points, %.2f MB%s\n",
+              static_cast<unsigned long long>(lhmap.source_points), map_mb,
+              ec || args.map.empty() ? " (as a binary PCD)" : " (its PCD)");
+  std::printf(
+      "LHMap (%s, %d per frame%s): %zu points (%.1f%% fewer), %.3f MB (%.1f%% smaller), "
+      "%.0f ms per frame\n",
+      o.select.c_str(), o.points_per_frame,
+      o.max_points > 0 ? (", at most " + std::to_string(o.max_points)).c_str() : "",
+      lhmap.points.size(), 100.0 * (1.0 - kept), lhmap_mb,
+      map_mb > 0 ? 100.0 * (1.0 - lhmap_mb / map_mb) : 0.0, 1e3 * seconds_per_frame);
+  if (o.max_points > 0 && lhmap.points.size() < static_cast<size_t>(o.max_points)) {
+    std::printf(
+        "note: the union holds fewer points than --max-points %d; raise "
+        "--points-per-frame to reach it\n",
+        o.max_points);
+  }
+  std::printf("wrote %s and %s.pcd\n", args.out.c_str(), args.out.c_str());
+}
 
 void Run(const MakeLHMapArgs& args) {
   Config config = args.config.Load();
@@ -23,14 +55,22 @@ void Run(const MakeLHMapArgs& args) {
   nn::MakeLHMapOptions options;
   options.select = args.select;
   options.points_per_frame = args.points_per_frame;
+  options.max_points = args.max_points;
   network = nn::LoadPoseNetOptions(config);  // the preset's defaults, then the keys
   config.Load("lhmap", &lhmap);
   config.Load("samples", &samples);
   config.Load("make_lhmap", &options);
   config.RejectUnusedSections();
+  Config effective;
+  effective.Store("network", network);
+  effective.Store("lhmap", lhmap);
+  effective.Store("samples", samples);
+  effective.Store("make_lhmap", options);
+  if (MaybePrintConfig(args.config, effective)) return;
   if (options.select == "network" && args.model.empty()) {
     throw std::invalid_argument("--model is required with --select network");
   }
+  CheckWritableFolder(args.out);  // before the work (it makes a missing folder)
   // The ground-truth pose, so that the selection does not depend on a random perturbation.
   samples.input_height = network.input_height;
   samples.input_width = network.input_width;
@@ -38,20 +78,15 @@ void Run(const MakeLHMapArgs& args) {
   samples.max_r_deg = 0.0;
   samples.noise_levels.clear();
   const nn::SequenceSamples data(args.dataset, args.sequence, args.map, samples, args.poses);
+  const auto start = std::chrono::steady_clock::now();
   const LHMapFile lhmap_file =
       nn::MakeLHMap(data, args.model, lhmap, network, options, !args.quiet);
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   WriteLHMap(args.out, lhmap_file);
   WritePcd(args.out + ".pcd", lhmap_file.points);
-  const double raw_mb = 16.0 * lhmap_file.source_points / 1e6;
-  const double lhmap_mb = 16.0 * lhmap_file.points.size() / 1e6;
-  std::printf(
-      "raw map: %llu points, %.2f MB (x y z intensity float32)\nLHMap (%s, %d per frame): "
-      "%zu points, %.2f MB, %.1f%% smaller\nwrote %s and %s.pcd\n",
-      static_cast<unsigned long long>(lhmap_file.source_points), raw_mb, options.select.c_str(),
-      options.points_per_frame, lhmap_file.points.size(), lhmap_mb,
-      raw_mb > 0 ? 100.0 * (1.0 - lhmap_mb / raw_mb) : 0.0, args.out.c_str(), args.out.c_str());
+  PrintSizes(args, lhmap_file, options, seconds / std::max<size_t>(1, data.size()));
 }
-
 }  // namespace
 
 void RegisterMakeLHMap(CLI::App& app) {
@@ -70,6 +105,10 @@ void RegisterMakeLHMap(CLI::App& app) {
   sub->add_option("--model", args->model, "LHMap network checkpoint (lhmap train, model lhmap)");
   sub->add_option("--select", args->select, "network | random")->capture_default_str();
   sub->add_option("--points-per-frame", args->points_per_frame, "N")->capture_default_str();
+  sub->add_option("--max-points", args->max_points,
+                  "Cut the union to this many points (a budget; 0: no cut): the hottest summed "
+                  "over the frames, or a random subset with --select random")
+      ->capture_default_str();
   sub->add_option("--out", args->out, "LHMap file to write (and OUT.pcd)")->required();
   sub->add_flag("--quiet", args->quiet, "No progress bar");
   sub->callback([args] { Run(*args); });

@@ -13,7 +13,58 @@ void MakeLHMapOptions::Check() const {
   CheckOneOf("select", select, {"network", "random"});
   CheckInRange("points_per_frame", points_per_frame, 1, 1e7);
   CheckInRange("frame_step", frame_step, 1, 1e6);
+  CheckInRange("max_points", max_points, 0, 2e9);
 }
+
+namespace {
+
+// One frame's selection: the pixels of `m` the network rates hottest (with their heat), or random
+// visible ones (heat 0).
+std::vector<std::pair<cv::Point, float>> SelectInFrame(const MappingSample& m, LHMapNet& net,
+                                                       int points_per_frame, std::mt19937_64& rng) {
+  std::vector<std::pair<cv::Point, float>> selected;
+  if (!net) {
+    std::vector<cv::Point> visible;
+    cv::findNonZero(m.both_visible > 0, visible);
+    std::shuffle(visible.begin(), visible.end(), rng);
+    visible.resize(std::min<size_t>(visible.size(), points_per_frame));
+    for (const cv::Point& p : visible) selected.emplace_back(p, 0.0f);
+    return selected;
+  }
+  torch::NoGradGuard no_grad;
+  const LHMapNetOutput out =
+      net->forward(ImageToChw(m.base.rgb).unsqueeze(0), ImageToChw(m.base.depth).unsqueeze(0),
+                   ImageToChw(m.gt_depth).unsqueeze(0), ImageToChw(m.both_visible).unsqueeze(0),
+                   ImageToChw(m.gt_to_init).unsqueeze(0));
+  const torch::Tensor mask = out.selected_gt[0][0].contiguous();
+  const torch::Tensor score = out.score[0][0].contiguous();
+  const cv::Mat selected_mask(static_cast<int>(mask.size(0)), static_cast<int>(mask.size(1)),
+                              CV_32F, mask.data_ptr<float>());
+  const cv::Mat heat(static_cast<int>(score.size(0)), static_cast<int>(score.size(1)), CV_32F,
+                     score.data_ptr<float>());
+  std::vector<cv::Point> pixels;
+  cv::findNonZero(selected_mask > 0, pixels);
+  for (const cv::Point& p : pixels) selected.emplace_back(p, heat.at<float>(p));
+  return selected;
+}
+
+// The kept points' indices in the source map, cut to `max_points` by `rank` (highest first).
+std::vector<uint32_t> CutToBudget(const std::vector<double>& rank, const std::vector<uint8_t>& keep,
+                                  int max_points) {
+  std::vector<uint32_t> kept;
+  for (size_t i = 0; i < keep.size(); ++i) {
+    if (keep[i]) kept.push_back(static_cast<uint32_t>(i));
+  }
+  if (max_points > 0 && kept.size() > static_cast<size_t>(max_points)) {
+    std::nth_element(kept.begin(), kept.begin() + max_points, kept.end(),
+                     [&](uint32_t a, uint32_t b) { return rank[a] > rank[b]; });
+    kept.resize(max_points);
+    std::sort(kept.begin(), kept.end());
+  }
+  return kept;
+}
+
+}  // namespace
 
 LHMapFile MakeLHMap(const SequenceSamples& samples, const std::string& checkpoint,
                     const LHMapNetOptions& lhmap, const PoseNetOptions& network,
@@ -30,46 +81,35 @@ LHMapFile MakeLHMap(const SequenceSamples& samples, const std::string& checkpoin
   }
   const PointMap& map = samples.map();
   std::vector<uint8_t> keep(map.size(), 0);
+  std::vector<double> rank(map.size(), 0.0);  // the network's heat summed over the frames
   const size_t frames = (samples.size() + o.frame_step - 1) / o.frame_step;
   ProgressBar bar("make-lhmap " + samples.sequence().sequence(), frames, progress);
   size_t done = 0;
   for (size_t f = 0; f < samples.size(); f += o.frame_step) {
     std::mt19937_64 rng(static_cast<uint64_t>(o.seed) * 1000003u + f);
     const MappingSample m = samples.BuildMapping(f, rng);
-    std::vector<cv::Point> selected;
-    if (random) {
-      std::vector<cv::Point> visible;
-      cv::findNonZero(m.both_visible > 0, visible);
-      std::shuffle(visible.begin(), visible.end(), rng);
-      visible.resize(std::min<size_t>(visible.size(), o.points_per_frame));
-      selected = visible;
-    } else {
-      torch::NoGradGuard no_grad;
-      const LHMapNetOutput out =
-          net->forward(ImageToChw(m.base.rgb).unsqueeze(0), ImageToChw(m.base.depth).unsqueeze(0),
-                       ImageToChw(m.gt_depth).unsqueeze(0), ImageToChw(m.both_visible).unsqueeze(0),
-                       ImageToChw(m.gt_to_init).unsqueeze(0));
-      const torch::Tensor mask = out.selected_gt[0][0].contiguous();
-      const cv::Mat selected_mask(static_cast<int>(mask.size(0)), static_cast<int>(mask.size(1)),
-                                  CV_32F, mask.data_ptr<float>());
-      cv::findNonZero(selected_mask > 0, selected);
-    }
-    for (const cv::Point& p : selected) {
+    for (const auto& [p, heat] : SelectInFrame(m, net, o.points_per_frame, rng)) {
       const int32_t id = m.gt_map_index.at<int32_t>(p);
-      if (id >= 0) keep[id] = 1;
+      if (id < 0) continue;
+      keep[id] = 1;
+      rank[id] += heat;
     }
     bar.Update(++done);
   }
   bar.Finish();
+  if (random) {  // a uniform random subset of the union
+    std::mt19937_64 rng(static_cast<uint64_t>(o.seed) * 7919u + 1);
+    std::uniform_real_distribution<double> uniform(0.0, 1.0);
+    for (double& r : rank) r = uniform(rng);
+  }
   LHMapFile out;
   out.source_points = map.size();
   out.points_per_frame = static_cast<uint32_t>(o.points_per_frame);
   out.selection = o.select;
-  for (size_t i = 0; i < map.size(); ++i) {
-    if (!keep[i]) continue;
+  for (uint32_t i : CutToBudget(rank, keep, o.max_points)) {
     out.points.points.push_back(map.points[i]);
     out.points.intensity.push_back(map.intensity[i]);
-    out.source_index.push_back(static_cast<uint32_t>(i));
+    out.source_index.push_back(i);
   }
   return out;
 }

@@ -69,7 +69,8 @@ TEST(Cli, EveryShippedConfigLoads) {
       {"localize.yaml", localize},
       {"localize_kitti.yaml", localize},
       {"refiner.yaml", localize},
-      {"posegraph_demo.yaml", "posegraph-demo"}};
+      {"posegraph_demo.yaml", "posegraph-demo"},
+      {"make_lhmap.yaml", "make-lhmap --dataset unused --out unused"}};
   for (const auto& [name, command] : top_level) {
     const CliRun r = RunCli(command + " --config " + (configs / name).string() + " --print-config");
     EXPECT_EQ(r.exit_code, 0) << name << ": " << r.out;
@@ -234,6 +235,17 @@ TEST(Cli, MakeLHMapRandomBaseline) {
   EXPECT_NE(r.out.find("LHMap (random, 500 per frame)"), std::string::npos) << r.out;
   EXPECT_LE(ReadLHMap(dir / "s.lhmap").points.size(), 1000u);
   EXPECT_EQ(ReadPcd(dir / "s.lhmap.pcd").size(), ReadLHMap(dir / "s.lhmap").points.size());
+  // A point budget, into a folder that does not exist yet; the sizes and the time are printed.
+  r = RunCli("make-lhmap --dataset " + dir / "data" +
+             " --select random --points-per-frame 500 --max-points 300 --quiet --out " +
+             dir / "new/cut.lhmap");
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  EXPECT_EQ(ReadLHMap(dir / "new/cut.lhmap").points.size(), 300u);
+  EXPECT_NE(r.out.find("LHMap (random, 500 per frame, at most 300): 300 points ("),
+            std::string::npos)
+      << r.out;
+  EXPECT_NE(r.out.find("% smaller), "), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find(" ms per frame"), std::string::npos) << r.out;
   r = RunCli("make-lhmap --dataset " + dir / "data" + " --out " + dir / "t.lhmap");
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_NE(r.out.find("--model is required"), std::string::npos) << r.out;

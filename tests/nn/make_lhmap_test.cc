@@ -3,6 +3,8 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include "lhmap/core/io.h"
 #include "nn_test_util.h"
 #include "test_util.h"
@@ -48,6 +50,30 @@ TEST(MakeLHMap, RandomAndNetworkSelectionsAreSubsetsOfTheMapAndRoundTrip) {
       MakeLHMap(samples, dir / "net.ckpt", l, test::TinyPoseNetOptions(), o, false);
   ASSERT_GT(network.points.size(), 300u);
   EXPECT_LE(network.points.size(), 3u * 300u);
+  // A point budget cuts either union to exactly that many of its own points.
+  const auto in_union = [](const LHMapFile& cut, const LHMapFile& all) {
+    return std::includes(all.source_index.begin(), all.source_index.end(), cut.source_index.begin(),
+                         cut.source_index.end());
+  };
+  o.max_points = 250;
+  const LHMapFile network_cut =
+      MakeLHMap(samples, dir / "net.ckpt", l, test::TinyPoseNetOptions(), o, false);
+  EXPECT_EQ(network_cut.points.size(), 250u);
+  EXPECT_TRUE(in_union(network_cut, network));
+  o.select = "random";
+  const LHMapFile random_cut =
+      MakeLHMap(samples, "", LHMapNetOptions(), test::TinyPoseNetOptions(), o, false);
+  EXPECT_EQ(random_cut.points.size(), 250u);
+  EXPECT_TRUE(in_union(random_cut, random));
+  o.max_points = 100000;  // more than the union holds: the whole union
+  EXPECT_EQ(
+      MakeLHMap(samples, "", LHMapNetOptions(), test::TinyPoseNetOptions(), o, false).source_index,
+      random.source_index);
+  o.max_points = -1;
+  EXPECT_THROW(MakeLHMap(samples, "", LHMapNetOptions(), test::TinyPoseNetOptions(), o, false),
+               std::invalid_argument);
+  o.max_points = 0;
+  o.select = "network";
   // A PoseNet checkpoint is not an LHMap network's.
   PoseNet pose(test::TinyPoseNetOptions());
   SaveCheckpoint(dir / "pose.ckpt", pose, 0);

@@ -15,6 +15,10 @@ struct MakeLHMapOptions {
   int points_per_frame = 5000;
   int frame_step = 1;
   int seed = 1;  // random selection
+  /// > 0: the union is cut to this many points (a point budget, e.g. a share of the voxel map):
+  /// the network's selection keeps the points with the most heat summed over the frames that
+  /// chose them, the random one a uniform random subset. 0: the whole union.
+  int max_points = 0;
 
   template <typename Visitor>
   void VisitFields(Visitor& v) {
@@ -22,13 +26,15 @@ struct MakeLHMapOptions {
     v("points_per_frame", points_per_frame);
     v("frame_step", frame_step);
     v("seed", seed);
+    v("max_points", max_points);
   }
   void Check() const;
 };
 
 /// Runs the selection over every frame of the sequence at the ground-truth pose (no perturbation,
 /// so the result does not depend on a random draw) and returns the union, de-duplicated by source
-/// map point. `checkpoint` is an LHMapNet checkpoint of `lhmap` + `network` (unused for random).
+/// map point, cut to options.max_points when set. `checkpoint` is an LHMapNet checkpoint of
+/// `lhmap` + `network` (unused for random).
 LHMapFile MakeLHMap(const SequenceSamples& samples, const std::string& checkpoint,
                     const LHMapNetOptions& lhmap, const PoseNetOptions& network,
                     const MakeLHMapOptions& options, bool progress);
