@@ -17,6 +17,8 @@ SEEDS=${SEEDS:-1 2 3}
 [[ -d "$DRIVE/sequences/$SEQ" ]] || { echo "real_drive.sh: no sequence $SEQ under $DRIVE" >&2; exit 1; }
 bash scripts/build.sh
 LHMAP="$BUILD_DIR/apps/lhmap"
+# shellcheck source=scripts/lib/medians.sh
+source scripts/lib/medians.sh
 mkdir -p "$OUT"
 
 echo "== 1/4 Refine the GPS/IMU poses by LiDAR registration =="
@@ -38,12 +40,8 @@ fi
 # errors CSVs FILES names (the seeds' runs pooled) and how many end beyond 3 m; then how many frames
 # the localizer flagged successful.
 pooled_medians() {
-  # column_medians COL: "pass median" per pass of the errors CSVs' column COL (3: m, 4: deg).
-  column_medians() {
-    # shellcheck disable=SC2086
-    awk -F, -v c="$1" 'FNR > 1 { print $2, $c }' $FILES | sort -k1,1n -k2,2g |
-      awk '{ n[$1]++; v[$1, n[$1]] = $2 } END { for (q = 0; q in n; q++) print q, v[q, int((n[q] + 1) / 2)], n[q] }'
-  }
+  # shellcheck disable=SC2086
+  column_medians() { pass_medians "$1" $FILES; }
   local FILES=$1
   # shellcheck disable=SC2086
   join <(column_medians 3) <(column_medians 4) | join - <(awk -F, 'FNR > 1 { far[$2] += ($3 > 3); ok[$2] += $5 } END { for (q in far) print q, far[q], ok[q] }' $FILES | sort -k1,1) |

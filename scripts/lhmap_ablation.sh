@@ -1,0 +1,118 @@
+#!/usr/bin/env bash
+# The LHMap ablation (docs/lhmap.md), laid out as the paper's Table IV: random selection, the
+# learned selection (the LHMap network, MODEL) and the full voxel map, at point budgets of 80%, 90%
+# and 95% fewer points than the voxel map, each evaluated with the hybrid localizer, once per
+# perturbation seed; per row the median error after each pass (the seeds pooled) and the file's
+# size against the voxel map's PCD. Two worlds:
+#   sim:  the simulated validation world (sequence 04 of data/sim_train: scripts/train_model.sh's
+#         data), configs/eval/val04.yaml, seeds 4 5 6;
+#   real: the raw KITTI drive's validation block (scripts/real_drive.sh's refined poses and map),
+#         configs/eval/kitti.yaml, seeds 1 2 3.
+# Outputs under $OUT/WORLD/ and the table in $OUT/table.md. Rerunning reuses the maps and runs made.
+# Environment: MODEL (models/lhmap_cpu.ckpt), KEEP ("0.20 0.10 0.05": the budgets as kept shares of
+# the voxel map's points), PER_FRAME (6000 points a frame before the cut), WORLDS ("sim real"),
+# SELECTIONS ("random network"),
+# SIM_SEEDS, REAL_SEEDS, DRIVE (../shared/data/kitti-raw-0009), REAL (out/real), OUT (out/ablation).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+BUILD_DIR=${BUILD_DIR:-build}
+MODEL=${MODEL:-models/lhmap_cpu.ckpt}
+KEEP=${KEEP:-0.20 0.10 0.05}
+PER_FRAME=${PER_FRAME:-6000}
+WORLDS=${WORLDS:-sim real}
+SELECTIONS=${SELECTIONS:-random network}
+SIM_SEEDS=${SIM_SEEDS:-4 5 6}
+REAL_SEEDS=${REAL_SEEDS:-1 2 3}
+DRIVE=${DRIVE:-../shared/data/kitti-raw-0009}
+REAL=${REAL:-out/real}
+OUT=${OUT:-out/ablation}
+LHMAP="$BUILD_DIR/apps/lhmap"
+# shellcheck source=scripts/lib/medians.sh
+source scripts/lib/medians.sh
+[[ -x "$LHMAP" ]] || bash scripts/build.sh
+
+# world WORLD: sets the world's dataset, sequence, pose and map files, eval config and seeds.
+world() {
+  case $1 in
+    sim)
+      DATASET=data/sim_train SEQ=04 POSES="" VOXEL=data/sim_train/maps/04.pcd
+      CONFIG=configs/eval/val04.yaml SEEDS=$SIM_SEEDS ;;
+    real)
+      DATASET=$DRIVE SEQ=90 POSES=$REAL/poses_refined.txt VOXEL=$REAL/map.pcd
+      CONFIG=configs/eval/kitti.yaml SEEDS=$REAL_SEEDS ;;
+    *) echo "lhmap_ablation.sh: unknown world '$1' (sim or real)" >&2; exit 1 ;;
+  esac
+  [[ -f "$VOXEL" ]] || {
+    echo "lhmap_ablation.sh: no voxel map $VOXEL (run scripts/train_model.sh or scripts/real_drive.sh)" >&2
+    exit 1
+  }
+}
+
+pcd_points() { head -c 2000 "$1" | grep -a '^POINTS' | cut -d' ' -f2; }
+
+# make_map SELECT KEEP: the world's LHMap of that selection at that budget, into $MAP.
+make_map() {
+  local select=$1 keep=$2 budget
+  budget=$(awk -v n="$(pcd_points "$VOXEL")" -v k="$keep" 'BEGIN { printf "%d", n * k + 0.5 }')
+  MAP="$OUT/$W/${select}_$keep.lhmap"
+  [[ -f "$MAP" ]] && return 0
+  local args=(--dataset "$DATASET" --sequence "$SEQ" --map "$VOXEL" --select "$select"
+    --points-per-frame "$PER_FRAME" --max-points "$budget" --out "$MAP" --quiet)
+  [[ -n "$POSES" ]] && args+=(--poses "$POSES")
+  [[ $select == network ]] && args+=(--config configs/make_lhmap.yaml --model "$MODEL")
+  "$LHMAP" make-lhmap "${args[@]}" | sed "s|^|  [$W $select $keep] |"
+}
+
+# evaluate NAME MAPFILE: the hybrid localizer on MAPFILE once per seed, into $OUT/$W/eval_NAME_sSEED.
+evaluate() {
+  local name=$1 map=$2 seed args
+  for seed in $SEEDS; do
+    local dir="$OUT/$W/eval_${name}_s$seed"
+    [[ -f "$dir/hybrid_errors.csv" ]] && continue
+    args=(--config "$CONFIG" --set eval.dataset="$DATASET" --set eval.sequence="$SEQ"
+      --set eval.map="$map" --set eval.seed="$seed" --set eval.modes=[hybrid]
+      --set eval.overlays=0 --set eval.out_dir="$dir" --quiet)
+    [[ -n "$POSES" ]] && args+=(--set eval.poses="$POSES")
+    "$LHMAP" evaluate "${args[@]}" > /dev/null
+  done
+}
+
+# row NAME LABEL MAPFILE: the table row of evaluate NAME's runs.
+row() {
+  local name=$1 label=$2 map=$3 files=() seed points bytes voxel_points voxel_bytes passes
+  for seed in $SEEDS; do files+=("$OUT/$W/eval_${name}_s$seed/hybrid_errors.csv"); done
+  voxel_points=$(pcd_points "$VOXEL")
+  voxel_bytes=$(stat -c %s "$VOXEL")
+  bytes=$(stat -c %s "$map")
+  if [[ $map == *.pcd ]]; then points=$voxel_points; else points=$(pcd_points "$map.pcd"); fi
+  passes=$(join <(pass_medians 3 "${files[@]}") <(pass_medians 4 "${files[@]}") |
+    awk '$1 > 0 { printf " %.3f m / %.2f deg |", $2, $4 }')
+  awk -v w="$W" -v l="$label" -v p="$points" -v vp="$voxel_points" -v b="$bytes" -v vb="$voxel_bytes" \
+    -v r="$passes" -v n="${#files[@]}" 'BEGIN { printf "| %s | %s | %d (%.1f%% fewer) | %.2f MB (%.1f%% smaller) |%s %d |\n",
+      w, l, p, 100 * (1 - p / vp), b / 1e6, 100 * (1 - b / vb), r, n }'
+}
+
+mkdir -p "$OUT"
+TABLE="$OUT/table.md"
+{
+  echo "| world | selection | points | bytes | pass 1 | pass 2 | pass 3 | seeds |"
+  echo "|---|---|---|---|---|---|---|---|"
+} > "$TABLE.tmp"
+for W in $WORLDS; do
+  world "$W"
+  mkdir -p "$OUT/$W"
+  echo "== $W: the full voxel map =="
+  evaluate full "$VOXEL"
+  row full "full voxel map" "$VOXEL" >> "$TABLE.tmp"
+  for keep in $KEEP; do
+    for select in $SELECTIONS; do
+      echo "== $W: $select selection, keeping $keep of the voxel map's points =="
+      make_map "$select" "$keep"
+      evaluate "${select}_$keep" "$MAP"
+      row "${select}_$keep" "$select" "$MAP" >> "$TABLE.tmp"
+    done
+  done
+done
+mv "$TABLE.tmp" "$TABLE"
+cat "$TABLE"
+echo "table in $TABLE"
