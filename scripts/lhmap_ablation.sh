@@ -50,17 +50,25 @@ world() {
 
 pcd_points() { head -c 2000 "$1" | grep -a '^POINTS' | cut -d' ' -f2; }
 
-# make_map SELECT KEEP: the world's LHMap of that selection at that budget, into $MAP.
+# make_map SELECT KEEP: the world's LHMap of that selection at that budget, into $MAP. A union
+# short of the budget is made again with twice the points a frame (up to three times), so that
+# both selections are compared at the same number of points.
 make_map() {
-  local select=$1 keep=$2 budget
+  local select=$1 keep=$2 budget per_frame=$PER_FRAME tries
   budget=$(awk -v n="$(pcd_points "$VOXEL")" -v k="$keep" 'BEGIN { printf "%d", n * k + 0.5 }')
   MAP="$OUT/$W/${select}_$keep.lhmap"
   [[ -f "$MAP" ]] && return 0
-  local args=(--dataset "$DATASET" --sequence "$SEQ" --map "$VOXEL" --select "$select"
-    --points-per-frame "$PER_FRAME" --max-points "$budget" --out "$MAP" --quiet)
-  [[ -n "$POSES" ]] && args+=(--poses "$POSES")
-  [[ $select == network ]] && args+=(--config configs/make_lhmap.yaml --model "$MODEL")
-  "$LHMAP" make-lhmap "${args[@]}" | sed "s|^|  [$W $select $keep] |"
+  for tries in 1 2 3 4; do
+    local args=(--dataset "$DATASET" --sequence "$SEQ" --map "$VOXEL" --select "$select"
+      --points-per-frame "$per_frame" --max-points "$budget" --out "$MAP.tmp.lhmap" --quiet)
+    [[ -n "$POSES" ]] && args+=(--poses "$POSES")
+    [[ $select == network ]] && args+=(--config configs/make_lhmap.yaml --model "$MODEL")
+    "$LHMAP" make-lhmap "${args[@]}" | sed "s|^|  [$W $select $keep] |"
+    (($(pcd_points "$MAP.tmp.lhmap.pcd") >= budget || tries == 4)) && break
+    per_frame=$((per_frame * 2))
+  done
+  mv "$MAP.tmp.lhmap.pcd" "$MAP.pcd"
+  mv "$MAP.tmp.lhmap" "$MAP"
 }
 
 # evaluate NAME MAPFILE: the hybrid localizer on MAPFILE once per seed, into $OUT/$W/eval_NAME_sSEED.
