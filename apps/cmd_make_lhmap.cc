@@ -25,12 +25,12 @@ void PrintSizes(const MakeLHMapArgs& args, const LHMapFile& lhmap, const nn::Mak
                 double seconds_per_frame) {
   std::error_code ec;
   const auto map_file = std::filesystem::file_size(args.map, ec);
-  const double map_mb = (ec || args.map.empty() ? 16.0 * lhmap.source_points : map_file) / 1e6;
+  const double map_mb = (ec ? 16.0 * lhmap.source_points : map_file) / 1e6;  // no --map: ec
   const double lhmap_mb = std::filesystem::file_size(args.out) / 1e6;
   const double kept = lhmap.source_points ? double(lhmap.points.size()) / lhmap.source_points : 0;
   std::printf("voxel map: %llu points, %.2f MB%s\n",
               static_cast<unsigned long long>(lhmap.source_points), map_mb,
-              ec || args.map.empty() ? " (as a binary PCD)" : " (its PCD)");
+              ec ? " (as a binary PCD)" : " (its PCD)");
   std::printf(
       "LHMap (%s, %d per frame%s): %zu points (%.1f%% fewer), %.3f MB (%.1f%% smaller), "
       "%.0f ms per frame\n",
@@ -85,7 +85,8 @@ void Run(const MakeLHMapArgs& args) {
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   WriteLHMap(args.out, lhmap_file);
   WritePcd(args.out + ".pcd", lhmap_file.points);
-  PrintSizes(args, lhmap_file, options, seconds / std::max<size_t>(1, data.size()));
+  const size_t frames = (data.size() + options.frame_step - 1) / options.frame_step;
+  PrintSizes(args, lhmap_file, options, seconds / std::max<size_t>(1, frames));
 }
 }  // namespace
 

@@ -251,6 +251,25 @@ TEST(Cli, MakeLHMapRandomBaseline) {
   EXPECT_NE(r.out.find("--model is required"), std::string::npos) << r.out;
 }
 
+TEST(Cli, MakeLHMapWithTheShippedNetwork) {
+  // The shipped LHMap network loads with its config and cuts a sequence's map to a budget.
+  test::TempDir dir;
+  test::SimulateTiny(dir / "data", 2);
+  const std::string source = LHMAP_SOURCE_DIR;
+  const CliRun r = RunCli("make-lhmap --dataset " + dir / "data" + " --config " + source +
+                          "/configs/make_lhmap.yaml --model " + source +
+                          "/models/lhmap_cpu.ckpt --points-per-frame 400 --max-points 500 --quiet"
+                          " --out " +
+                          dir / "n.lhmap");
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  EXPECT_NE(r.out.find("LHMap (network, 400 per frame, at most 500): "), std::string::npos)
+      << r.out;
+  const LHMapFile lhmap = ReadLHMap(dir / "n.lhmap");
+  EXPECT_EQ(lhmap.selection, "network");
+  EXPECT_GT(lhmap.points.size(), 100u);
+  EXPECT_LE(lhmap.points.size(), 500u);
+}
+
 TEST(Cli, BadInputGivesOneLineAndNoPartialOutput) {
   test::TempDir dir;
   const std::string tiny = std::string(LHMAP_SOURCE_DIR) + "/configs/sim/tiny.yaml";
@@ -271,9 +290,15 @@ TEST(Cli, BadInputGivesOneLineAndNoPartialOutput) {
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_NE(r.out.find("--perturb '1'"), std::string::npos) << r.out;
   EXPECT_FALSE(std::filesystem::exists(dir / "d.png"));
-  r = RunCli("build-map --dataset " + dir.path() + " --out /nonexistent/dir/map.pcd --quiet");
+  // An output folder that cannot be made (a file stands in its way) is named before the work; a
+  // missing one is made.
+  test::WriteText(dir / "plain", "a file\n");
+  r = RunCli("build-map --dataset " + dir.path() + " --out " + dir / "plain/map.pcd --quiet");
   EXPECT_EQ(r.exit_code, 1);
-  EXPECT_NE(r.out.find("/nonexistent/dir"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("plain: output folder is not writable"), std::string::npos) << r.out;
+  r = RunCli("build-map --dataset " + dir.path() + " --out " + dir / "new/map.pcd --quiet");
+  EXPECT_EQ(r.exit_code, 0) << r.out;
+  EXPECT_TRUE(std::filesystem::exists(dir / "new/map.pcd"));
   r = RunCli("simulate --config " + tiny + " --set sim.lidar.beams=1 --out " + dir / "x");
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_NE(r.out.find("sim.lidar.beams must be in [2, 256], got 1"), std::string::npos) << r.out;
