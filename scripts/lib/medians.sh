@@ -1,3 +1,4 @@
+# shellcheck shell=bash
 # Shared by the evaluation scripts (source it): medians of lhmap evaluate's errors CSVs.
 
 # pass_medians COL FILE...: one line "pass median count" per pass (0: the initial pose) of the
