@@ -58,6 +58,8 @@ uint64_t GetVarint(const std::string& in, size_t* pos, const std::string& path) 
 
 constexpr double kMaxCoordinateM = 1e7;  // beyond it a coordinate is garbage, not a map
 
+bool IsGridStep(double step_m) { return step_m >= kLHMapMinStepM && step_m <= kLHMapMaxStepM; }
+
 // One point on the grid: its tile, its offset in the tile in grid steps, its intensity code.
 struct GridPoint {
   std::array<int64_t, 3> tile;
@@ -82,6 +84,12 @@ void CheckWritable(const LHMapFile& m) {
   if (!m.points.intensity.empty() && m.points.intensity.size() != m.points.size()) {
     throw std::invalid_argument("LHMap: " + std::to_string(m.points.intensity.size()) +
                                 " intensities for " + std::to_string(m.points.size()) + " points");
+  }
+  std::vector<uint32_t> indices = m.source_index;
+  std::sort(indices.begin(), indices.end());
+  if (const auto twice = std::adjacent_find(indices.begin(), indices.end());
+      twice != indices.end()) {
+    throw std::invalid_argument("LHMap: source index " + std::to_string(*twice) + " appears twice");
   }
   for (size_t i = 0; i < m.points.size(); ++i) {
     const bool finite_intensity =
@@ -125,11 +133,7 @@ void PutTiles(const std::vector<GridPoint>& grid, bool indexed, std::string* out
       for (uint16_t o : grid[k].offset) Put<uint16_t>(out, o);
       Put<uint8_t>(out, grid[k].intensity);
     }
-    for (size_t k = begin; indexed && k < end; ++k) {
-      if (k > begin && grid[k].source_index == grid[k - 1].source_index) {
-        throw std::invalid_argument("LHMap: source index " + std::to_string(grid[k].source_index) +
-                                    " appears twice");
-      }
+    for (size_t k = begin; indexed && k < end; ++k) {  // unique (CheckWritable), so increasing
       PutVarint(out, k == begin ? grid[k].source_index
                                 : grid[k].source_index - grid[k - 1].source_index - 1);
     }
@@ -222,8 +226,7 @@ void ReadV2Tiles(const std::string& in, size_t pos, uint64_t n, const std::strin
   if ((flags & ~kHasSourceIndex) != 0) {
     throw FileError(path + ": unknown LHMap flags " + std::to_string(flags));
   }
-  if (!(step >= kLHMapMinStepM && step <= kLHMapMaxStepM) || !std::isfinite(i_min) ||
-      !std::isfinite(i_max) || i_min > i_max) {
+  if (!IsGridStep(step) || !std::isfinite(i_min) || !std::isfinite(i_max) || i_min > i_max) {
     throw FileError(path + ": bad LHMap grid: step " + std::to_string(step) + " m (want " +
                     std::to_string(kLHMapMinStepM) + " to " + std::to_string(kLHMapMaxStepM) +
                     "), intensities " + std::to_string(i_min) + " to " + std::to_string(i_max));
@@ -249,7 +252,7 @@ void ReadV2Tiles(const std::string& in, size_t pos, uint64_t n, const std::strin
 }  // namespace
 
 void WriteLHMap(const std::string& path, const LHMapFile& m, double step_m) {
-  if (!(step_m >= kLHMapMinStepM && step_m <= kLHMapMaxStepM)) {
+  if (!IsGridStep(step_m)) {
     throw std::invalid_argument("LHMap grid step " + std::to_string(step_m) + " m: want " +
                                 std::to_string(kLHMapMinStepM) + " to " +
                                 std::to_string(kLHMapMaxStepM));

@@ -151,6 +151,11 @@ TEST(LHMapFile, BadInputIsNamed) {
   twice.points.points[1] = twice.points.points[0];
   twice.source_index[1] = twice.source_index[0];
   EXPECT_THROW(WriteLHMap(dir / "twice.lhmap", twice), std::invalid_argument);
+  LHMapFile twice_apart = m;  // the same source index at points in different tiles
+  twice_apart.points.points[2] = Eigen::Vector3f(-400.0f, 0.0f, 800.0f);
+  twice_apart.points.points[3] = Eigen::Vector3f(700.0f, 0.0f, -300.0f);
+  twice_apart.source_index[3] = twice_apart.source_index[2];
+  EXPECT_THROW(WriteLHMap(dir / "twice.lhmap", twice_apart), std::invalid_argument);
   LHMapFile nan = m;
   nan.points.points[3].y() = std::numeric_limits<float>::quiet_NaN();
   EXPECT_THROW(WriteLHMap(dir / "nan.lhmap", nan), std::invalid_argument);
