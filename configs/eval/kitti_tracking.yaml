@@ -23,6 +23,10 @@ localizer:
   resize_scale: 0.5
   hold_low_inlier_passes: true
   held_pass_takes_mlp: false
+  # The prior's own bound: +-0.3 m per axis is at most sqrt(3) x 0.3 = 0.52 m from the truth, so an
+  # estimate further than that from the prior is one the prior rules out, and is not flagged
+  # successful (set from the protocol's bound, not tuned).
+  flag_max_distance_from_prior_m: 0.52
 network:
   preset: cpu
 torch:

@@ -316,6 +316,27 @@ TEST_F(LocalizerRulesTest, ALowInlierPassHoldsItsStartWhenAsked) {
   EXPECT_NE(took.reason.find("took its MLP pose"), std::string::npos) << took.reason;
 }
 
+// localizer.flag_max_distance_from_prior_m: a good solve that ends further from the prior than
+// the bound is not flagged successful (its pose is kept); within it, or with the check off, it is.
+TEST_F(LocalizerRulesTest, AnEstimateFarFromThePriorIsNotFlaggedWhenAsked) {
+  const Rigid3d prior = Shift(0.4, 0.0, 0.3);  // 0.5 m from the truth, where the flow leads
+  const std::vector<test::ScriptedStep> script = {ToTruth(prior), test::ScriptedStep()};
+  LocalizerOptions o = Options();
+  const LocalizationResult unchecked = Run(o, script, prior);
+  ASSERT_TRUE(unchecked.success) << unchecked.reason;
+  o.flag_max_distance_from_prior_m = 0.6;
+  const LocalizationResult within = Run(o, script, prior);
+  EXPECT_TRUE(within.success) << within.reason;
+  o.flag_max_distance_from_prior_m = 0.4;
+  const LocalizationResult far = Run(o, script, prior);
+  EXPECT_FALSE(far.success);
+  EXPECT_EQ(far.status, LocalizationStatus::kFarFromPrior);
+  EXPECT_NE(far.reason.find("flag_max_distance_from_prior_m"), std::string::npos) << far.reason;
+  EXPECT_LT(TranslationDistance(far.cam_from_map, unchecked.cam_from_map), kExact);
+  o.flag_max_distance_from_prior_m = -1.0;
+  EXPECT_THROW(o.Check(), std::invalid_argument);
+}
+
 TEST_F(LocalizerRulesTest, BadInputsGiveErrorsOrReasons) {
   test::ScriptedStep stay;
   cv::Mat small;

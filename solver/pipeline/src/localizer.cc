@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <opencv2/imgproc.hpp>
 #include <optional>
 #include <stdexcept>
@@ -58,6 +59,8 @@ void LocalizerOptions::Check() const {
   CheckInRange("localizer.min_projected_points", min_projected_points, 6, 100000000);
   CheckInRange("localizer.max_pass_step_m", max_pass_step_m, 0.01, 1e4);
   CheckInRange("localizer.min_inlier_ratio", min_inlier_ratio, 0.0, 1.0);
+  CheckInRange("localizer.flag_max_distance_from_prior_m", flag_max_distance_from_prior_m, 0.0,
+               1e4);
   crop.Check();
   projection.Check();
   refiner.Check();
@@ -164,7 +167,7 @@ LocalizationResult Localizer::Localize(const cv::Mat& image_bgr, const PinholeCa
     AlignToEdges(image_bgr, camera, last, &frame, &estimate, &result);
   }
   // Finish: the covariance, the status and the success flag.
-  Finish(estimate, last, &result);
+  Finish(estimate, cam_from_map_prior, last, &result);
   return result;
 }
 
@@ -373,7 +376,7 @@ void Localizer::AlignToEdges(const cv::Mat& image_bgr, const PinholeCamera& came
   result->times.solver_s += seconds;
 }
 
-void Localizer::Finish(const Rigid3d& estimate, const LastSolve& last,
+void Localizer::Finish(const Rigid3d& estimate, const Rigid3d& prior, const LastSolve& last,
                        LocalizationResult* result) const {
   result->cam_from_map = estimate;
   if (!result->reason.empty()) return;  // stopped: no covariance
@@ -399,6 +402,18 @@ void Localizer::Finish(const Rigid3d& estimate, const LastSolve& last,
                             "MLP pose (localizer.held_pass_takes_mlp)"
                           : " correspondences agree with the last pass's solve; the pass kept its "
                             "start (localizer.hold_low_inlier_passes)");
+    return;
+  }
+  const double from_prior_m = ComputePoseError(estimate, prior).translation_m;
+  if (options_.flag_max_distance_from_prior_m > 0.0 &&
+      from_prior_m > options_.flag_max_distance_from_prior_m) {
+    result->status = LocalizationStatus::kFarFromPrior;
+    char reason[160];
+    std::snprintf(reason, sizeof(reason),
+                  "the estimate lies %.2f m from the prior, beyond "
+                  "localizer.flag_max_distance_from_prior_m (%.2f m)",
+                  from_prior_m, options_.flag_max_distance_from_prior_m);
+    result->reason = reason;
     return;
   }
   result->success = true;

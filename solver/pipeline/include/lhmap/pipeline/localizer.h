@@ -74,6 +74,11 @@ struct LocalizerOptions {
   /// With hold_low_inlier_passes: such a pass takes its MLP pose (the network's direct pose)
   /// instead of its start, for a network whose pose is better than its flow (docs/real_frames.md).
   bool held_pass_takes_mlp = false;
+  /// > 0: the success flag also needs the final estimate within this distance of the prior it
+  /// started from (status kFarFromPrior otherwise): for a tracking prior, the prior's own bound
+  /// (e.g. sqrt(3) x its per-axis bound), so that an estimate the prior rules out is not flagged
+  /// good (configs/eval/kitti_tracking.yaml, docs/real_frames.md). 0: no such check.
+  double flag_max_distance_from_prior_m = 0.0;
   CropOptions crop;
   ProjectionOptions projection;
   RefinerOptions refiner;
@@ -102,6 +107,7 @@ struct LocalizerOptions {
     v("min_inlier_ratio", min_inlier_ratio);
     v("hold_low_inlier_passes", hold_low_inlier_passes);
     v("held_pass_takes_mlp", held_pass_takes_mlp);
+    v("flag_max_distance_from_prior_m", flag_max_distance_from_prior_m);
   }
   void Check() const;
 };
@@ -148,7 +154,15 @@ struct PassResult {
 
 /// Why a localization is not successful. kNoMap and kBadPrior mean the input cannot be localized
 /// (no map near the prior, a non-finite prior); the others are quality flags on a result.
-enum class LocalizationStatus { kOk, kNoMap, kBadPrior, kDiverged, kSolveFailed, kLowInliers };
+enum class LocalizationStatus {
+  kOk,
+  kNoMap,
+  kBadPrior,
+  kDiverged,
+  kSolveFailed,
+  kLowInliers,
+  kFarFromPrior,  // LocalizerOptions::flag_max_distance_from_prior_m
+};
 
 struct LocalizationResult {
   bool success = false;
@@ -202,7 +216,8 @@ class Localizer {
   bool WantsSecondStart(int pass, const PassResult& pass_result) const;
   void AlignToEdges(const cv::Mat& image_bgr, const PinholeCamera& camera, const LastSolve& last,
                     Frame* frame, Rigid3d* estimate, LocalizationResult* result) const;
-  void Finish(const Rigid3d& estimate, const LastSolve& last, LocalizationResult* result) const;
+  void Finish(const Rigid3d& estimate, const Rigid3d& prior, const LastSolve& last,
+              LocalizationResult* result) const;
 
   LocalizerOptions options_;
   std::vector<std::unique_ptr<PoseNetwork>> networks_;  // one per distinct checkpoint
