@@ -1,5 +1,8 @@
 #include "lhmap/nn/lhmap_net.h"
 
+#include <stdexcept>
+#include <vector>
+
 #include "lhmap/core/config.h"
 
 namespace lhmap::nn {
@@ -10,6 +13,14 @@ torch::Tensor LRelu(const torch::Tensor& x) { return torch::leaky_relu(x, 0.1); 
 
 torch::nn::Conv2d Conv(int in, int out, int stride = 1) {
   return torch::nn::Conv2d(torch::nn::Conv2dOptions(in, out, 3).stride(stride).padding(1));
+}
+
+// For each ground-truth-view pixel, the flat index [B, H*W] of its point's perturbed-view pixel.
+torch::Tensor InitPixelIndex(const torch::Tensor& gt_to_init, int64_t h, int64_t w) {
+  const torch::Tensor px = gt_to_init.flatten(2);  // [B, 2, H*W]
+  const torch::Tensor ix = px.select(1, 0).round().clamp(0, w - 1).to(torch::kLong);
+  const torch::Tensor iy = px.select(1, 1).round().clamp(0, h - 1).to(torch::kLong);
+  return iy * w + ix;
 }
 
 }  // namespace
@@ -106,11 +117,8 @@ LHMapNetOutput LHMapNetImpl::forward(const torch::Tensor& rgb, const torch::Tens
   out.selected_gt = torch::zeros({b, h * w}, rgb.options());
   out.selected_gt.scatter_(1, top, 1.0);
   out.selected_gt = (out.selected_gt * both_visible.flatten(1)).view({b, 1, h, w});
-  const torch::Tensor px = gt_to_init.flatten(2);  // [B, 2, H*W]
-  const torch::Tensor ix = px.select(1, 0).round().clamp(0, w - 1).to(torch::kLong);
-  const torch::Tensor iy = px.select(1, 1).round().clamp(0, h - 1).to(torch::kLong);
   out.selected_init = torch::zeros({b, h * w}, rgb.options());
-  out.selected_init.scatter_add_(1, iy * w + ix, out.selected_gt.flatten(1));
+  out.selected_init.scatter_add_(1, InitPixelIndex(gt_to_init, h, w), out.selected_gt.flatten(1));
   out.selected_init = out.selected_init.clamp_max(1.0).view({b, 1, h, w});
   const torch::Tensor selected_depth = (init_depth * out.selected_init).detach();
   // Stage 2: the localization network on the selected points only.
@@ -125,6 +133,30 @@ torch::Tensor LHMapLoss(const LHMapNetOutput& out, const torch::Tensor& q_gt,
                         const torch::Tensor& t_gt, const LossOptions& o) {
   return o.alpha * PoseLoss(out.q0, out.t0, q_gt, t_gt, o.lambda) +
          o.beta * PoseLoss(out.stage2.rotation_wxyz, out.stage2.translation, q_gt, t_gt, o.lambda);
+}
+
+torch::Tensor HeatFlowTargetLoss(const torch::Tensor& score, const torch::Tensor& flow_px,
+                                 const torch::Tensor& flow_gt, const torch::Tensor& flow_mask,
+                                 const torch::Tensor& both_visible, const torch::Tensor& gt_to_init,
+                                 double scale_px) {
+  const int64_t b = score.size(0), h = score.size(2), w = score.size(3);
+  const std::vector<int64_t> one = {b, 1, h, w}, two = {b, 2, h, w};
+  if (score.sizes() != one || flow_px.sizes() != two || flow_gt.sizes() != two ||
+      flow_mask.sizes() != one || both_visible.sizes() != one || gt_to_init.sizes() != two) {
+    throw std::invalid_argument(
+        "HeatFlowTargetLoss: score, flow, flow target, masks and gt_to_init must share [B, H, W]");
+  }
+  torch::Tensor target;
+  {
+    torch::NoGradGuard no_grad;
+    const torch::Tensor epe = (flow_px - flow_gt).pow(2).sum(1).add(1e-12).sqrt().flatten(1);
+    const torch::Tensor index = InitPixelIndex(gt_to_init, h, w);
+    const torch::Tensor has_target = (flow_mask.flatten(1) > 0).to(score.dtype()).gather(1, index);
+    target = torch::exp(-epe.gather(1, index) / scale_px) * has_target * both_visible.flatten(1);
+    target = target / target.sum(1, true).clamp_min(1e-12);
+  }
+  const torch::Tensor p = score.flatten(1) / score.flatten(1).sum(1, true).clamp_min(1e-12);
+  return -(target * torch::log(p + 1e-12)).sum(1).mean();
 }
 
 }  // namespace lhmap::nn

@@ -13,6 +13,8 @@ void LossOptions::Check() const {
   CheckInRange("match_weight", match_weight, 0.0, 1e6);
   CheckInRange("alpha", alpha, 0.0, 1.0);
   CheckInRange("beta", beta, 0.0, 1.0);
+  CheckInRange("heat_target_weight", heat_target_weight, 0.0, 1e6);
+  CheckInRange("heat_target_scale_px", heat_target_scale_px, 1e-3, 1e3);
 }
 
 torch::Tensor QuaternionAngleLoss(const torch::Tensor& q_pred, const torch::Tensor& q_gt) {

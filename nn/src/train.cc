@@ -443,6 +443,18 @@ TrainResult Train(const TrainOptions& o, const PoseNetOptions& network,
         const LHMapNetOutput out = lhmap_net->forward(batch.rgb, batch.depth, batch.gt_depth,
                                                       batch.both_visible, batch.gt_to_init);
         loss = LHMapLoss(out, batch.q_gt, batch.t_gt, loss_options);
+        if (loss_options.heat_target_weight > 0.0) {
+          // The heat's per-point target: the localizer's flow on the whole perturbed depth.
+          torch::Tensor full_flow;
+          {
+            torch::NoGradGuard no_grad;
+            full_flow = lhmap_net->localization()->forward(batch.rgb, batch.depth).flow_px;
+          }
+          loss = loss + loss_options.heat_target_weight *
+                            HeatFlowTargetLoss(out.score, full_flow, batch.flow, batch.mask,
+                                               batch.both_visible, batch.gt_to_init,
+                                               loss_options.heat_target_scale_px);
+        }
         l_t = TranslationLoss(out.stage2.translation, batch.t_gt);
         l_q = QuaternionAngleLoss(out.stage2.rotation_wxyz, batch.q_gt);
         epe = MaskedFlowEpe(out.stage2.flow_px, batch.flow, batch.mask);

@@ -3,6 +3,8 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include "lhmap/core/config.h"
 #include "lhmap/nn/tensor_image.h"
 #include "lhmap/nn/training_data.h"
@@ -72,6 +74,69 @@ TEST(LHMapNet, SelectsTopNAmongPointsVisibleInBothViewsAndLearns) {
   }
   EXPECT_LT(LHMapLoss(net->forward(rgb, init, gt, both, map), q_gt, t_gt, loss).item<double>(),
             0.5 * first);
+}
+
+// A 4x4 frame with two points visible in both views: the point at ground-truth pixel (0, 0) lies
+// at perturbed pixel (3, 3) and the one at (1, 2) at (2, 1). The localizer's flow is right at
+// perturbed pixel (3, 3) and `bad_px` off at (2, 1) and everywhere else.
+struct HeatTargetFrame {
+  torch::Tensor flow_px = torch::zeros({1, 2, 4, 4}), flow_gt = torch::zeros({1, 2, 4, 4});
+  torch::Tensor mask = torch::ones({1, 1, 4, 4}), both = torch::zeros({1, 1, 4, 4});
+  torch::Tensor gt_to_init = torch::zeros({1, 2, 4, 4});
+  explicit HeatTargetFrame(double bad_px) {
+    flow_px.fill_(bad_px / std::sqrt(2.0));
+    flow_px.index_put_({0, torch::indexing::Slice(), 3, 3}, 0.0);
+    both.index_put_({0, 0, 0, 0}, 1.0);
+    both.index_put_({0, 0, 2, 1}, 1.0);
+    gt_to_init.index_put_({0, torch::indexing::Slice(), 0, 0}, torch::tensor({3.0f, 3.0f}));
+    gt_to_init.index_put_({0, torch::indexing::Slice(), 2, 1}, torch::tensor({2.0f, 1.0f}));
+  }
+  torch::Tensor Loss(const torch::Tensor& score, double scale_px) const {
+    return HeatFlowTargetLoss(score, flow_px, flow_gt, mask, both, gt_to_init, scale_px);
+  }
+};
+
+TEST(HeatFlowTargetLoss, IsTheCrossEntropyAgainstTheFlowErrorAtThePerturbedPixel) {
+  constexpr double kBadPx = 2.0, kScalePx = 1.0, kTolerance = 1e-5;
+  const HeatTargetFrame f(kBadPx);
+  // The target: exp(-e / scale) normalised over the two points, e read at the perturbed pixel.
+  const double good = 1.0 / (1.0 + std::exp(-kBadPx / kScalePx)), bad = 1.0 - good;
+  torch::Tensor at_target = torch::zeros({1, 1, 4, 4});
+  at_target.index_put_({0, 0, 0, 0}, good);
+  at_target.index_put_({0, 0, 2, 1}, bad);
+  const double entropy = -(good * std::log(good) + bad * std::log(bad));
+  // The heat's scale does not matter (it is normalised): 64 channels sum to 64.
+  EXPECT_NEAR(f.Loss(64.0 * at_target, kScalePx).item<double>(), entropy, kTolerance);
+  // Any other heat costs more: uniform over the frame, or swapped between the two points.
+  EXPECT_GT(f.Loss(torch::ones({1, 1, 4, 4}), kScalePx).item<double>(), entropy + 0.1);
+  torch::Tensor swapped = torch::zeros({1, 1, 4, 4});
+  swapped.index_put_({0, 0, 0, 0}, bad);
+  swapped.index_put_({0, 0, 2, 1}, good);
+  EXPECT_GT(f.Loss(swapped, kScalePx).item<double>(), entropy + 0.1);
+  // A larger scale flattens the target towards equal weights (its entropy towards log 2).
+  torch::Tensor even = torch::zeros({1, 1, 4, 4});
+  even.index_put_({0, 0, 0, 0}, 0.5);
+  even.index_put_({0, 0, 2, 1}, 0.5);
+  EXPECT_NEAR(f.Loss(even, 1e3).item<double>(), std::log(2.0), 1e-3);
+}
+
+TEST(HeatFlowTargetLoss, ItsGradientRaisesTheHeatWhereTheFlowIsRight) {
+  const HeatTargetFrame f(3.0);
+  const torch::Tensor logits = torch::zeros({1, 1, 4, 4}, torch::requires_grad());
+  const torch::Tensor score = torch::softmax(logits.flatten(1), 1).view({1, 1, 4, 4});
+  f.Loss(score, 1.0).backward();
+  const torch::Tensor g = logits.grad();
+  EXPECT_LT(g[0][0][0][0].item<double>(), 0.0);  // the point whose flow is right: up
+  EXPECT_LT(g[0][0][0][0].item<double>(), g[0][0][2][1].item<double>());
+  EXPECT_GT(g[0][0][3][3].item<double>(), 0.0);  // a pixel without a point visible in both: down
+}
+
+TEST(HeatFlowTargetLoss, RefusesShapesThatDoNotFit) {
+  const HeatTargetFrame f(1.0);
+  EXPECT_THROW(f.Loss(torch::ones({1, 1, 4, 5}), 1.0), std::invalid_argument);
+  EXPECT_THROW(HeatFlowTargetLoss(torch::ones({1, 1, 4, 4}), f.flow_px.narrow(1, 0, 1), f.flow_gt,
+                                  f.mask, f.both, f.gt_to_init, 1.0),
+               std::invalid_argument);
 }
 
 }  // namespace

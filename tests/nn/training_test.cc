@@ -276,20 +276,45 @@ TEST_F(TinySequenceTest, TrainingWritesCheckpointLogsAndResumes) {
   const auto posenet_weights = posenet->named_parameters();
   const auto initial = untrained->named_parameters();
   int stage_parameters = 0;
-  double heat_moved = 0;
+  // The largest change of the heat head's weights from their initial values.
+  auto heat_moved = [&](LHMapNet& trained) {
+    double moved = 0;
+    for (const auto& p : trained->named_parameters()) {
+      if (p.key().rfind("heat_head.", 0) == 0) {
+        moved = std::max(moved, (p.value() - *initial.find(p.key())).abs().max().item<double>());
+      }
+    }
+    return moved;
+  };
   for (const auto& p : frozen->named_parameters()) {
     if (p.key().rfind("localization.", 0) == 0) {
       const torch::Tensor* v = posenet_weights.find(p.key().substr(13));
       ASSERT_NE(v, nullptr) << p.key();
       EXPECT_TRUE(p.value().equal(*v)) << p.key();
       ++stage_parameters;
-    } else if (p.key().rfind("heat_head.", 0) == 0) {
-      heat_moved =
-          std::max(heat_moved, (p.value() - *initial.find(p.key())).abs().max().item<double>());
     }
   }
   EXPECT_EQ(stage_parameters, static_cast<int>(posenet_weights.size()));
-  EXPECT_GT(heat_moved, 1e-4);
+  EXPECT_GT(heat_moved(frozen), 1e-4);
+  // With Eq. LOSS_1 weighted to nothing, the heat learns from its per-point target alone, and not
+  // at all without it (no weight decay: Adam would turn its tiny gradient into full steps).
+  t.weight_decay = 0.0;
+  auto heat_moved_by_target = [&](double weight) {
+    LossOptions target_only;
+    target_only.alpha = 0.0;
+    target_only.beta = 0.0;
+    target_only.heat_target_weight = weight;
+    test::TempDir dir;
+    t.out_dir = dir.path();
+    EXPECT_EQ(Train(t, n, l, target_only, s, runtime, false).steps, 2);
+    LHMapNet trained(l, n);
+    LoadModuleCheckpoint(dir / "model.ckpt", *trained, LHMapNetIdentity(l, n));
+    return heat_moved(trained);
+  };
+  EXPECT_GT(heat_moved_by_target(1.0), 1e-4);
+  EXPECT_EQ(heat_moved_by_target(0.0), 0.0);
+  t.out_dir = frozen_out.path();
+  t.weight_decay = TrainOptions().weight_decay;
   t.freeze = {"no_such_module"};
   EXPECT_THROW(Train(t, n, l, LossOptions(), s, runtime, false), std::invalid_argument);
   t.freeze = {"localization"};

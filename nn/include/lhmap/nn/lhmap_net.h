@@ -72,4 +72,16 @@ CheckpointIdentity LHMapNetIdentity(const LHMapNetOptions& options,
 torch::Tensor LHMapLoss(const LHMapNetOutput& out, const torch::Tensor& q_gt,
                         const torch::Tensor& t_gt, const LossOptions& options);
 
+/// The heat's per-point target (ours, docs/lhmap.md): `flow_px` [B,2,H,W] is the frozen
+/// localizer's flow on the full perturbed depth and `flow_gt`, `flow_mask` its target there; each
+/// point visible in both views gets the weight exp(-e / scale_px) for its end-point error e (read
+/// at its perturbed-view pixel, gt_to_init), normalised over the frame. Returns the mean over the
+/// batch of the cross-entropy of the heat, `score` [B,1,H,W] normalised over the pixels, against
+/// that distribution: least when the heat spreads evenly over the points whose flow is right.
+/// Throws std::invalid_argument when the shapes do not fit.
+torch::Tensor HeatFlowTargetLoss(const torch::Tensor& score, const torch::Tensor& flow_px,
+                                 const torch::Tensor& flow_gt, const torch::Tensor& flow_mask,
+                                 const torch::Tensor& both_visible, const torch::Tensor& gt_to_init,
+                                 double scale_px);
+
 }  // namespace lhmap::nn

@@ -16,6 +16,11 @@ struct LossOptions {
                                     // coarse_to_fine only)
   double match_weight = 1.0;        // weight of the matching loss (flow_decoder match only)
   double alpha = 0.6, beta = 0.4;   // Eq. LOSS_1 for the two stages of the LHMap network
+  // LHMap network only (ours): weight of the heat's per-point target, the cross-entropy of the
+  // heat against exp(-e / heat_target_scale_px) for the frozen localizer's flow error e at each
+  // point (HeatFlowTargetLoss, docs/lhmap.md); 0 leaves Eq. LOSS_1 alone.
+  double heat_target_weight = 0.0;
+  double heat_target_scale_px = 1.0;
 
   template <typename Visitor>
   void VisitFields(Visitor& v) {
@@ -26,6 +31,8 @@ struct LossOptions {
     v("match_weight", match_weight);
     v("alpha", alpha);
     v("beta", beta);
+    v("heat_target_weight", heat_target_weight);
+    v("heat_target_scale_px", heat_target_scale_px);
   }
   void Check() const;
 };
