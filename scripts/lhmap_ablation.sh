@@ -11,7 +11,8 @@
 # Outputs under $OUT/WORLD/ and the table in $OUT/table.md. Rerunning reuses the maps and runs made.
 # Environment: MODEL (models/lhmap_cpu.ckpt), KEEP ("0.20 0.10 0.05": the budgets as kept shares of
 # the voxel map's points), PER_FRAME (6000 points a frame before the cut), WORLDS ("sim real"),
-# SELECTIONS ("random network"),
+# SELECTIONS ("random network"), SPREAD (0: one ranking of the union; > 0: the cut spread over
+# cubes of this edge in metres, make_lhmap.spread_cell_m, for both selections),
 # SIM_SEEDS, REAL_SEEDS, DRIVE (../shared/data/kitti-raw-0009), REAL (out/real), OUT (out/ablation).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -21,6 +22,9 @@ KEEP=${KEEP:-0.20 0.10 0.05}
 PER_FRAME=${PER_FRAME:-6000}
 WORLDS=${WORLDS:-sim real}
 SELECTIONS=${SELECTIONS:-random network}
+SPREAD=${SPREAD:-0}
+SPREAD_LABEL=""
+[[ $SPREAD != 0 ]] && SPREAD_LABEL=", spread over ${SPREAD} m cubes"
 SIM_SEEDS=${SIM_SEEDS:-4 5 6}
 REAL_SEEDS=${REAL_SEEDS:-1 2 3}
 DRIVE=${DRIVE:-../shared/data/kitti-raw-0009}
@@ -60,7 +64,8 @@ make_map() {
   [[ -f "$MAP" ]] && return 0
   for tries in 1 2 3 4; do
     local args=(--dataset "$DATASET" --sequence "$SEQ" --map "$VOXEL" --select "$select"
-      --points-per-frame "$per_frame" --max-points "$budget" --out "$MAP.tmp.lhmap" --quiet)
+      --points-per-frame "$per_frame" --max-points "$budget" --out "$MAP.tmp.lhmap" --quiet
+      --set make_lhmap.spread_cell_m="$SPREAD")
     [[ -n "$POSES" ]] && args+=(--poses "$POSES")
     [[ $select == network ]] && args+=(--config configs/make_lhmap.yaml --model "$MODEL")
     "$LHMAP" make-lhmap "${args[@]}" | sed "s|^|  [$W $select $keep] |"
@@ -117,7 +122,7 @@ for W in $WORLDS; do
       echo "== $W: $select selection, keeping $keep of the voxel map's points =="
       make_map "$select" "$keep"
       evaluate "${select}_$keep" "$MAP"
-      row "${select}_$keep" "$select" "$MAP" >> "$TABLE.tmp"
+      row "${select}_$keep" "$select$SPREAD_LABEL" "$MAP" >> "$TABLE.tmp"
     done
   done
 done

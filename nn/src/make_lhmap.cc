@@ -1,7 +1,9 @@
 #include "lhmap/nn/make_lhmap.h"
 
 #include <algorithm>
+#include <cmath>
 #include <random>
+#include <unordered_map>
 
 #include "lhmap/core/config.h"
 #include "lhmap/core/progress.h"
@@ -14,6 +16,7 @@ void MakeLHMapOptions::Check() const {
   CheckInRange("points_per_frame", points_per_frame, 1, 1e7);
   CheckInRange("frame_step", frame_step, 1, 1e6);
   CheckInRange("max_points", max_points, 0, 2e9);
+  CheckInRange("spread_cell_m", spread_cell_m, 0.0, 1e4);
 }
 
 namespace {
@@ -48,23 +51,46 @@ std::vector<std::pair<cv::Point, float>> SelectInFrame(const MappingSample& m, L
   return selected;
 }
 
-// The kept points' indices in the source map, cut to `max_points` by `rank` (highest first).
-std::vector<uint32_t> CutToBudget(const std::vector<double>& rank, const std::vector<uint8_t>& keep,
-                                  int max_points) {
+// Each kept point's place in its cube of edge `cell_m` by `rank` (0 for the cube's highest), so
+// that ordering by it first spreads a cut over the cubes.
+std::vector<double> PlaceInCell(const std::vector<uint32_t>& kept, const std::vector<double>& rank,
+                                const PointMap& map, double cell_m) {
+  std::unordered_map<uint64_t, std::vector<uint32_t>> cells;
+  for (uint32_t i : kept) {
+    const Eigen::Vector3f& p = map.points[i];
+    auto key = [&](float v) { return static_cast<uint64_t>(std::floor(v / cell_m)) & 0x1FFFFF; };
+    cells[key(p.x()) | key(p.y()) << 21 | key(p.z()) << 42].push_back(i);
+  }
+  std::vector<double> place(map.size(), 0.0);
+  for (auto& [key, members] : cells) {
+    std::sort(members.begin(), members.end(),
+              [&](uint32_t a, uint32_t b) { return rank[a] > rank[b]; });
+    for (size_t k = 0; k < members.size(); ++k) place[members[k]] = static_cast<double>(k);
+  }
+  return place;
+}
+
+}  // namespace
+
+std::vector<uint32_t> CutLHMapToBudget(const std::vector<double>& rank,
+                                       const std::vector<uint8_t>& keep, int max_points,
+                                       const PointMap& map, double cell_m) {
   std::vector<uint32_t> kept;
   for (size_t i = 0; i < keep.size(); ++i) {
     if (keep[i]) kept.push_back(static_cast<uint32_t>(i));
   }
   if (max_points > 0 && kept.size() > static_cast<size_t>(max_points)) {
+    const std::vector<double> place =
+        cell_m > 0.0 ? PlaceInCell(kept, rank, map, cell_m) : std::vector<double>(map.size(), 0.0);
     std::nth_element(kept.begin(), kept.begin() + max_points, kept.end(),
-                     [&](uint32_t a, uint32_t b) { return rank[a] > rank[b]; });
+                     [&](uint32_t a, uint32_t b) {
+                       return place[a] != place[b] ? place[a] < place[b] : rank[a] > rank[b];
+                     });
     kept.resize(max_points);
     std::sort(kept.begin(), kept.end());
   }
   return kept;
 }
-
-}  // namespace
 
 LHMapFile MakeLHMap(const SequenceSamples& samples, const std::string& checkpoint,
                     const LHMapNetOptions& lhmap, const PoseNetOptions& network,
@@ -106,7 +132,7 @@ LHMapFile MakeLHMap(const SequenceSamples& samples, const std::string& checkpoin
   out.source_points = map.size();
   out.points_per_frame = static_cast<uint32_t>(o.points_per_frame);
   out.selection = o.select;
-  for (uint32_t i : CutToBudget(rank, keep, o.max_points)) {
+  for (uint32_t i : CutLHMapToBudget(rank, keep, o.max_points, map, o.spread_cell_m)) {
     out.points.points.push_back(map.points[i]);
     out.points.intensity.push_back(map.intensity[i]);
     out.source_index.push_back(i);

@@ -88,5 +88,39 @@ TEST(MakeLHMap, RandomAndNetworkSelectionsAreSubsetsOfTheMapAndRoundTrip) {
   EXPECT_THROW(ReadLHMap(dir / "none.lhmap"), FileError);
 }
 
+// The budget's cut: by rank alone it keeps the hottest cluster; spread over cubes it takes each
+// cube's hottest before any cube's second, so a cold cluster far away keeps its share.
+TEST(CutLHMapToBudget, SpreadsTheBudgetOverTheMapsCubes) {
+  PointMap map;
+  std::vector<double> rank;
+  for (int i = 0; i < 100; ++i) {  // a hot cluster within one 10 m cube
+    map.points.emplace_back(1.0f + 0.05f * i, 1.0f, 1.0f);
+    rank.push_back(10.0 + i);
+  }
+  for (int i = 0; i < 10; ++i) {  // a cold one 50 m away
+    map.points.emplace_back(51.0f + 0.1f * i, 1.0f, 1.0f);
+    rank.push_back(1.0 + i);
+  }
+  map.intensity.assign(map.points.size(), 0.0f);
+  std::vector<uint8_t> keep(map.points.size(), 1);
+  keep[5] = 0;  // not in the union: never kept
+  auto cold = [](const std::vector<uint32_t>& kept) {
+    return std::count_if(kept.begin(), kept.end(), [](uint32_t i) { return i >= 100; });
+  };
+  const std::vector<uint32_t> by_rank = CutLHMapToBudget(rank, keep, 20, map, 0.0);
+  ASSERT_EQ(by_rank.size(), 20u);
+  EXPECT_EQ(cold(by_rank), 0);
+  EXPECT_EQ(by_rank.front(), 80u);  // the 20 hottest: 80 .. 99, ascending
+  const std::vector<uint32_t> spread = CutLHMapToBudget(rank, keep, 20, map, 10.0);
+  ASSERT_EQ(spread.size(), 20u);
+  EXPECT_EQ(cold(spread), 10);
+  EXPECT_TRUE(std::is_sorted(spread.begin(), spread.end()));
+  EXPECT_EQ(spread[0], 90u);  // the hot cube's 10 hottest
+  // Within the budget nothing is cut, and the skipped point stays out.
+  const std::vector<uint32_t> all = CutLHMapToBudget(rank, keep, 0, map, 10.0);
+  EXPECT_EQ(all.size(), map.points.size() - 1);
+  EXPECT_EQ(std::count(all.begin(), all.end(), 5u), 0);
+}
+
 }  // namespace
 }  // namespace lhmap::nn

@@ -19,6 +19,11 @@ struct MakeLHMapOptions {
   /// the network's selection keeps the points with the most heat summed over the frames that
   /// chose them, the random one a uniform random subset. 0: the whole union.
   int max_points = 0;
+  /// > 0 (with max_points): the cut spreads over the map: the union's points are grouped in cubes
+  /// of this edge, and every cube gives its first point (the hottest, or a random one) before any
+  /// gives its second, and so on, so that the budget covers the map as evenly as the union does.
+  /// 0: one ranking over the whole union.
+  double spread_cell_m = 0.0;
 
   template <typename Visitor>
   void VisitFields(Visitor& v) {
@@ -27,9 +32,17 @@ struct MakeLHMapOptions {
     v("frame_step", frame_step);
     v("seed", seed);
     v("max_points", max_points);
+    v("spread_cell_m", spread_cell_m);
   }
   void Check() const;
 };
+
+/// The indices i with keep[i] (ascending), cut to `max_points` when there are more (0: no cut): by
+/// `rank`, highest first, or with `cell_m` > 0 by each point's place in its cube of that edge
+/// first (0 for the cube's highest rank) and then by rank (MakeLHMapOptions::spread_cell_m).
+std::vector<uint32_t> CutLHMapToBudget(const std::vector<double>& rank,
+                                       const std::vector<uint8_t>& keep, int max_points,
+                                       const PointMap& map, double cell_m);
 
 /// Runs the selection over every frame of the sequence at the ground-truth pose (no perturbation,
 /// so the result does not depend on a random draw) and returns the union, de-duplicated by source
