@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <random>
+#include <stdexcept>
 #include <unordered_map>
 
 #include "lhmap/core/config.h"
@@ -75,6 +76,10 @@ std::vector<double> PlaceInCell(const std::vector<uint32_t>& kept, const std::ve
 std::vector<uint32_t> CutLHMapToBudget(const std::vector<double>& rank,
                                        const std::vector<uint8_t>& keep, int max_points,
                                        const PointMap& map, double cell_m) {
+  if (rank.size() != map.size() || keep.size() != map.size()) {
+    throw std::invalid_argument(
+        "CutLHMapToBudget: rank and keep must hold one value per map point");
+  }
   std::vector<uint32_t> kept;
   for (size_t i = 0; i < keep.size(); ++i) {
     if (keep[i]) kept.push_back(static_cast<uint32_t>(i));

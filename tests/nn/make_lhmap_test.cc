@@ -120,6 +120,8 @@ TEST(CutLHMapToBudget, SpreadsTheBudgetOverTheMapsCubes) {
   const std::vector<uint32_t> all = CutLHMapToBudget(rank, keep, 0, map, 10.0);
   EXPECT_EQ(all.size(), map.points.size() - 1);
   EXPECT_EQ(std::count(all.begin(), all.end(), 5u), 0);
+  rank.pop_back();
+  EXPECT_THROW(CutLHMapToBudget(rank, keep, 20, map, 10.0), std::invalid_argument);
 }
 
 }  // namespace

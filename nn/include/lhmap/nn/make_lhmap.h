@@ -40,6 +40,7 @@ struct MakeLHMapOptions {
 /// The indices i with keep[i] (ascending), cut to `max_points` when there are more (0: no cut): by
 /// `rank`, highest first, or with `cell_m` > 0 by each point's place in its cube of that edge
 /// first (0 for the cube's highest rank) and then by rank (MakeLHMapOptions::spread_cell_m).
+/// Throws std::invalid_argument unless rank and keep hold one value per map point.
 std::vector<uint32_t> CutLHMapToBudget(const std::vector<double>& rank,
                                        const std::vector<uint8_t>& keep, int max_points,
                                        const PointMap& map, double cell_m);
