@@ -149,7 +149,7 @@ torch::Tensor HeatFlowTargetLoss(const torch::Tensor& score, const torch::Tensor
   torch::Tensor target;
   {
     torch::NoGradGuard no_grad;
-    const torch::Tensor epe = (flow_px - flow_gt).pow(2).sum(1).add(1e-12).sqrt().flatten(1);
+    const torch::Tensor epe = FlowEndPointError(flow_px, flow_gt).flatten(1);
     const torch::Tensor index = InitPixelIndex(gt_to_init, h, w);
     const torch::Tensor has_target = (flow_mask.flatten(1) > 0).to(score.dtype()).gather(1, index);
     target = torch::exp(-epe.gather(1, index) / scale_px) * has_target * both_visible.flatten(1);

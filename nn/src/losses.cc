@@ -46,9 +46,13 @@ torch::Tensor LearnedWeightLoss(const torch::Tensor& l_t, const torch::Tensor& l
   return (torch::exp(-w_x) * l_t + w_x + torch::exp(-w_q) * l_q + w_q).sum();
 }
 
+torch::Tensor FlowEndPointError(const torch::Tensor& flow_pred, const torch::Tensor& flow_gt) {
+  return (flow_pred - flow_gt).pow(2).sum(1, true).add(1e-12).sqrt();
+}
+
 torch::Tensor MaskedFlowEpe(const torch::Tensor& flow_pred, const torch::Tensor& flow_gt,
                             const torch::Tensor& mask) {
-  const torch::Tensor epe = (flow_pred - flow_gt).pow(2).sum(1, true).add(1e-12).sqrt();
+  const torch::Tensor epe = FlowEndPointError(flow_pred, flow_gt);
   const torch::Tensor m = (mask > 0).to(flow_pred.dtype());
   return (epe * m).sum() / m.sum().clamp_min(1.0);
 }

@@ -404,17 +404,19 @@ void Localizer::Finish(const Rigid3d& estimate, const Rigid3d& prior, const Last
                             "start (localizer.hold_low_inlier_passes)");
     return;
   }
-  const double from_prior_m = ComputePoseError(estimate, prior).translation_m;
-  if (options_.flag_max_distance_from_prior_m > 0.0 &&
-      from_prior_m > options_.flag_max_distance_from_prior_m) {
-    result->status = LocalizationStatus::kFarFromPrior;
-    char reason[160];
-    std::snprintf(reason, sizeof(reason),
-                  "the estimate lies %.2f m from the prior, beyond "
-                  "localizer.flag_max_distance_from_prior_m (%.2f m)",
-                  from_prior_m, options_.flag_max_distance_from_prior_m);
-    result->reason = reason;
-    return;
+  const double max_from_prior_m = options_.flag_max_distance_from_prior_m;
+  if (max_from_prior_m > 0.0) {
+    const double from_prior_m = ComputePoseError(estimate, prior).translation_m;
+    if (from_prior_m > max_from_prior_m) {
+      result->status = LocalizationStatus::kFarFromPrior;
+      char reason[160];
+      std::snprintf(reason, sizeof(reason),
+                    "the estimate lies %.2f m from the prior, beyond "
+                    "localizer.flag_max_distance_from_prior_m (%.2f m)",
+                    from_prior_m, max_from_prior_m);
+      result->reason = reason;
+      return;
+    }
   }
   result->success = true;
 }

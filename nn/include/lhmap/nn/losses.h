@@ -47,6 +47,8 @@ torch::Tensor PoseLoss(const torch::Tensor& q_pred, const torch::Tensor& t_pred,
 /// exp(-w_x) L_t + w_x + exp(-w_q) L_q + w_q (Eq. LOSS_2).
 torch::Tensor LearnedWeightLoss(const torch::Tensor& l_t, const torch::Tensor& l_q,
                                 const torch::Tensor& w_x, const torch::Tensor& w_q);
+/// The end-point error |flow_pred - flow_gt| per pixel, [B, 1, H, W] from flows [B, 2, H, W].
+torch::Tensor FlowEndPointError(const torch::Tensor& flow_pred, const torch::Tensor& flow_gt);
 /// Mean end-point error |flow_pred - flow_gt| over pixels where mask > 0 (mask [B, 1, H, W]); 0
 /// when the mask is empty.
 torch::Tensor MaskedFlowEpe(const torch::Tensor& flow_pred, const torch::Tensor& flow_gt,
