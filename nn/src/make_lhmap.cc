@@ -59,7 +59,10 @@ std::vector<double> PlaceInCell(const std::vector<uint32_t>& kept, const std::ve
   std::unordered_map<uint64_t, std::vector<uint32_t>> cells;
   for (uint32_t i : kept) {
     const Eigen::Vector3f& p = map.points[i];
-    auto key = [&](float v) { return static_cast<uint64_t>(std::floor(v / cell_m)) & 0x1FFFFF; };
+    // Through int64_t: a negative cell index cast straight to uint64_t is undefined.
+    auto key = [&](float v) {
+      return static_cast<uint64_t>(static_cast<int64_t>(std::floor(v / cell_m))) & 0x1FFFFF;
+    };
     cells[key(p.x()) | key(p.y()) << 21 | key(p.z()) << 42].push_back(i);
   }
   std::vector<double> place(map.size(), 0.0);

@@ -97,8 +97,8 @@ TEST(CutLHMapToBudget, SpreadsTheBudgetOverTheMapsCubes) {
     map.points.emplace_back(1.0f + 0.05f * i, 1.0f, 1.0f);
     rank.push_back(10.0 + i);
   }
-  for (int i = 0; i < 10; ++i) {  // a cold one 50 m away
-    map.points.emplace_back(51.0f + 0.1f * i, 1.0f, 1.0f);
+  for (int i = 0; i < 10; ++i) {  // a cold one 50 m away, at negative coordinates
+    map.points.emplace_back(-49.0f - 0.1f * i, -1.0f, -1.0f);
     rank.push_back(1.0 + i);
   }
   map.intensity.assign(map.points.size(), 0.0f);
