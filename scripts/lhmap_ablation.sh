@@ -23,8 +23,8 @@ PER_FRAME=${PER_FRAME:-6000}
 WORLDS=${WORLDS:-sim real}
 SELECTIONS=${SELECTIONS:-random network}
 SPREAD=${SPREAD:-0}
-SPREAD_LABEL=""
-[[ $SPREAD != 0 ]] && SPREAD_LABEL=", spread over ${SPREAD} m cubes"
+SPREAD_LABEL="" SPREAD_TAG=""  # a spread run's rows, maps and runs are its own, in the same OUT
+[[ $SPREAD != 0 ]] && SPREAD_LABEL=", spread over ${SPREAD} m cubes" SPREAD_TAG="_spread$SPREAD"
 SIM_SEEDS=${SIM_SEEDS:-4 5 6}
 REAL_SEEDS=${REAL_SEEDS:-1 2 3}
 DRIVE=${DRIVE:-../shared/data/kitti-raw-0009}
@@ -60,7 +60,7 @@ pcd_points() { head -c 2000 "$1" | grep -a '^POINTS' | cut -d' ' -f2; }
 make_map() {
   local select=$1 keep=$2 budget per_frame=$PER_FRAME tries
   budget=$(awk -v n="$(pcd_points "$VOXEL")" -v k="$keep" 'BEGIN { printf "%d", n * k + 0.5 }')
-  MAP="$OUT/$W/${select}_$keep.lhmap"
+  MAP="$OUT/$W/${select}_$keep$SPREAD_TAG.lhmap"
   [[ -f "$MAP" ]] && return 0
   for tries in 1 2 3 4; do
     local args=(--dataset "$DATASET" --sequence "$SEQ" --map "$VOXEL" --select "$select"
@@ -121,8 +121,8 @@ for W in $WORLDS; do
     for select in $SELECTIONS; do
       echo "== $W: $select selection, keeping $keep of the voxel map's points =="
       make_map "$select" "$keep"
-      evaluate "${select}_$keep" "$MAP"
-      row "${select}_$keep" "$select$SPREAD_LABEL" "$MAP" >> "$TABLE.tmp"
+      evaluate "${select}_$keep$SPREAD_TAG" "$MAP"
+      row "${select}_$keep$SPREAD_TAG" "$select$SPREAD_LABEL" "$MAP" >> "$TABLE.tmp"
     done
   done
 done
