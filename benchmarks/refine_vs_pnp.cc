@@ -102,10 +102,12 @@ int main(int argc, char** argv) {
       "lhmap refinement vs OpenCV PnP: %d points, %d trials per row, 1-3 px noise, "
       "starts within +-2 m / +-10 deg, 1 thread\n",
       points, trials);
-  std::printf("median translation error [m] / rotation error [deg] / time per solve [ms]\n\n");
+  std::printf(
+      "median translation error [m] / rotation error [deg] / time per solve [ms]; the last column "
+      "is solvePnPRansac's median time over lhmap's (uniform, heat-weighted)\n\n");
   std::printf(
       "| outliers | lhmap (uniform) | lhmap (heat-weighted) | solvePnP iterative | "
-      "solvePnPRansac |\n|---|---|---|---|---|\n");
+      "solvePnPRansac | RANSAC time / lhmap time |\n|---|---|---|---|---|---|\n");
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> noise(1.0, 3.0);
   for (int warmup = 0; warmup < 2; ++warmup) {  // the first heavy run after boot is slow
@@ -162,8 +164,9 @@ int main(int argc, char** argv) {
                     s.failures ? (" (" + std::to_string(s.failures) + " failed)").c_str() : "");
       return std::string(buf);
     };
-    std::printf("| %3.0f%% | %s | %s | %s | %s |\n", 100 * rate, cell(ours).c_str(),
-                cell(weighted).c_str(), cell(pnp).c_str(), cell(ransac).c_str());
+    std::printf("| %3.0f%% | %s | %s | %s | %s | %.1fx, %.1fx |\n", 100 * rate, cell(ours).c_str(),
+                cell(weighted).c_str(), cell(pnp).c_str(), cell(ransac).c_str(),
+                Median(ransac.ms) / Median(ours.ms), Median(ransac.ms) / Median(weighted.ms));
     std::fflush(stdout);
   }
   return 0;

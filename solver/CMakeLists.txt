@@ -19,6 +19,11 @@ target_link_libraries(lhmap_solver PUBLIC lhmap_core
   "-Wl,--push-state,--no-as-needed,${LHMAP_BLAS_LIBRARY},--pop-state" Ceres::ceres
   PRIVATE opencv_imgproc)
 lhmap_target_warnings(lhmap_solver)
+# The reduced reprojection cost's kernels take square roots lane by lane; without errno to set
+# (nothing here reads it) the compiler vectorizes them (docs/solver.md, "Speed of the refinement").
+if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+  set_source_files_properties(src/costs.cc PROPERTIES COMPILE_OPTIONS -fno-math-errno)
+endif()
 
 install(TARGETS lhmap_solver EXPORT lhmapTargets
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}

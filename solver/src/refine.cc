@@ -32,11 +32,48 @@ double Median(std::vector<double> values) {
   return *mid;
 }
 
-double ReprojectionErrorPx(const PinholeCamera& camera, const Rigid3d& cam_from_map,
-                           const Correspondence& c) {
-  const Eigen::Vector3d p = cam_from_map * c.point_in_map;
-  if (p.z() < kMinPointDepthM) return std::numeric_limits<double>::infinity();
-  return (camera.Project(p) - c.target_px).norm();
+// Reprojection errors in pixels at one pose (infinite behind the camera), with the pose's rotation
+// as a matrix: the refinement computes them for every correspondence before and after its solve,
+// and which points lie in front at each stage's start.
+class ReprojectionErrors {
+ public:
+  ReprojectionErrors(const PinholeCamera& camera, const Rigid3d& cam_from_map)
+      : camera_(camera),
+        rotation_(cam_from_map.rotation.toRotationMatrix()),
+        translation_(cam_from_map.translation) {}
+
+  double Px(const Correspondence& c) const {
+    const Eigen::Vector3d p = rotation_ * c.point_in_map + translation_;
+    if (p.z() < kMinPointDepthM) return std::numeric_limits<double>::infinity();
+    return (camera_.Project(p) - c.target_px).norm();
+  }
+
+  // In front of the camera: what ReprojectionError can evaluate.
+  bool InFront(const Correspondence& c) const {
+    return rotation_.row(2).dot(c.point_in_map) + translation_.z() >= kMinPointDepthM;
+  }
+
+ private:
+  const PinholeCamera& camera_;
+  Eigen::Matrix3d rotation_;
+  Eigen::Vector3d translation_;
+};
+
+// The cost 1/2 sum |r|^2 of `problem`'s residual blocks (none has a loss function: the robust
+// loss is inside the reduced reprojection cost) at the pose `block`; what Problem::Evaluate gives,
+// without the evaluator it builds for each call.
+double ProblemCost(const ceres::Problem& problem, const PoseBlock& block) {
+  std::vector<ceres::ResidualBlockId> ids;
+  problem.GetResidualBlocks(&ids);
+  const double* parameters[] = {block.data()};
+  double cost = 0.0;
+  for (ceres::ResidualBlockId id : ids) {
+    const ceres::CostFunction* f = problem.GetCostFunctionForResidualBlock(id);
+    std::vector<double> r(static_cast<size_t>(f->num_residuals()));
+    if (!f->Evaluate(parameters, r.data(), nullptr)) return std::numeric_limits<double>::infinity();
+    for (double x : r) cost += 0.5 * x * x;
+  }
+  return cost;
 }
 
 RefinementSummary Fail(const std::string& reason) {
@@ -105,11 +142,11 @@ RefinementSummary RefinePose(const RefinerOptions& options, const PinholeCamera&
 
   // Keep the correspondences that can take part: positive weight, in front of the camera at the
   // initial estimate (the behind-the-camera rule of ReprojectionError).
+  const ReprojectionErrors errors_at_start(camera, *cam_from_map);
   std::vector<size_t> used;
+  used.reserve(correspondences.size());
   for (size_t i = 0; i < correspondences.size(); ++i) {
-    if (weights[i] <= 0.0) continue;
-    if ((*cam_from_map * correspondences[i].point_in_map).z() < kMinPointDepthM) continue;
-    used.push_back(i);
+    if (weights[i] > 0.0 && errors_at_start.InFront(correspondences[i])) used.push_back(i);
   }
   if (static_cast<int>(used.size()) < options.min_correspondences) {
     RefinementSummary s = Fail("too few correspondences: " + std::to_string(used.size()) +
@@ -130,6 +167,9 @@ RefinementSummary RefinePose(const RefinerOptions& options, const PinholeCamera&
     std::vector<Eigen::Vector3d> points;
     std::vector<Eigen::Vector2d> targets;
     std::vector<double> subset_weights;
+    points.reserve(subset.size());
+    targets.reserve(subset.size());
+    subset_weights.reserve(subset.size());
     for (size_t i : subset) {
       points.push_back(correspondences[i].point_in_map);
       targets.push_back(correspondences[i].target_px);
@@ -165,8 +205,7 @@ RefinementSummary RefinePose(const RefinerOptions& options, const PinholeCamera&
   std::vector<double> initial_errors;
   initial_errors.reserve(used.size());
   for (size_t i : used) {
-    initial_errors.push_back(ReprojectionErrorPx(camera, *cam_from_map, correspondences[i]) /
-                             options.pixel_sigma_px);
+    initial_errors.push_back(errors_at_start.Px(correspondences[i]) / options.pixel_sigma_px);
   }
   const double first_scale = std::max(final_scale, Median(initial_errors));
   const int stages = robust_loss ? options.annealing_stages : 1;
@@ -186,14 +225,12 @@ RefinementSummary RefinePose(const RefinerOptions& options, const PinholeCamera&
     // A stage starts where the last one ended: the points that one did not see and that it put
     // behind the camera leave (their residual cannot be evaluated there).
     if (stage > 0) {
-      const Rigid3d stage_start = FromPoseBlock(block.data());
+      const ReprojectionErrors at_stage_start(camera, FromPoseBlock(block.data()));
       auto drop_behind = [&](std::vector<size_t>* ids) {
-        ids->erase(std::remove_if(ids->begin(), ids->end(),
-                                  [&](size_t i) {
-                                    return (stage_start * correspondences[i].point_in_map).z() <
-                                           kMinPointDepthM;
-                                  }),
-                   ids->end());
+        ids->erase(
+            std::remove_if(ids->begin(), ids->end(),
+                           [&](size_t i) { return !at_stage_start.InFront(correspondences[i]); }),
+            ids->end());
       };
       drop_behind(&used);
       drop_behind(&coarse);
@@ -208,11 +245,7 @@ RefinementSummary RefinePose(const RefinerOptions& options, const PinholeCamera&
     problem = make_problem(last || coarse.empty() ? used : coarse);
     if (last) {
       // The initial cost at the final robust scale, so that initial and final cost compare.
-      const PoseBlock current = block;
-      block = ToPoseBlock(*cam_from_map);
-      problem->Evaluate(ceres::Problem::EvaluateOptions(), &summary.initial_cost, nullptr, nullptr,
-                        nullptr);
-      block = current;
+      summary.initial_cost = ProblemCost(*problem, ToPoseBlock(*cam_from_map));
     }
     ceres::Solve(solver_options, problem.get(), &ceres_summary);
     summary.iterations += static_cast<int>(ceres_summary.iterations.size()) - 1;
@@ -226,10 +259,9 @@ RefinementSummary RefinePose(const RefinerOptions& options, const PinholeCamera&
   summary.converged = ceres_summary.termination_type == ceres::CONVERGENCE;
   summary.num_correspondences = static_cast<int>(used.size());
   const Rigid3d solution = FromPoseBlock(block.data());
+  const ReprojectionErrors errors_at_solution(camera, solution);
   for (size_t i : used) {
-    if (ReprojectionErrorPx(camera, solution, correspondences[i]) < options.loss_scale_px) {
-      ++summary.num_inliers;
-    }
+    if (errors_at_solution.Px(correspondences[i]) < options.loss_scale_px) ++summary.num_inliers;
   }
 
   if (covariance != nullptr && options.compute_covariance) {

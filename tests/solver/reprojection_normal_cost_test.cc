@@ -4,6 +4,11 @@
 // against numeric differentiation.
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <functional>
+#include <stdexcept>
+#include <string>
+
 #include "lhmap/solver/costs.h"
 #include "lhmap/solver/pose_manifold.h"
 #include "lhmap/solver/synthetic.h"
@@ -69,6 +74,36 @@ Matrix6d NumericGaussNewton(const SyntheticProblem& p, const PoseBlock& x, doubl
   return h;
 }
 
+// The reference (one ReprojectionError block per point with ScaledLoss(make_loss(), w_i)) and the
+// reduced problem (one ReprojectionNormalCost with `loss`) over the same points and weights, both
+// at the pose block `x` with the pose manifold.
+void AddBothForms(const SyntheticProblem& p, const std::vector<double>& weights, double sigma_px,
+                  const std::function<ceres::LossFunction*()>& make_loss,
+                  const ceres::LossFunction* loss, PoseBlock* x, ceres::Problem* reference,
+                  ceres::Problem* reduced) {
+  std::vector<Eigen::Vector3d> points;
+  std::vector<Eigen::Vector2d> targets;
+  for (size_t i = 0; i < p.correspondences.size(); ++i) {
+    const Correspondence& c = p.correspondences[i];
+    reference->AddResidualBlock(
+        ReprojectionError::Create(c.point_in_map, c.target_px, p.camera, sigma_px),
+        new ceres::ScaledLoss(make_loss(), weights[i], ceres::TAKE_OWNERSHIP), x->data());
+    points.push_back(c.point_in_map);
+    targets.push_back(c.target_px);
+  }
+  auto* cost = new ReprojectionNormalCost(p.camera, sigma_px, points, targets, weights);
+  cost->set_loss(loss);
+  reduced->AddResidualBlock(cost, nullptr, x->data());
+  reference->SetManifold(x->data(), NewPoseManifold());
+  reduced->SetManifold(x->data(), NewPoseManifold());
+}
+
+std::vector<double> WeightsOf(const SyntheticProblem& p) {
+  std::vector<double> w;
+  for (const auto& c : p.correspondences) w.push_back(c.weight);
+  return w;
+}
+
 class NormalCostMatchesPerPoint : public ::testing::TestWithParam<const char*> {};
 
 TEST_P(NormalCostMatchesPerPoint, CostGradientAndGaussNewtonMatrix) {
@@ -86,22 +121,7 @@ TEST_P(NormalCostMatchesPerPoint, CostGradientAndGaussNewtonMatrix) {
     ceres::Problem::Options keep;
     keep.loss_function_ownership = ceres::TAKE_OWNERSHIP;
     ceres::Problem reference(keep), reduced;
-    std::vector<Eigen::Vector3d> points;
-    std::vector<Eigen::Vector2d> targets;
-    std::vector<double> weights;
-    for (const auto& c : p.correspondences) {
-      reference.AddResidualBlock(
-          ReprojectionError::Create(c.point_in_map, c.target_px, p.camera, 1.5),
-          new ceres::ScaledLoss(make_loss(), c.weight, ceres::TAKE_OWNERSHIP), x.data());
-      points.push_back(c.point_in_map);
-      targets.push_back(c.target_px);
-      weights.push_back(c.weight);
-    }
-    auto* cost = new ReprojectionNormalCost(p.camera, 1.5, points, targets, weights);
-    cost->set_loss(shared_loss.get());
-    reduced.AddResidualBlock(cost, nullptr, x.data());
-    reference.SetManifold(x.data(), NewPoseManifold());
-    reduced.SetManifold(x.data(), NewPoseManifold());
+    AddBothForms(p, WeightsOf(p), 1.5, make_loss, shared_loss.get(), &x, &reference, &reduced);
     const Evaluated a = EvaluateProblem(&reduced), b = EvaluateProblem(&reference);
     EXPECT_NEAR(a.cost, b.cost, kRelTol * b.cost);
     ExpectRelNear(a.gradient, b.gradient, "gradient");
@@ -121,6 +141,102 @@ TEST_P(NormalCostMatchesPerPoint, CostGradientAndGaussNewtonMatrix) {
 INSTANTIATE_TEST_SUITE_P(Losses, NormalCostMatchesPerPoint,
                          ::testing::Values("none", "huber", "cauchy"));
 
+// The cost evaluates its points in groups of kLanes, padding the last group: counts that are not
+// a multiple of it must give the per-point reference's cost and gradient too.
+TEST(ReprojectionNormalCost, AnyNumberOfPointsMatchesThePerPointCost) {
+  for (int n : {1, 2, 3, 5, 6, 7, 301}) {
+    std::mt19937_64 rng(11 + n);
+    const SyntheticProblem p = MakeSyntheticProblem(rng, n, 2.0, 0.0, 1.0);
+    ASSERT_EQ(p.correspondences.size(), static_cast<size_t>(n));
+    PoseBlock x = ToPoseBlock(PerturbPose(rng, p.gt_cam_from_map, 0.3, 1.0));
+    std::vector<double> weights;
+    for (int i = 0; i < n; ++i) weights.push_back(0.5 + 0.1 * (i % 7));
+    ceres::Problem::Options keep;
+    keep.loss_function_ownership = ceres::TAKE_OWNERSHIP;
+    ceres::Problem reference(keep), reduced;
+    ceres::CauchyLoss loss(3.0);
+    AddBothForms(
+        p, weights, 1.0, [] { return new ceres::CauchyLoss(3.0); }, &loss, &x, &reference,
+        &reduced);
+    const Evaluated a = EvaluateProblem(&reduced), b = EvaluateProblem(&reference);
+    EXPECT_NEAR(a.cost, b.cost, kRelTol * b.cost) << n << " points";
+    ExpectRelNear(a.gradient, b.gradient, ("gradient, " + std::to_string(n) + " points").c_str());
+  }
+}
+
+struct Evaluation {
+  bool ok = false;
+  Eigen::Matrix<double, 7, 1> residuals;
+  Eigen::Matrix<double, 7, 7, Eigen::RowMajor> jacobian;
+};
+
+Evaluation EvaluateAt(const ceres::CostFunction& cost, const PoseBlock& x, bool with_jacobian) {
+  Evaluation e;
+  const double* params[] = {x.data()};
+  double* jacobians[] = {e.jacobian.data()};
+  e.ok = cost.Evaluate(params, e.residuals.data(), with_jacobian ? jacobians : nullptr);
+  return e;
+}
+
+// An evaluation at the pose of the one before it reuses that one's per-point values (the
+// Jacobian after a candidate's cost): it must give what a fresh evaluation gives, and a new loss
+// or another cost must not see the values of the former.
+TEST(ReprojectionNormalCost, ReusedValuesGiveWhatAFreshEvaluationGives) {
+  std::mt19937_64 rng(5);
+  const SyntheticProblem p = MakeSyntheticProblem(rng, 203, 2.0, 0.3, 0.4);
+  std::vector<Eigen::Vector3d> points;
+  std::vector<Eigen::Vector2d> targets;
+  for (const auto& c : p.correspondences) {
+    points.push_back(c.point_in_map);
+    targets.push_back(c.target_px);
+  }
+  const std::vector<double> weights = WeightsOf(p);
+  ceres::CauchyLoss cauchy(3.0);
+  ceres::HuberLoss huber(1.0);
+  ReprojectionNormalCost first(p.camera, 1.0, points, targets, weights);
+  ReprojectionNormalCost fresh(p.camera, 1.0, points, targets, weights);
+  first.set_loss(&cauchy);
+  fresh.set_loss(&cauchy);
+  const PoseBlock x = ToPoseBlock(PerturbPose(rng, p.gt_cam_from_map, 0.5, 2.0));
+  const PoseBlock y = ToPoseBlock(PerturbPose(rng, p.gt_cam_from_map, 0.5, 2.0));
+
+  const Evaluation cost_only = EvaluateAt(first, x, false);
+  const Evaluation after_cost = EvaluateAt(first, x, true);  // reuses cost_only's values
+  const Evaluation from_scratch = EvaluateAt(fresh, x, true);
+  ASSERT_TRUE(cost_only.ok && after_cost.ok && from_scratch.ok);
+  EXPECT_EQ(after_cost.residuals, from_scratch.residuals);
+  EXPECT_EQ(after_cost.jacobian, from_scratch.jacobian);
+  EXPECT_NEAR(cost_only.residuals[6], from_scratch.residuals.norm(),
+              1e-12 * from_scratch.residuals.norm());
+
+  // Another pose in between, then back: the same values again.
+  EXPECT_TRUE(EvaluateAt(first, y, true).ok);
+  EXPECT_EQ(EvaluateAt(first, x, true).jacobian, from_scratch.jacobian);
+
+  // A new loss at the same pose gives the new loss's cost, as a fresh cost with it does.
+  first.set_loss(&huber);
+  fresh.set_loss(&huber);
+  const Evaluation with_huber = EvaluateAt(first, x, true);
+  EXPECT_EQ(with_huber.residuals, EvaluateAt(fresh, x, true).residuals);
+  EXPECT_NE(with_huber.residuals[6], from_scratch.residuals[6]);
+
+  // Another cost (other points) at the same pose, on the same thread, gets its own values.
+  std::vector<double> doubled(weights);
+  for (double& w : doubled) w *= 2.0;
+  ReprojectionNormalCost other(p.camera, 1.0, points, targets, doubled);
+  other.set_loss(&huber);
+  EXPECT_NEAR(EvaluateAt(other, x, false).residuals[6],
+              std::sqrt(2.0) * with_huber.residuals.norm(), 1e-9 * with_huber.residuals.norm());
+}
+
+TEST(ReprojectionNormalCost, RefusesTargetsOrWeightsOfAnotherCount) {
+  const PinholeCamera cam(500, 500, 320, 240, 640, 480);
+  EXPECT_THROW(ReprojectionNormalCost(cam, 1.0, {{0, 0, 5}, {1, 0, 5}}, {{320, 240}}, {1.0, 1.0}),
+               std::invalid_argument);
+  EXPECT_THROW(ReprojectionNormalCost(cam, 1.0, {{0, 0, 5}}, {{320, 240}}, {1.0, 1.0}),
+               std::invalid_argument);
+}
+
 TEST(ReprojectionNormalCost, PointBehindTheCameraFailsTheEvaluation) {
   const PinholeCamera cam(500, 500, 320, 240, 640, 480);
   ReprojectionNormalCost cost(cam, 1.0, {{0, 0, 5}, {0, 0, -5}}, {{320, 240}, {320, 240}},
@@ -129,6 +245,8 @@ TEST(ReprojectionNormalCost, PointBehindTheCameraFailsTheEvaluation) {
   const double* params[] = {x.data()};
   double residuals[7];
   EXPECT_FALSE(cost.Evaluate(params, residuals, nullptr));
+  EXPECT_FALSE(cost.Evaluate(params, residuals, nullptr));  // also when the values are reused
+  EXPECT_FALSE(EvaluateAt(cost, x, true).ok);
 }
 
 }  // namespace

@@ -10,6 +10,7 @@
 #include <ceres/cubic_interpolation.h>
 
 #include <Eigen/Core>
+#include <cstdint>
 #include <vector>
 
 #include "lhmap/core/camera.h"
@@ -191,22 +192,30 @@ void WriteReducedResidual(const Matrix6d& h, const Vector6d& b, double cost2,
 
 class ReprojectionNormalCost final : public ceres::SizedCostFunction<7, 7> {
  public:
-  /// `loss` (null: plain least squares) is not owned and may be swapped between solves.
+  /// Throws std::invalid_argument unless there are as many targets and weights as points.
   ReprojectionNormalCost(const PinholeCamera& camera, double sigma_px,
                          std::vector<Eigen::Vector3d> points_in_map,
                          std::vector<Eigen::Vector2d> targets_px, std::vector<double> weights);
 
-  void set_loss(const ceres::LossFunction* loss) { loss_ = loss; }
+  /// `loss` (null: plain least squares) is not owned and may be swapped between solves; it must
+  /// not change otherwise (an evaluation at the pose of the one before it reuses its loss values).
+  void set_loss(const ceres::LossFunction* loss);
 
   bool Evaluate(double const* const* parameters, double* residuals,
                 double** jacobians) const override;
 
+  /// The points are evaluated in groups of this many, in structure-of-arrays form (the last group
+  /// is filled with copies of the last point at weight 0), so that the compiler can vectorize the
+  /// projection and the normal equations (docs/solver.md, "Speed of the refinement").
+  static constexpr int kLanes = 4;
+
  private:
   PinholeCamera camera_;
   double inv_sigma_;
-  std::vector<Eigen::Vector3d> points_;
-  std::vector<Eigen::Vector2d> targets_;
-  std::vector<double> weights_;
+  size_t num_points_;
+  uint64_t id_;  // keys the per-thread cache of the last evaluation's values; new with each loss
+  // Per point, padded to a multiple of kLanes: the map point, the whitened target and the weight.
+  std::vector<double> x_, y_, z_, target_u_, target_v_, weights_;
   const ceres::LossFunction* loss_ = nullptr;
 };
 

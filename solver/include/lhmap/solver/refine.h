@@ -95,7 +95,8 @@ struct RefinementSummary {
   bool success = false;
   bool converged = false;     // the last stage ended by Ceres' convergence tests
   int iterations = 0;         // over all annealing stages
-  double initial_cost = 0.0;  // at the start, with the final robust scale
+  double initial_cost = 0.0;  // at the start, with the final robust scale (infinite where a
+                              // point that takes part lies behind the camera there)
   double final_cost = 0.0;
   int num_correspondences = 0;  // used in the solve (finite, in front, weight > 0)
   int num_inliers = 0;          // reprojection error < loss_scale_px at the solution
