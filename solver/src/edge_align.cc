@@ -66,9 +66,13 @@ cv::Mat EdgeDistanceField(const EdgeAlignOptions& options, const cv::Mat& grey) 
   if (grey.type() != CV_8UC1 || grey.empty()) {
     throw std::invalid_argument("EdgeDistanceField: the image must be 8-bit grey");
   }
-  cv::Mat smooth = grey;
+  // Into a Mat of its own: a copy of `grey`'s header shares its pixels, and blurring into it
+  // would blur the caller's image in place (until 2026-12-19 it did).
+  cv::Mat smooth;
   if (options.pre_blur_sigma_px > 0.0) {
     cv::GaussianBlur(grey, smooth, cv::Size(5, 5), options.pre_blur_sigma_px);
+  } else {
+    smooth = grey;
   }
   cv::Mat edges;
   cv::Canny(smooth, edges, options.canny_low, options.canny_high);
@@ -305,6 +309,23 @@ double Contrast(const EdgeAlignOptions& o, const cv::Mat& field, const PinholeCa
 
 }  // namespace
 
+ImageEdges PrepareImageEdges(const EdgeAlignOptions& options, const cv::Mat& grey) {
+  ImageEdges edges;
+  edges.field = EdgeDistanceField(options, grey);
+  for (double sigma : options.blur_sigmas_px) {
+    // Each from the unblurred field, into a Mat of its own (see EdgeDistanceField).
+    cv::Mat blurred;
+    if (sigma > 0.0) {
+      cv::GaussianBlur(edges.field, blurred, cv::Size(0, 0), sigma);
+    } else {
+      blurred = edges.field;
+    }
+    if (!blurred.isContinuous()) blurred = blurred.clone();
+    edges.blurred.push_back(blurred);
+  }
+  return edges;
+}
+
 EdgeAlignSummary AlignToImageEdges(const EdgeAlignOptions& options, const PinholeCamera& camera,
                                    const cv::Mat& grey,
                                    const std::vector<Eigen::Vector3f>& points_in_map,
@@ -317,6 +338,34 @@ EdgeAlignSummary AlignToImageEdges(const EdgeAlignOptions& options, const Pinhol
         "AlignToImageEdges: the image must be 8-bit grey of the camera's size " +
         std::to_string(camera.width) + "x" + std::to_string(camera.height));
   }
+  const ImageEdges edges = PrepareImageEdges(options, grey);
+  EdgeAlignSummary summary = AlignToImageEdges(options, camera, edges, points_in_map, intensity,
+                                               cam_from_map, start_covariance);
+  summary.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return summary;
+}
+
+EdgeAlignSummary AlignToImageEdges(const EdgeAlignOptions& options, const PinholeCamera& camera,
+                                   const ImageEdges& edges,
+                                   const std::vector<Eigen::Vector3f>& points_in_map,
+                                   const std::vector<float>& intensity, Rigid3d* cam_from_map,
+                                   const Matrix6d* start_covariance) {
+  const auto t0 = std::chrono::steady_clock::now();
+  options.Check();
+  if (edges.field.type() != CV_32FC1 || edges.field.cols != camera.width ||
+      edges.field.rows != camera.height || edges.blurred.size() != options.blur_sigmas_px.size()) {
+    throw std::invalid_argument(
+        "AlignToImageEdges: the image's edges must be a float field of the camera's size " +
+        std::to_string(camera.width) + "x" + std::to_string(camera.height) + " with " +
+        std::to_string(options.blur_sigmas_px.size()) + " blurred fields (PrepareImageEdges)");
+  }
+  for (const cv::Mat& blurred : edges.blurred) {
+    if (blurred.type() != CV_32FC1 || blurred.size() != edges.field.size() ||
+        !blurred.isContinuous()) {
+      throw std::invalid_argument(
+          "AlignToImageEdges: a blurred field is not a continuous float field of the field's size");
+    }
+  }
   EdgeAlignSummary summary;
   auto seconds = [&] {
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -326,7 +375,9 @@ EdgeAlignSummary AlignToImageEdges(const EdgeAlignOptions& options, const Pinhol
     return summary;
   }
   const Rigid3d start = *cam_from_map;
-  const cv::Mat field = EdgeDistanceField(options, grey);
+  // The distances and the contrast of the summary are measured on the last solve's field (what
+  // the gate, min_contrast, was chosen with: docs/solver.md).
+  const cv::Mat& field = edges.blurred.back();
 
   const double r = options.prior_sigma_r_deg * M_PI / 180.0, t = options.prior_sigma_t_m;
   Matrix6d prior_sqrt_information =
@@ -349,7 +400,7 @@ EdgeAlignSummary AlignToImageEdges(const EdgeAlignOptions& options, const Pinhol
 
   PoseBlock block = ToPoseBlock(start);
   std::vector<Eigen::Vector3d> edge_points;
-  for (double sigma : options.blur_sigmas_px) {
+  for (const cv::Mat& blurred : edges.blurred) {
     const Rigid3d current = FromPoseBlock(block.data());
     edge_points = SelectEdgePoints(options, camera, points_in_map, intensity, current);
     if (static_cast<int>(edge_points.size()) < options.min_points) {
@@ -360,9 +411,6 @@ EdgeAlignSummary AlignToImageEdges(const EdgeAlignOptions& options, const Pinhol
       return summary;
     }
     ThinOutEvenly(options.max_points, &edge_points);  // spread over the map's cell order
-    cv::Mat blurred = field;
-    if (sigma > 0.0) cv::GaussianBlur(field, blurred, cv::Size(0, 0), sigma);
-    if (!blurred.isContinuous()) blurred = blurred.clone();
     const EdgeDistanceError::Grid grid(blurred.ptr<float>(), 0, blurred.rows, 0, blurred.cols);
     const EdgeDistanceError::Interpolator interpolator(grid);
 

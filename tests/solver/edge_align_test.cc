@@ -320,6 +320,56 @@ TEST(AlignToImageEdges, GuardsKeepTheStart) {
   }
 }
 
+// Edges prepared before the alignment must give what aligning with the grey image gives, for one
+// blur level and for two.
+TEST(AlignToImageEdges, PreparedEdgesGiveTheSameAlignment) {
+  const SyntheticEdgeScene s = MakeScene();
+  for (const std::vector<double>& sigmas : {std::vector<double>{1.0}, {2.0, 0.0}}) {
+    EdgeAlignOptions o = TestOptions();
+    o.blur_sigmas_px = sigmas;
+    const ImageEdges edges = PrepareImageEdges(o, s.grey);
+    ASSERT_EQ(edges.blurred.size(), sigmas.size());
+    const Rigid3d start = Perturbed(s.gt_cam_from_map, kStartT, kStartR, 3);
+    Rigid3d from_grey = start, from_edges = start;
+    const EdgeAlignSummary a =
+        AlignToImageEdges(o, s.camera, s.grey, s.points, s.intensity, &from_grey);
+    const EdgeAlignSummary b =
+        AlignToImageEdges(o, s.camera, edges, s.points, s.intensity, &from_edges);
+    ASSERT_TRUE(a.aligned && b.aligned) << a.reason << " / " << b.reason;
+    EXPECT_EQ(ToPoseBlock(from_grey), ToPoseBlock(from_edges));
+    EXPECT_EQ(a.contrast, b.contrast);
+    EXPECT_EQ(a.num_points, b.num_points);
+  }
+  // Neither the alignment nor the preparation changes the caller's image (their blurs once
+  // wrote into it), so that aligning twice to one image gives the same pose.
+  const cv::Mat before = s.grey.clone();
+  EdgeAlignOptions o = TestOptions();
+  Rigid3d first = Perturbed(s.gt_cam_from_map, kStartT, kStartR, 4), second = first;
+  AlignToImageEdges(o, s.camera, s.grey, s.points, s.intensity, &first);
+  PrepareImageEdges(o, s.grey);
+  AlignToImageEdges(o, s.camera, s.grey, s.points, s.intensity, &second);
+  EXPECT_EQ(cv::norm(before, s.grey, cv::NORM_INF), 0.0);
+  EXPECT_EQ(ToPoseBlock(first), ToPoseBlock(second));
+  // Each blur is applied to the unblurred field: the second of two equal sigmas blurs no more.
+  o.blur_sigmas_px = {2.0, 2.0};
+  const ImageEdges twice = PrepareImageEdges(o, s.grey);
+  EXPECT_EQ(cv::norm(twice.blurred[0], twice.blurred[1], cv::NORM_INF), 0.0);
+  EXPECT_GT(cv::norm(twice.field, twice.blurred[0], cv::NORM_INF), 0.0);
+  // Edges that do not fit the camera or the options are refused.
+  o = TestOptions();
+  Rigid3d x = s.gt_cam_from_map;
+  ImageEdges fewer = PrepareImageEdges(o, s.grey);
+  fewer.blurred.clear();
+  EXPECT_THROW(AlignToImageEdges(o, s.camera, fewer, s.points, s.intensity, &x),
+               std::invalid_argument);
+  cv::Mat half;
+  cv::resize(s.grey, half, cv::Size(s.grey.cols / 2, s.grey.rows / 2));
+  EXPECT_THROW(
+      AlignToImageEdges(o, s.camera, PrepareImageEdges(o, half), s.points, s.intensity, &x),
+      std::invalid_argument);
+  EXPECT_THROW(PrepareImageEdges(o, cv::Mat(4, 4, CV_32FC1, cv::Scalar(0))), std::invalid_argument);
+}
+
 TEST(EdgeAlignOptions, CheckNamesTheKey) {
   auto message = [](const EdgeAlignOptions& o) {
     try {

@@ -73,10 +73,10 @@ struct EdgeAlignOptions {
   double max_step_m = 1.0;
   double max_step_deg = 3.0;
   /// The gate: the evidence of the image's edges for the aligned pose is its contrast, one minus
-  /// the edge points' mean capped distance there (unblurred field) over their mean distance with
-  /// the image shifted by contrast_shift_px left, right, up and down (the pose turned by that
-  /// many pixels' angle). An alignment whose contrast is below min_contrast keeps the start (0:
-  /// no gate): where the edges do not single out a pose, the start is the better guess.
+  /// the edge points' mean capped distance there (on the last solve's field) over their mean
+  /// distance with the image shifted by contrast_shift_px left, right, up and down (the pose turned
+  /// by that many pixels' angle). An alignment whose contrast is below min_contrast keeps the start
+  /// (0: no gate): where the edges do not single out a pose, the start is the better guess.
   double min_contrast = 0.1;  // docs/training.md, "Edge alignment"
   double contrast_shift_px = 3.0;
 
@@ -134,7 +134,7 @@ std::vector<Eigen::Vector3d> SelectEdgePoints(const EdgeAlignOptions& options,
 struct EdgeAlignSummary {
   bool aligned = false;                 // false: the start was kept (reason says why)
   int num_points = 0;                   // edge points of the last solve
-  double start_mean_distance_px = 0.0;  // over those points, unblurred field, capped
+  double start_mean_distance_px = 0.0;  // over those points, the last solve's field, capped
   double final_mean_distance_px = 0.0;
   double contrast = 0.0;                // at the aligned pose (EdgeAlignOptions::min_contrast)
   double step_m = 0.0, step_deg = 0.0;  // from the start
@@ -142,12 +142,34 @@ struct EdgeAlignSummary {
   std::string reason;
 };
 
+/// What the alignment needs of the image alone: its edge distance field and that field blurred
+/// with each of options.blur_sigmas_px (continuous CV_32F). It depends on no pose: a caller can
+/// prepare it once for several starts on one image, or on a thread of its own (the localizer
+/// does not: beside LibTorch's threads on 2 cores that slowed the network by far more than it
+/// saved; docs/development.md, "Where a frame's time goes").
+struct ImageEdges {
+  cv::Mat field;
+  std::vector<cv::Mat> blurred;  // one per blur sigma
+};
+
+/// The ImageEdges of an 8-bit grey image (std::invalid_argument for another type).
+ImageEdges PrepareImageEdges(const EdgeAlignOptions& options, const cv::Mat& grey);
+
 /// Aligns cam_from_map (in: the start, out: the result; unchanged unless `aligned`) to the edges
 /// of `grey` (CV_8UC1 of the camera's size; std::invalid_argument otherwise, and for invalid
 /// options). `intensity` holds one value per point. `start_covariance` (may be null; tangent
 /// convention) shapes the prior with options.prior_from_covariance.
 EdgeAlignSummary AlignToImageEdges(const EdgeAlignOptions& options, const PinholeCamera& camera,
                                    const cv::Mat& grey,
+                                   const std::vector<Eigen::Vector3f>& points_in_map,
+                                   const std::vector<float>& intensity, Rigid3d* cam_from_map,
+                                   const Matrix6d* start_covariance = nullptr);
+
+/// The same with the image's edges prepared before (PrepareImageEdges with the same options; their
+/// field must have the camera's size and one blurred field per blur sigma, std::invalid_argument
+/// otherwise). Its time_s leaves out their preparation.
+EdgeAlignSummary AlignToImageEdges(const EdgeAlignOptions& options, const PinholeCamera& camera,
+                                   const ImageEdges& edges,
                                    const std::vector<Eigen::Vector3f>& points_in_map,
                                    const std::vector<float>& intensity, Rigid3d* cam_from_map,
                                    const Matrix6d* start_covariance = nullptr);
