@@ -141,12 +141,19 @@ RefinementSummary RefinePose(const RefinerOptions& options, const PinholeCamera&
   const std::vector<double> weights = ComputeWeights(options, heat);
 
   // Keep the correspondences that can take part: positive weight, in front of the camera at the
-  // initial estimate (the behind-the-camera rule of ReprojectionError).
+  // initial estimate (the behind-the-camera rule of ReprojectionError; a finite error), with their
+  // whitened initial errors for the robust scale schedule below.
   const ReprojectionErrors errors_at_start(camera, *cam_from_map);
   std::vector<size_t> used;
+  std::vector<double> initial_errors;
   used.reserve(correspondences.size());
+  initial_errors.reserve(correspondences.size());
   for (size_t i = 0; i < correspondences.size(); ++i) {
-    if (weights[i] > 0.0 && errors_at_start.InFront(correspondences[i])) used.push_back(i);
+    if (weights[i] <= 0.0) continue;
+    const double error_px = errors_at_start.Px(correspondences[i]);
+    if (!std::isfinite(error_px)) continue;
+    used.push_back(i);
+    initial_errors.push_back(error_px / options.pixel_sigma_px);
   }
   if (static_cast<int>(used.size()) < options.min_correspondences) {
     RefinementSummary s = Fail("too few correspondences: " + std::to_string(used.size()) +
@@ -202,11 +209,6 @@ RefinementSummary RefinePose(const RefinerOptions& options, const PinholeCamera&
   // that a start far from the solution still sees every inlier (graduated robustness). The early,
   // coarse stages run on an evenly spread subset of at most annealing_max_points.
   const double final_scale = options.loss_scale_px / options.pixel_sigma_px;
-  std::vector<double> initial_errors;
-  initial_errors.reserve(used.size());
-  for (size_t i : used) {
-    initial_errors.push_back(errors_at_start.Px(correspondences[i]) / options.pixel_sigma_px);
-  }
   const double first_scale = std::max(final_scale, Median(initial_errors));
   const int stages = robust_loss ? options.annealing_stages : 1;
   std::vector<size_t> coarse;
