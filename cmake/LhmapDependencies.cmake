@@ -68,6 +68,18 @@ endforeach()
 find_package(embree 3 QUIET)
 lhmap_require(embree_FOUND "Embree 3" "libembree-dev")
 
+# OpenMP runs lhmap's per-point loops (core/parallel.h) on the threads LibTorch's operators use.
+# Optional: without it those loops run on one thread.
+set(LHMAP_USES_OPENMP OFF)
+if(LHMAP_WITH_OPENMP)
+  find_package(OpenMP QUIET COMPONENTS CXX)
+  if(OpenMP_CXX_FOUND)
+    set(LHMAP_USES_OPENMP ON)
+  else()
+    message(STATUS "lhmap: OpenMP not found; the per-point loops run on one thread")
+  endif()
+endif()
+
 if(LHMAP_WITH_TORCH)
   find_package(Torch QUIET)
   lhmap_require(Torch_FOUND "LibTorch" "libtorch-dev")

@@ -12,6 +12,7 @@ add_library(lhmap_core
   src/lhmap_file.cc
   src/network_input.cc
   src/occlusion_filter.cc
+  src/parallel.cc
   src/pcd.cc
   src/perturbation.cc
   src/point_map.cc
@@ -26,6 +27,9 @@ target_include_directories(lhmap_core PUBLIC
 target_link_libraries(lhmap_core
   PUBLIC Eigen3::Eigen opencv_core yaml-cpp
   PRIVATE opencv_imgproc opencv_imgcodecs)
+if(LHMAP_USES_OPENMP)
+  target_link_libraries(lhmap_core PRIVATE OpenMP::OpenMP_CXX)
+endif()
 lhmap_target_warnings(lhmap_core)
 
 install(TARGETS lhmap_core EXPORT lhmapTargets

@@ -24,6 +24,7 @@ lhmap_add_test_binary(core_tests
   core/kitti_test.cc
   core/lhmap_file_test.cc
   core/map_test.cc
+  core/parallel_test.cc
   core/perturbation_test.cc
   core/progress_test.cc
   core/random_test.cc

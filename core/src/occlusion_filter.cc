@@ -10,6 +10,7 @@
 #endif
 #include <limits>
 
+#include "lhmap/core/parallel.h"
 #include "lhmap/core/projection.h"
 
 namespace lhmap {
@@ -71,6 +72,8 @@ Mask LanesOf(uint64_t bits) {
 // The n low bits (n in [0, 64]).
 uint64_t LowBits(int n) { return n >= 64 ? ~0ull : (1ull << n) - 1; }
 constexpr int kMaxRadius = 50;  // ProjectionOptions::Check's bound
+// The visibility test's pixels per block of work (ForEachBlock).
+constexpr int64_t kPixelsPerBlock = 512;
 
 // The dot of a neighbour c whose ray is within theta (radians) of v's and whose range is at most
 // kappa |v| (kappa < cos theta) is at least (1 - kappa cos theta) / |(1 - kappa cos theta,
@@ -281,6 +284,19 @@ void DepthProjector::OcclusionFilter(const std::vector<Eigen::Vector3f>& points)
     row_best2 = std::max(HorizontalMax(best2), single_best2);
     return row_best2 > best2_in ? std::sqrt(row_best2) : best;
   };
+  // The pixels are tested in blocks of consecutive pixels (rows), on OpenMP's threads; each
+  // block's hidden pixels are joined in block order, so the result does not depend on the threads.
+  auto test_pixels = [&](auto&& test_block) {
+    const int64_t n = static_cast<int64_t>(by_row_.size());
+    hidden_blocks_.resize(static_cast<size_t>(NumBlocks(n, kPixelsPerBlock)));
+    for (std::vector<int>& ids : hidden_blocks_) ids.clear();
+    ForEachBlock(n, kPixelsPerBlock, [&](int64_t block, int64_t begin, int64_t end) {
+      test_block(begin, end, hidden_blocks_[static_cast<size_t>(block)]);
+    });
+    for (const std::vector<int>& ids : hidden_blocks_) {
+      hidden_.insert(hidden_.end(), ids.begin(), ids.end());
+    }
+  };
   hidden_.clear();
   if (bound_decides) {
     // Row y + r of `span` (y in [-r, h)) is the OR of the bitmap's rows y to y + r (those in the
@@ -333,7 +349,6 @@ void DepthProjector::OcclusionFilter(const std::vector<Eigen::Vector3f>& points)
     constexpr int kMaxGroups = 64 / kLanes;  // a segment has at most 64 columns
     static_assert(kMaxGroups * kLanes >= kMaxRadius + 1, "a half window fits one segment");
     Floats not_left[2][kMaxGroups], not_right[2][kMaxGroups];
-    Floats side_not_left[2][kMaxGroups], side_not_right[2][kMaxGroups];
     auto outside_lanes = [&](uint64_t columns, int g) {
       return Keep(~LanesOf(columns >> (kLanes * g)), inf4);
     };
@@ -354,143 +369,151 @@ void DepthProjector::OcclusionFilter(const std::vector<Eigen::Vector3f>& points)
     };
 
     // Quadrant k has the signs sx = 1 - 2 (k / 2), sy = 1 - 2 (k % 2): (+,+), (+,-), (-,+), (-,-).
-    for (const auto& pixel : by_row_) {
-      const int x = pixel.first, y = pixel.second;  // (lambdas cannot capture bindings in C++17)
-      if (quadrant_empty(x, y, 1, 1) || quadrant_empty(x, y, 1, -1) ||
-          quadrant_empty(x, y, -1, 1) || quadrant_empty(x, y, -1, -1)) {
-        continue;
-      }
-      const int id = y * w + x;
-      const Eigen::Vector3f v = point_at(id);
-      const float v_range = range_at(id);
-      const Floats nearer4 = Splat(v_range * nearer_factor);
-      const int x0[2] = {x - r, x};
-      // The left and right halves' columns inside the image.
-      const uint64_t left_inside =
-          LowBits(std::min(r, w - 1 - x + r) + 1) & ~LowBits(std::max(0, r - x));
-      const uint64_t right_inside = LowBits(std::min(r, w - 1 - x) + 1);
-      const Floats(*outside_left)[kMaxGroups] = not_left;
-      const Floats(*outside_right)[kMaxGroups] = not_right;
-      if (x < r || x + r >= w) {  // near a side of the image
-        for (int s = 0; s < num_segments; ++s) {
-          const uint64_t inside =
-              ~LowBits(x0[s] < 0 ? -x0[s] : 0) & LowBits(std::min(counts[s], w - x0[s]));
-          for (int g = 0; g < groups[s]; ++g) {
-            side_not_left[s][g] = outside_lanes(left_columns[s] & inside, g);
-            side_not_right[s][g] = outside_lanes(right_columns[s] & inside, g);
-          }
+    test_pixels([&](int64_t begin, int64_t end, std::vector<int>& hidden_ids) {
+      // The masks of a point near a side of the image (each block its own).
+      Floats side_not_left[2][kMaxGroups], side_not_right[2][kMaxGroups];
+      for (int64_t i = begin; i < end; ++i) {
+        const int x = by_row_[i].first, y = by_row_[i].second;  // (lambdas cannot capture bindings)
+        if (quadrant_empty(x, y, 1, 1) || quadrant_empty(x, y, 1, -1) ||
+            quadrant_empty(x, y, -1, 1) || quadrant_empty(x, y, -1, -1)) {
+          continue;
         }
-        outside_left = side_not_left;
-        outside_right = side_not_right;
-      }
-      // Each quadrant's smallest neighbour range: lane-wise minima over the rows above v, v's
-      // row and the rows below, for the left and the right half.
-      Floats up_left = inf4, up_right = inf4, mid_left = inf4, mid_right = inf4;
-      Floats down_left = inf4, down_right = inf4;
-      auto add_row = [&](int yy, Floats& left, Floats& right) {
-        for (int s = 0; s < num_segments; ++s) {
-          const float* row = ranges + static_cast<ptrdiff_t>(yy) * w + x0[s];
-          for (int g = 0; g < groups[s]; ++g) {
-            Floats range = Load(row + kLanes * g);
-            if (yy == y && g == self_group[s]) range = Max(range, self[s]);
-            left = Min(left, Max(range, outside_left[s][g]));
-            right = Min(right, Max(range, outside_right[s][g]));
+        const int id = y * w + x;
+        const Eigen::Vector3f v = point_at(id);
+        const float v_range = range_at(id);
+        const Floats nearer4 = Splat(v_range * nearer_factor);
+        const int x0[2] = {x - r, x};
+        // The left and right halves' columns inside the image.
+        const uint64_t left_inside =
+            LowBits(std::min(r, w - 1 - x + r) + 1) & ~LowBits(std::max(0, r - x));
+        const uint64_t right_inside = LowBits(std::min(r, w - 1 - x) + 1);
+        const Floats(*outside_left)[kMaxGroups] = not_left;
+        const Floats(*outside_right)[kMaxGroups] = not_right;
+        if (x < r || x + r >= w) {  // near a side of the image
+          for (int s = 0; s < num_segments; ++s) {
+            const uint64_t inside =
+                ~LowBits(x0[s] < 0 ? -x0[s] : 0) & LowBits(std::min(counts[s], w - x0[s]));
+            for (int g = 0; g < groups[s]; ++g) {
+              side_not_left[s][g] = outside_lanes(left_columns[s] & inside, g);
+              side_not_right[s][g] = outside_lanes(right_columns[s] & inside, g);
+            }
           }
+          outside_left = side_not_left;
+          outside_right = side_not_right;
         }
-      };
-      for (int yy = std::max(0, y - r); yy < y; ++yy) add_row(yy, up_left, up_right);
-      add_row(y, mid_left, mid_right);
-      for (int yy = y + 1; yy <= std::min(h - 1, y + r); ++yy) add_row(yy, down_left, down_right);
-      const Floats mins = lane_minima(Min(down_right, mid_right), Min(up_right, mid_right),
-                                      Min(down_left, mid_left), Min(up_left, mid_left));
-      // A quadrant without a nearer neighbour has a maximum <= 0: v is visible.
-      if (LaneBits(mins < nearer4) != 0xF) continue;
-      // Lower bounds of the four maxima from the nearest neighbours' ranges.
-      Floats range_bounds = zero;
-      for (size_t i = 0; i < levels_.size(); ++i) {
-        range_bounds =
-            Select(mins < Splat(v_range * level_factors_[i]), Splat(levels_[i]), range_bounds);
-      }
-      if ((range_bounds[0] + range_bounds[1]) + (range_bounds[2] + range_bounds[3]) >= threshold) {
-        hidden_.push_back(id);
-        continue;
-      }
+        // Each quadrant's smallest neighbour range: lane-wise minima over the rows above v, v's
+        // row and the rows below, for the left and the right half.
+        Floats up_left = inf4, up_right = inf4, mid_left = inf4, mid_right = inf4;
+        Floats down_left = inf4, down_right = inf4;
+        auto add_row = [&](int yy, Floats& left, Floats& right) {
+          for (int s = 0; s < num_segments; ++s) {
+            const float* row = ranges + static_cast<ptrdiff_t>(yy) * w + x0[s];
+            for (int g = 0; g < groups[s]; ++g) {
+              Floats range = Load(row + kLanes * g);
+              if (yy == y && g == self_group[s]) range = Max(range, self[s]);
+              left = Min(left, Max(range, outside_left[s][g]));
+              right = Min(right, Max(range, outside_right[s][g]));
+            }
+          }
+        };
+        for (int yy = std::max(0, y - r); yy < y; ++yy) add_row(yy, up_left, up_right);
+        add_row(y, mid_left, mid_right);
+        for (int yy = y + 1; yy <= std::min(h - 1, y + r); ++yy) add_row(yy, down_left, down_right);
+        const Floats mins = lane_minima(Min(down_right, mid_right), Min(up_right, mid_right),
+                                        Min(down_left, mid_left), Min(up_left, mid_left));
+        // A quadrant without a nearer neighbour has a maximum <= 0: v is visible.
+        if (LaneBits(mins < nearer4) != 0xF) continue;
+        // Lower bounds of the four maxima from the nearest neighbours' ranges.
+        Floats range_bounds = zero;
+        for (size_t i = 0; i < levels_.size(); ++i) {
+          range_bounds =
+              Select(mins < Splat(v_range * level_factors_[i]), Splat(levels_[i]), range_bounds);
+        }
+        if ((range_bounds[0] + range_bounds[1]) + (range_bounds[2] + range_bounds[3]) >=
+            threshold) {
+          hidden_ids.push_back(id);
+          continue;
+        }
 
-      const Eigen::Vector3f to_camera = -v / v_range;
-      const Target t{v,
-                     to_camera,
-                     Splat(v.x()),
-                     Splat(v.y()),
-                     Splat(v.z()),
-                     Splat(to_camera.x()),
-                     Splat(to_camera.y()),
-                     Splat(to_camera.z()),
-                     nearer4};
-      // The quadrants are searched from the smallest bound up: one whose maximum is <= 0 proves
-      // visibility.
-      float lower[4];
-      for (int k = 0; k < 4; ++k) lower[k] = range_bounds[k];
-      int order[4] = {0, 1, 2, 3};
-      for (int i = 1; i < 4; ++i) {  // insertion sort
-        for (int j = i; j > 0 && lower[order[j]] < lower[order[j - 1]]; --j) {
-          std::swap(order[j], order[j - 1]);
+        const Eigen::Vector3f to_camera = -v / v_range;
+        const Target t{v,
+                       to_camera,
+                       Splat(v.x()),
+                       Splat(v.y()),
+                       Splat(v.z()),
+                       Splat(to_camera.x()),
+                       Splat(to_camera.y()),
+                       Splat(to_camera.z()),
+                       nearer4};
+        // The quadrants are searched from the smallest bound up: one whose maximum is <= 0 proves
+        // visibility.
+        float lower[4];
+        for (int k = 0; k < 4; ++k) lower[k] = range_bounds[k];
+        int order[4] = {0, 1, 2, 3};
+        for (int i = 1; i < 4; ++i) {  // insertion sort
+          for (int j = i; j > 0 && lower[order[j]] < lower[order[j - 1]]; --j) {
+            std::swap(order[j], order[j - 1]);
+          }
         }
+        float rest = lower[0] + lower[1] + lower[2] + lower[3];  // bounds of quadrants not scanned
+        float sum = 0.0f;  // maxima (or bounds that decided) of scanned quadrants
+        bool hidden = false;
+        for (int n = 0; n < 4; ++n) {
+          const int k = order[n];
+          rest -= lower[k];
+          // The rest are sorted: all positive if the next one is.
+          const bool rest_positive = n == 3 || lower[order[n + 1]] > 0.0f;
+          float best = lower[k];
+          // Enough for "hidden" given the bounds of the quadrants still to come.
+          const float target = threshold - sum - rest;
+          // (At least the smallest positive float: a quadrant is scanned until a positive dot.)
+          const float enough =
+              rest_positive ? std::clamp(target, std::numeric_limits<float>::min(), kNearlyOne)
+                            : kNearlyOne;
+          if (best <= 0.0f || best < enough) {
+            const bool right = k < 2;
+            best = quadrant_max(right ? x : x - r, right ? right_inside : left_inside, y,
+                                k % 2 == 0 ? 1 : -1, t, best, enough);
+          }
+          if (best <= 0.0f) break;  // this quadrant's maximum is <= 0: visible
+          sum += best;
+          if (rest_positive && sum + rest >= threshold) {
+            hidden = true;  // every maximum is at least its (positive) bound
+            break;
+          }
+          if (sum + (3 - n) < threshold) break;  // cannot reach the threshold any more
+        }
+        if (hidden) hidden_ids.push_back(id);
       }
-      float rest = lower[0] + lower[1] + lower[2] + lower[3];  // bounds of quadrants not scanned
-      float sum = 0.0f;  // maxima (or bounds that decided) of scanned quadrants
-      bool hidden = false;
-      for (int n = 0; n < 4; ++n) {
-        const int k = order[n];
-        rest -= lower[k];
-        // The rest are sorted: all positive if the next one is.
-        const bool rest_positive = n == 3 || lower[order[n + 1]] > 0.0f;
-        float best = lower[k];
-        // Enough for "hidden" given the bounds of the quadrants still to come.
-        const float target = threshold - sum - rest;
-        // (At least the smallest positive float: a quadrant is scanned until a positive dot.)
-        const float enough = rest_positive
-                                 ? std::clamp(target, std::numeric_limits<float>::min(), kNearlyOne)
-                                 : kNearlyOne;
-        if (best <= 0.0f || best < enough) {
-          const bool right = k < 2;
-          best = quadrant_max(right ? x : x - r, right ? right_inside : left_inside, y,
-                              k % 2 == 0 ? 1 : -1, t, best, enough);
-        }
-        if (best <= 0.0f) break;  // this quadrant's maximum is <= 0: visible
-        sum += best;
-        if (rest_positive && sum + rest >= threshold) {
-          hidden = true;  // every maximum is at least its (positive) bound
-          break;
-        }
-        if (sum + (3 - n) < threshold) break;  // cannot reach the threshold any more
-      }
-      if (hidden) hidden_.push_back(id);
-    }
+    });
   } else {
-    for (const auto& [x, y] : by_row_) {
-      const int id = y * w + x;
-      const Eigen::Vector3f v = point_at(id);
-      const Eigen::Vector3f to_camera = -v / range_at(id);
-      float sum = 0.0f;
-      int quadrant = 0;
-      for (const auto& [sx, sy] : {std::pair{1, 1}, {1, -1}, {-1, 1}, {-1, -1}}) {
-        // Every neighbour counts; an empty quadrant gives -1.
-        float best = -1.0f;
-        const float enough = quadrant == 3 ? threshold - sum : kNearlyOne;
-        for_each_in_quadrant(
-            x, y, sx, sy, [&] { return best < enough; },
-            [&](int c) {
-              if (c == id) return;
-              const Eigen::Vector3f d = point_at(c) - v;
-              const float n2 = d.squaredNorm();
-              if (n2 > 0.0f) best = std::max(best, d.dot(to_camera) / std::sqrt(n2));
-            });
-        sum += best;
-        ++quadrant;
-        if (sum + (4 - quadrant) < threshold) break;  // cannot reach the threshold any more
+    test_pixels([&](int64_t begin, int64_t end, std::vector<int>& hidden_ids) {
+      for (int64_t i = begin; i < end; ++i) {
+        const int x = by_row_[i].first, y = by_row_[i].second;
+        const int id = y * w + x;
+        const Eigen::Vector3f v = point_at(id);
+        const Eigen::Vector3f to_camera = -v / range_at(id);
+        float sum = 0.0f;
+        int quadrant = 0;
+        for (const auto& [sx, sy] : {std::pair{1, 1}, {1, -1}, {-1, 1}, {-1, -1}}) {
+          // Every neighbour counts; an empty quadrant gives -1.
+          float best = -1.0f;
+          const float enough = quadrant == 3 ? threshold - sum : kNearlyOne;
+          for_each_in_quadrant(
+              x, y, sx, sy, [&] { return best < enough; },
+              [&](int c) {
+                if (c == id) return;
+                const Eigen::Vector3f d = point_at(c) - v;
+                const float n2 = d.squaredNorm();
+                if (n2 > 0.0f) best = std::max(best, d.dot(to_camera) / std::sqrt(n2));
+              });
+          sum += best;
+          ++quadrant;
+          if (sum + (4 - quadrant) < threshold) break;  // cannot reach the threshold any more
+        }
+        if (quadrant == 4 && sum >= threshold) hidden_ids.push_back(id);
       }
-      if (quadrant == 4 && sum >= threshold) hidden_.push_back(id);
-    }
+    });
   }
   auto* depth = image_.depth_m.ptr<float>();
   auto* index_w = image_.index.ptr<int32_t>();

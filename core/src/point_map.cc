@@ -5,6 +5,7 @@
 #include <numeric>
 
 #include "lhmap/core/config.h"
+#include "lhmap/core/parallel.h"
 
 namespace lhmap {
 
@@ -73,21 +74,50 @@ void MapIndex::Crop(const Rigid3d& velo_from_map, const Rigid3d& cam_from_velo,
   const float x0 = static_cast<float>(o.x_min_m), x1 = static_cast<float>(o.x_max_m);
   const float y0 = static_cast<float>(o.y_min_m), y1 = static_cast<float>(o.y_max_m);
   const float z0 = static_cast<float>(o.z_min_m), z1 = static_cast<float>(o.z_max_m);
+  // The overlapped cells' point ranges in cell order, then their points tested in blocks of
+  // cells on OpenMP's threads (core/parallel.h), each block's points joined in block order: the
+  // same points in the same order on any number of threads.
+  std::vector<std::pair<uint32_t, uint32_t>> ranges;
   for (int cx = c0.x(); cx <= c1.x(); ++cx) {
     for (int cy = c0.y(); cy <= c1.y(); ++cy) {
       for (int cz = c0.z(); cz <= c1.z(); ++cz) {
         const auto it = cells_.find(Key(cx, cy, cz));
-        if (it == cells_.end()) continue;
-        for (uint32_t k = it->second.first; k < it->second.second; ++k) {
-          const Eigen::Vector3f pv = r_velo * points_[k] + t_velo;
-          if (pv.x() < x0 || pv.x() > x1 || pv.y() < y0 || pv.y() > y1 || pv.z() < z0 ||
-              pv.z() > z1) {
-            continue;
-          }
-          points_in_cam->push_back(r_cam * points_[k] + t_cam);
-          if (map_indices) map_indices->push_back(original_[k]);
-        }
+        if (it != cells_.end()) ranges.push_back(it->second);
       }
+    }
+  }
+  struct Block {
+    std::vector<Eigen::Vector3f> points;
+    std::vector<uint32_t> indices;
+  };
+  constexpr int64_t kCellsPerBlock = 16;
+  const int64_t num_cells = static_cast<int64_t>(ranges.size());
+  std::vector<Block> blocks(static_cast<size_t>(NumBlocks(num_cells, kCellsPerBlock)));
+  ForEachBlock(num_cells, kCellsPerBlock, [&](int64_t b, int64_t begin, int64_t end) {
+    // Local copies, which the push_backs cannot alias: they stay in registers.
+    const Eigen::Matrix3f rv = r_velo, rc = r_cam;
+    const Eigen::Vector3f tv = t_velo, tc = t_cam;
+    const float bx0 = x0, bx1 = x1, by0 = y0, by1 = y1, bz0 = z0, bz1 = z1;
+    const Eigen::Vector3f* points = points_.data();
+    const uint32_t* original = original_.data();
+    const bool want_indices = map_indices != nullptr;
+    Block& block = blocks[static_cast<size_t>(b)];
+    for (int64_t c = begin; c < end; ++c) {
+      for (uint32_t k = ranges[c].first; k < ranges[c].second; ++k) {
+        const Eigen::Vector3f pv = rv * points[k] + tv;
+        if (pv.x() < bx0 || pv.x() > bx1 || pv.y() < by0 || pv.y() > by1 || pv.z() < bz0 ||
+            pv.z() > bz1) {
+          continue;
+        }
+        block.points.push_back(rc * points[k] + tc);
+        if (want_indices) block.indices.push_back(original[k]);
+      }
+    }
+  });
+  for (const Block& block : blocks) {
+    points_in_cam->insert(points_in_cam->end(), block.points.begin(), block.points.end());
+    if (map_indices) {
+      map_indices->insert(map_indices->end(), block.indices.begin(), block.indices.end());
     }
   }
 }

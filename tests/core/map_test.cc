@@ -10,6 +10,7 @@
 #include <unordered_set>
 
 #include "lhmap/core/config.h"
+#include "lhmap/core/parallel.h"
 #include "lhmap/core/point_map.h"
 #include "lhmap/core/projection.h"
 #include "lhmap/mapping/map_build.h"
@@ -341,6 +342,41 @@ TEST(MapIndex, CropBoundariesInTheLidarFrame) {
   PointMap empty;
   MapIndex(empty).Crop(Rigid3d(), Rigid3d(), CropOptions(), &in_cam, &ids);
   EXPECT_TRUE(in_cam.empty());
+}
+
+// Crop and the occlusion filter run in blocks on OpenMP's threads (core/parallel.h); their
+// results are joined in block order, so one thread and several give the same points in the same
+// order. A map of many cells, and a projection with many blocks of occupied pixels.
+TEST(MapIndex, CropAndProjectionAreTheSameOnOneThreadAndOnSeveral) {
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<float> x(-10.0f, 100.0f), y(-25.0f, 25.0f), z(-2.0f, 5.0f);
+  PointMap map;
+  for (int k = 0; k < 60000; ++k) map.points.push_back({x(rng), y(rng), z(rng)});
+  const MapIndex index(map);
+  Eigen::Matrix3d velo_to_cam;  // camera x right = -velo y, y down = -velo z, z ahead = velo x
+  velo_to_cam << 0, -1, 0, 0, 0, -1, 1, 0, 0;
+  const Rigid3d cam_from_velo(Eigen::Quaterniond(velo_to_cam), Eigen::Vector3d(0.0, -1.0, 0.0));
+  const PinholeCamera camera(300.0, 300.0, 320.0, 100.0, 640, 200);
+  const int threads_before = ParallelThreads();
+  std::vector<Eigen::Vector3f> in_cam[2];
+  std::vector<uint32_t> ids[2];
+  DepthImage depth[2];
+  for (const int run : {0, 1}) {
+    SetParallelThreads(run == 0 ? 1 : 3);
+    index.Crop(Rigid3d(), cam_from_velo, CropOptions(), &in_cam[run], &ids[run]);
+    depth[run] = ProjectPoints(in_cam[run], camera, ProjectionOptions());
+  }
+  SetParallelThreads(threads_before);
+  ASSERT_GT(ids[0].size(), 10000u);
+  EXPECT_EQ(ids[0], ids[1]);
+  ASSERT_EQ(in_cam[0].size(), in_cam[1].size());
+  for (size_t k = 0; k < in_cam[0].size(); ++k) ASSERT_EQ(in_cam[0][k], in_cam[1][k]) << k;
+  ASSERT_GT(depth[0].occupied.size(), 4000u);  // several blocks of the filter's 512 pixels
+  EXPECT_LT(depth[0].occupied.size(),          // and the filter hides some
+            ProjectPoints(in_cam[0], camera, NoOcclusion()).occupied.size());
+  EXPECT_EQ(depth[0].occupied, depth[1].occupied);
+  EXPECT_EQ(cv::norm(depth[0].depth_m, depth[1].depth_m, cv::NORM_INF), 0.0);
+  EXPECT_EQ(cv::norm(depth[0].index, depth[1].index, cv::NORM_INF), 0.0);
 }
 
 TEST(Pcd, RoundTripAndBadFiles) {

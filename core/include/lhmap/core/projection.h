@@ -63,6 +63,7 @@ class DepthProjector {
   DepthImage image_;
   std::vector<cv::Point> touched_;  // pixels written by the last call
   std::vector<int> hidden_;
+  std::vector<std::vector<int>> hidden_blocks_;  // per block of the visibility test
   std::vector<int> row_start_;
   std::vector<std::pair<int, int>> by_row_;  // the touched pixels (x, y) sorted by row
   // For the occlusion filter, per pixel: the kept point's x, y, z and an unused float (four
