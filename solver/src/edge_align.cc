@@ -6,12 +6,15 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdint>
 #include <limits>
 #include <memory>
 #include <opencv2/imgproc.hpp>
 #include <stdexcept>
+#include <vector>
 
 #include "lhmap/core/config.h"
+#include "lhmap/core/parallel.h"
 #include "lhmap/solver/costs.h"
 #include "lhmap/solver/refine.h"
 
@@ -62,6 +65,85 @@ void EdgeAlignOptions::Check() const {
   CheckInRange("edge_alignment.contrast_shift_px", contrast_shift_px, 0.1, 100.0);
 }
 
+namespace {
+
+// Above this cap the truncated transform's row step (2 floor(cap) + 1 candidates a pixel) costs
+// more than OpenCV's exact transform of the whole image.
+constexpr double kMaxRowSearchCapPx = 16.0;
+
+// The exact Euclidean distance (pixels) from each pixel to the nearest edge pixel (non-zero in the
+// CV_8U `edges`), capped at `cap`: what cv::distanceTransform (DIST_L2, DIST_MASK_PRECISE) of the
+// non-edge mask followed by a min with `cap` gives, in two separable steps that look only `cap`
+// pixels away. First each pixel's vertical distance to an edge in its column, capped at
+// floor(cap) + 1 (a row sweep down and one up, in bytes, vectorised across the columns); then per
+// row the least dx^2 + g(x + dx)^2 over |dx| <= floor(cap), since an edge within `cap` lies at
+// most that far along either axis; the squared distance is an integer, its root a table's entry.
+// Blocks of columns, then of rows, run on OpenMP's threads.
+cv::Mat TruncatedEdgeDistance(const cv::Mat& edges, double cap) {
+  const int h = edges.rows, w = edges.cols;
+  cv::Mat distance(h, w, CV_32F);
+  if (cap > kMaxRowSearchCapPx) {
+    const cv::Mat not_edge = edges == 0;
+    cv::distanceTransform(not_edge, distance, cv::DIST_L2, cv::DIST_MASK_PRECISE, CV_32F);
+    cv::min(distance, cap, distance);
+    return distance;
+  }
+  const int reach = static_cast<int>(std::floor(cap));
+  const uint8_t beyond = static_cast<uint8_t>(reach + 1);  // a vertical distance that cannot count
+  cv::Mat vertical(h, w, CV_8U);
+  constexpr int64_t kColumnsPerBlock = 256, kRowsPerBlock = 32;
+  ForEachBlock(w, kColumnsPerBlock, [&](int64_t, int64_t x0, int64_t x1) {
+    // (Captured numbers copied to locals, which the stores below cannot alias: the loops then
+    // vectorise.)
+    const int n = static_cast<int>(x1 - x0);
+    const uint8_t far = beyond;
+    std::vector<uint8_t> run(static_cast<size_t>(n), far);
+    // The rows down, then up: run[x] is the distance to the last edge seen in column x.
+    auto sweep = [&](int y, bool first) {
+      const uint8_t* __restrict e = edges.ptr<uint8_t>(y) + x0;
+      uint8_t* __restrict g = vertical.ptr<uint8_t>(y) + x0;
+      uint8_t* __restrict r = run.data();
+      for (int x = 0; x < n; ++x) {
+        const uint8_t next = static_cast<uint8_t>(r[x] + 1);
+        const uint8_t v = e[x] != 0 ? 0 : (next < far ? next : far);
+        r[x] = v;
+        g[x] = first ? v : (v < g[x] ? v : g[x]);
+      }
+    };
+    for (int y = 0; y < h; ++y) sweep(y, true);
+    std::fill(run.begin(), run.end(), far);
+    for (int y = h - 1; y >= 0; --y) sweep(y, false);
+  });
+  // min(sqrt(d2), cap) for every squared distance the row step can give.
+  const int max_d2 = reach * reach + static_cast<int>(beyond) * beyond;
+  std::vector<float> root(static_cast<size_t>(max_d2) + 1);
+  for (int d2 = 0; d2 <= max_d2; ++d2) {
+    root[d2] = std::min(std::sqrt(static_cast<float>(d2)), static_cast<float>(cap));
+  }
+  ForEachBlock(h, kRowsPerBlock, [&](int64_t, int64_t y0, int64_t y1) {
+    const int width = w, max_dx = reach;
+    const float* table = root.data();
+    std::vector<int32_t> g2(static_cast<size_t>(width)), best(static_cast<size_t>(width));
+    for (int64_t y = y0; y < y1; ++y) {
+      const uint8_t* __restrict g = vertical.ptr<uint8_t>(static_cast<int>(y));
+      int32_t* __restrict s = g2.data();
+      int32_t* __restrict b = best.data();
+      for (int x = 0; x < width; ++x) s[x] = b[x] = g[x] * g[x];
+      for (int dx = 1; dx <= max_dx; ++dx) {
+        const int32_t dx2 = dx * dx;
+        // From the left (x - dx) and from the right (x + dx), where those columns exist.
+        for (int x = dx; x < width; ++x) b[x] = std::min(b[x], s[x - dx] + dx2);
+        for (int x = 0; x + dx < width; ++x) b[x] = std::min(b[x], s[x + dx] + dx2);
+      }
+      float* __restrict out = distance.ptr<float>(static_cast<int>(y));
+      for (int x = 0; x < width; ++x) out[x] = table[b[x]];
+    }
+  });
+  return distance;
+}
+
+}  // namespace
+
 cv::Mat EdgeDistanceField(const EdgeAlignOptions& options, const cv::Mat& grey) {
   if (grey.type() != CV_8UC1 || grey.empty()) {
     throw std::invalid_argument("EdgeDistanceField: the image must be 8-bit grey");
@@ -76,13 +158,7 @@ cv::Mat EdgeDistanceField(const EdgeAlignOptions& options, const cv::Mat& grey) 
   }
   cv::Mat edges;
   cv::Canny(smooth, edges, options.canny_low, options.canny_high);
-  // distanceTransform measures the exact Euclidean distance to the nearest zero pixel (edges
-  // become zeros); its linear-time algorithm is also the fastest here (edge_align_benchmark).
-  cv::Mat not_edge = edges == 0;
-  cv::Mat distance;
-  cv::distanceTransform(not_edge, distance, cv::DIST_L2, cv::DIST_MASK_PRECISE, CV_32F);
-  cv::min(distance, options.truncate_px, distance);
-  return distance;
+  return TruncatedEdgeDistance(edges, options.truncate_px);
 }
 
 namespace {
@@ -142,35 +218,71 @@ void AppendReflectancePairs(const EdgeAlignOptions& o, const PinholeCamera& came
              cv::Mat::ones(2 * o.pair_reach_v_px + 1, 2 * o.pair_reach_u_px + 1, CV_8U));
   // Each visible point pairs with its nearest brighter partner; the pair's midpoint is the edge
   // point (each pair once: from its darker side).
+  // The candidates' offsets (du, dv), their squared distance, and their offset in the
+  // (continuous) full-image buffers.
   struct Offset {
     int du, dv, d2;
+    ptrdiff_t delta;
   };
+  const ptrdiff_t width = camera.width;
   std::vector<Offset> offsets;
   for (int dv = -o.pair_reach_v_px; dv <= o.pair_reach_v_px; ++dv) {
     for (int du = -o.pair_reach_u_px; du <= o.pair_reach_u_px; ++du) {
-      if (du != 0 || dv != 0) offsets.push_back({du, dv, du * du + dv * dv});
+      if (du != 0 || dv != 0) offsets.push_back({du, dv, du * du + dv * dv, dv * width + du});
     }
   }
+  const float* seen_px = seen.ptr<float>();
+  const float* nearest_px = nearest.ptr<float>();
+  const int* owner_px = owner.ptr<int>();
   std::stable_sort(offsets.begin(), offsets.end(),
                    [](const Offset& a, const Offset& b) { return a.d2 < b.d2; });
-  for (size_t k = 0; k < projected.size(); ++k) {
-    if (!visible[k]) continue;
-    const Projected& p = projected[k];
-    const float brighter = intensity[p.index] + static_cast<float>(o.intensity_step);
-    if (!(brightest.at<float>(p.v, p.u) > brighter)) continue;
-    const float max_dz = static_cast<float>(o.depth_tolerance) * p.z + 0.1f;
-    int partner = -1;
-    for (const Offset& d : offsets) {  // nearest first: the first match is the partner
-      const int u = p.u + d.du, v = p.v + d.dv;
-      if (u < 0 || v < 0 || u >= camera.width || v >= camera.height) continue;
-      if (seen.at<float>(v, u) > brighter && std::abs(nearest.at<float>(v, u) - p.z) <= max_dz) {
-        partner = owner.at<int>(v, u);
-        break;
+  // The search runs in blocks of points on OpenMP's threads (core/parallel.h), each block's edge
+  // points joined in block order: the same points in the same order on any number of threads.
+  constexpr int64_t kPointsPerBlock = 2048;
+  const int64_t n = static_cast<int64_t>(projected.size());
+  std::vector<std::vector<Eigen::Vector3d>> found(
+      static_cast<size_t>(NumBlocks(n, kPointsPerBlock)));
+  ForEachBlock(n, kPointsPerBlock, [&](int64_t block, int64_t begin, int64_t end) {
+    std::vector<Eigen::Vector3d>& out = found[static_cast<size_t>(block)];
+    for (int64_t k = begin; k < end; ++k) {
+      if (!visible[k]) continue;
+      const Projected& p = projected[k];
+      const float brighter = intensity[p.index] + static_cast<float>(o.intensity_step);
+      if (!(brightest.at<float>(p.v, p.u) > brighter)) continue;
+      const float max_dz = static_cast<float>(o.depth_tolerance) * p.z + 0.1f;
+      const ptrdiff_t at = static_cast<ptrdiff_t>(p.v) * width + p.u;
+      // Whether the partner candidate `d` of p qualifies: brighter, and on the same surface.
+      auto partners = [&](const Offset& d) {
+        const ptrdiff_t i = at + d.delta;
+        return seen_px[i] > brighter && std::abs(nearest_px[i] - p.z) <= max_dz;
+      };
+      int partner = -1;
+      if (p.u >= o.pair_reach_u_px && p.u + o.pair_reach_u_px < camera.width &&
+          p.v >= o.pair_reach_v_px && p.v + o.pair_reach_v_px < camera.height) {
+        // Every candidate lies inside the image (most points): no bounds tests.
+        for (const Offset& d : offsets) {  // nearest first: the first match is the partner
+          if (partners(d)) {
+            partner = owner_px[at + d.delta];
+            break;
+          }
+        }
+      } else {
+        for (const Offset& d : offsets) {
+          const int u = p.u + d.du, v = p.v + d.dv;
+          if (u < 0 || v < 0 || u >= camera.width || v >= camera.height) continue;
+          if (partners(d)) {
+            partner = owner_px[at + d.delta];
+            break;
+          }
+        }
       }
+      if (partner < 0) continue;
+      out.push_back(
+          0.5 * (points_in_map[p.index] + points_in_map[projected[partner].index]).cast<double>());
     }
-    if (partner < 0) continue;
-    edge_points->push_back(
-        0.5 * (points_in_map[p.index] + points_in_map[projected[partner].index]).cast<double>());
+  });
+  for (const std::vector<Eigen::Vector3d>& points : found) {
+    edge_points->insert(edge_points->end(), points.begin(), points.end());
   }
 }
 

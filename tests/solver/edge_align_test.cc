@@ -15,7 +15,9 @@
 #include <memory>
 #include <opencv2/imgproc.hpp>
 #include <random>
+#include <tuple>
 
+#include "lhmap/core/parallel.h"
 #include "lhmap/solver/pose_manifold.h"
 #include "lhmap/solver/synthetic.h"
 
@@ -44,6 +46,9 @@ constexpr double kGate = 0.1;
 // and the wall's first, to half a pixel, and at the panel's depth.
 constexpr double kContourPx = 1.0;
 constexpr double kContourDepthM = 0.05;
+// The truncated edge distance against OpenCV's exact transform: both are square roots of the
+// same integer squared distances, so equal to float rounding.
+constexpr double kFieldTolPx = 1e-5;
 
 // The scene of solver/synthetic.h at a small camera (fast tests).
 SyntheticEdgeScene MakeScene() {
@@ -180,6 +185,28 @@ PanelScene MakePanelScene() {
   }
   s.intensity.assign(s.points.size(), 0.3f);
   return s;
+}
+
+// The selection's partner search and the distance field run in blocks on OpenMP's threads
+// (core/parallel.h): one thread and several give the same edge points in the same order, and the
+// same field.
+TEST(SelectEdgePoints, IsTheSameOnOneThreadAndOnSeveral) {
+  const SyntheticEdgeScene s =
+      MakeSyntheticEdgeScene(PinholeCamera(718.856, 718.856, 607.1928, 185.2157, 1241, 376), 1);
+  EdgeAlignOptions o = TestOptions();
+  o.depth_edges = true;
+  const int threads_before = ParallelThreads();
+  std::vector<Eigen::Vector3d> points[2];
+  cv::Mat field[2];
+  for (const int run : {0, 1}) {
+    SetParallelThreads(run == 0 ? 1 : 3);
+    points[run] = SelectEdgePoints(o, s.camera, s.points, s.intensity, s.gt_cam_from_map);
+    field[run] = EdgeDistanceField(o, s.grey);
+  }
+  SetParallelThreads(threads_before);
+  ASSERT_GT(points[0].size(), 4096u);  // several blocks of the search's 2048 points
+  EXPECT_EQ(points[0], points[1]);
+  EXPECT_EQ(cv::norm(field[0], field[1], cv::NORM_INF), 0.0);
 }
 
 TEST(SelectEdgePoints, FindsOccludingContoursOnTheNearSide) {
@@ -368,6 +395,54 @@ TEST(AlignToImageEdges, PreparedEdgesGiveTheSameAlignment) {
       AlignToImageEdges(o, s.camera, PrepareImageEdges(o, half), s.points, s.intensity, &x),
       std::invalid_argument);
   EXPECT_THROW(PrepareImageEdges(o, cv::Mat(4, 4, CV_32FC1, cv::Scalar(0))), std::invalid_argument);
+}
+
+// EdgeDistanceField's truncated transform against OpenCV's exact transform of the whole image
+// (what it computed until 2026-12-20), capped: on the scene's image, on random edge maps of
+// several densities and sizes (narrower than the search's reach too), with caps below, at and
+// above the search's limit, a cap between integers, and without any edge.
+TEST(EdgeDistanceField, EqualsTheCappedExactTransform) {
+  auto reference = [](const cv::Mat& edges, double cap) {
+    cv::Mat distance;
+    cv::distanceTransform(edges == 0, distance, cv::DIST_L2, cv::DIST_MASK_PRECISE, CV_32F);
+    cv::min(distance, cap, distance);
+    return distance;
+  };
+  // The field from the Canny edges that EdgeDistanceField finds itself.
+  auto edges_of = [](const EdgeAlignOptions& o, const cv::Mat& grey) {
+    cv::Mat smooth = grey, edges;
+    if (o.pre_blur_sigma_px > 0.0) {
+      cv::GaussianBlur(grey, smooth, cv::Size(5, 5), o.pre_blur_sigma_px);
+    }
+    cv::Canny(smooth, edges, o.canny_low, o.canny_high);
+    return edges;
+  };
+  const SyntheticEdgeScene s = MakeScene();
+  std::mt19937_64 rng(7);
+  for (const double cap : {1.0, 2.5, 5.0, 16.0, 20.0}) {
+    EdgeAlignOptions o = TestOptions();
+    o.truncate_px = cap;
+    const cv::Mat field = EdgeDistanceField(o, s.grey);
+    EXPECT_LE(cv::norm(field, reference(edges_of(o, s.grey), cap), cv::NORM_INF), kFieldTolPx)
+        << "cap " << cap;
+    // Images whose Canny edges are random dots: a white pixel on black is an edge.
+    for (const auto& [w, h, density] : {std::tuple{300, 120, 0.002},
+                                        {300, 120, 0.05},
+                                        {3, 40, 0.05},
+                                        {40, 2, 0.1},
+                                        {64, 64, 0.0}}) {
+      cv::Mat grey(h, w, CV_8U, cv::Scalar(0));
+      std::bernoulli_distribution on(density);
+      for (int y = 0; y < h; ++y) {
+        for (int x = 0; x < w; ++x) grey.at<uchar>(y, x) = on(rng) ? 255 : 0;
+      }
+      o.pre_blur_sigma_px = 0.0;
+      const cv::Mat edges = edges_of(o, grey);
+      EXPECT_LE(cv::norm(EdgeDistanceField(o, grey), reference(edges, cap), cv::NORM_INF),
+                kFieldTolPx)
+          << "cap " << cap << ", " << w << "x" << h << ", density " << density;
+    }
+  }
 }
 
 TEST(EdgeAlignOptions, CheckNamesTheKey) {
