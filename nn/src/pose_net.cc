@@ -227,6 +227,9 @@ PoseNetOutput PoseNetImpl::ForwardEncoded(const std::vector<torch::Tensor>& fr,
         "PoseNet: from_coarse needs a coarse matching level (flow_decoder match and "
         "match_coarse_displacement > 0)");
   }
+  if (!request.input_size && options_.flow_decoder != "match") {
+    throw std::invalid_argument("PoseNet: FlowRequest::input_size false needs flow_decoder match");
+  }
   if (options_.flow_decoder == "match") {
     // The flow read off the 1/8 matching volume (cells of 8 input pixels); the per-pixel weights
     // are its confidence (the probability near the match).
@@ -272,6 +275,11 @@ PoseNetOutput PoseNetImpl::ForwardEncoded(const std::vector<torch::Tensor>& fr,
       cells = base + residual;
       confidence = Resize(confidence, quarter) * fine_confidence;
       cell = cell4;
+    }
+    if (!request.input_size) {
+      out.grid_flow_px = cells * cell;
+      out.grid_confidence = confidence;
+      return out;
     }
     out.flow_px = Resize(cells * cell, {h, w});
     out.heat = NormalisedWeights(confidence, {h, w});

@@ -1,5 +1,7 @@
 #include "lhmap/nn/torch_pose_network.h"
 
+#include <algorithm>
+#include <opencv2/imgproc.hpp>
 #include <stdexcept>
 
 #include "lhmap/nn/pose_net.h"
@@ -24,13 +26,27 @@ cv::Mat PlaneToMat(const torch::Tensor& plane) {
       .clone();
 }
 
+// A [h, w] CPU tensor plane resized bilinearly to width x height with half-pixel centres (what
+// F::interpolate's bilinear mode without align_corners computes).
+cv::Mat ResizedPlane(const torch::Tensor& plane, int width, int height) {
+  const torch::Tensor p = plane.to(torch::kCPU).contiguous();
+  const cv::Mat grid(static_cast<int>(p.size(0)), static_cast<int>(p.size(1)), CV_32F,
+                     const_cast<float*>(p.data_ptr<float>()));
+  cv::Mat out;
+  cv::resize(grid, out, cv::Size(width, height), 0.0, 0.0, cv::INTER_LINEAR);
+  return out;
+}
+
 // A loaded PoseNet. The image's feature pyramid depends on the weights and the image only: it is
 // encoded at the first Run after SetImage (counted in that pass's network time) and reused.
 class TorchPoseNetwork : public PoseNetwork {
  public:
   TorchPoseNetwork(const PoseNetOptions& options, const std::string& device,
                    const std::string& checkpoint)
-      : net_(options), device_(device), info_(InfoOf(options)) {
+      : net_(options),
+        device_(device),
+        info_(InfoOf(options)),
+        match_decoder_(options.flow_decoder == "match") {
     LoadCheckpoint(checkpoint, net_);
     net_->to(device_);
     net_->eval();
@@ -54,10 +70,22 @@ class TorchPoseNetwork : public PoseNetwork {
     request.flow = query.flow;
     request.match_displacement = query.match_displacement;
     request.from_coarse = query.from_coarse;
+    // The match decoder's flow and heat come on its grid and are resized here (OpenCV's resize
+    // is several times faster than LibTorch's on these planes; docs/network.md).
+    request.input_size = !match_decoder_;
     const PoseNetOutput out = net_->ForwardEncoded(image_features_, depth, request);
     PoseNetworkOutput result;
     result.correction = PredictedCorrection(out, 0);
-    if (query.flow) {
+    if (query.flow && match_decoder_) {
+      const int w = info_.input_width, h = info_.input_height;
+      result.flow_x_px = ResizedPlane(out.grid_flow_px[0][0], w, h);
+      result.flow_y_px = ResizedPlane(out.grid_flow_px[0][1], w, h);
+      // NormalisedWeights of pose_net.cc: clamped at 0, divided by the sum.
+      cv::Mat heat = ResizedPlane(out.grid_confidence[0][0], w, h);
+      cv::max(heat, 0.0, heat);
+      heat /= std::max(cv::sum(heat)[0], 1e-12);
+      result.heat = heat;
+    } else if (query.flow) {
       result.flow_x_px = PlaneToMat(out.flow_px[0][0]);
       result.flow_y_px = PlaneToMat(out.flow_px[0][1]);
       result.heat = PlaneToMat(out.heat[0][0]);
@@ -80,6 +108,7 @@ class TorchPoseNetwork : public PoseNetwork {
   PoseNet net_;
   torch::Device device_;
   PoseNetworkInfo info_;
+  bool match_decoder_;
   torch::Tensor rgb_;
   std::vector<torch::Tensor> image_features_;
 };

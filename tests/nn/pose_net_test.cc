@@ -9,6 +9,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <opencv2/core.hpp>
 #include <random>
 #include <tuple>
 
@@ -16,6 +17,8 @@
 #include "lhmap/core/io.h"
 #include "lhmap/nn/losses.h"
 #include "lhmap/nn/runtime.h"
+#include "lhmap/nn/tensor_image.h"
+#include "lhmap/nn/torch_pose_network.h"
 #include "nn_test_util.h"
 #include "test_util.h"
 
@@ -478,6 +481,70 @@ TEST_F(NnTest, EncodedImageGivesTheSameOutputsAsForward) {
   }
   EXPECT_THROW(net->ForwardEncoded({}, depth), std::invalid_argument);
   EXPECT_THROW(net->ForwardEncoded(features, torch::zeros({1, 1, 64, 128})), std::invalid_argument);
+}
+
+// TorchPoseNetwork (the localizer's network) resizes the match decoder's flow and heat from its
+// grid with OpenCV (FlowRequest::input_size false); it gives what the network's own forward gives
+// at the input size, for the match decoder with and without its fine level and for the latent one
+// (which resizes in LibTorch). The grid outputs are what the input-size ones are resized from.
+TEST_F(NnTest, TorchPoseNetworkGivesTheForwardsFlowAndHeat) {
+  constexpr double kFlowTolPx = 1e-4;   // float rounding of the two resizes
+  constexpr double kHeatRelTol = 1e-5;  // of the heat's largest value
+  test::TempDir dir;
+  for (const auto& [decoder, refine] :
+       {std::pair<std::string, int>{"match", 2}, {"match", 0}, {"latent", 0}}) {
+    PoseNetOptions o = TestOptions();
+    o.flow_decoder = decoder;
+    o.match_refine_displacement = refine;
+    torch::manual_seed(5);
+    PoseNet net(o);
+    net->eval();
+    const std::string ckpt = dir / (decoder + std::to_string(refine) + ".ckpt");
+    SaveCheckpoint(ckpt, net, 0);
+    cv::Mat image(o.input_height, o.input_width, CV_32FC3),
+        depth(o.input_height, o.input_width, CV_32F, cv::Scalar(0.0f));
+    cv::randn(image, 0.0, 1.0);
+    std::mt19937 rng(2);
+    std::uniform_real_distribution<float> unit(0.0f, 1.0f);
+    for (int k = 0; k < 800; ++k) {
+      depth.at<float>(static_cast<int>(unit(rng) * (o.input_height - 1)),
+                      static_cast<int>(unit(rng) * (o.input_width - 1))) = 0.05f + unit(rng) * 0.3f;
+    }
+    std::unique_ptr<PoseNetwork> network = TorchPoseNetworks(o, TorchRuntimeOptions()).load(ckpt);
+    network->SetImage(image);
+    const PoseNetworkOutput got = network->Run(depth, PoseQuery());
+    torch::NoGradGuard no_grad;
+    const torch::Tensor rgb = ImageToChw(image).unsqueeze(0), d = ImageToChw(depth).unsqueeze(0);
+    const PoseNetOutput want = net->forward(rgb, d);
+    auto plane = [](const torch::Tensor& t) {
+      return cv::Mat(static_cast<int>(t.size(0)), static_cast<int>(t.size(1)), CV_32F,
+                     t.contiguous().data_ptr<float>())
+          .clone();
+    };
+    EXPECT_LE(cv::norm(got.flow_x_px, plane(want.flow_px[0][0]), cv::NORM_INF), kFlowTolPx)
+        << decoder << " " << refine;
+    EXPECT_LE(cv::norm(got.flow_y_px, plane(want.flow_px[0][1]), cv::NORM_INF), kFlowTolPx)
+        << decoder << " " << refine;
+    const cv::Mat want_heat = plane(want.heat[0][0]);
+    double heat_max = 0.0;
+    cv::minMaxLoc(want_heat, nullptr, &heat_max);
+    EXPECT_LE(cv::norm(got.heat, want_heat, cv::NORM_INF), kHeatRelTol * heat_max)
+        << decoder << " " << refine;
+    EXPECT_TRUE(got.correction.translation.isApprox(PredictedCorrection(want, 0).translation));
+    if (decoder == "match") {
+      FlowRequest grid;
+      grid.input_size = false;
+      const PoseNetOutput g = net->forward(rgb, d),
+                          at_grid = net->ForwardEncoded(net->EncodeImage(rgb), d, grid);
+      EXPECT_FALSE(at_grid.flow_px.defined());
+      EXPECT_EQ(at_grid.grid_flow_px.size(2), o.input_height / (refine > 0 ? 4 : 8));
+      EXPECT_TRUE(at_grid.translation.equal(g.translation));
+    } else {
+      FlowRequest grid;
+      grid.input_size = false;
+      EXPECT_THROW(net->ForwardEncoded(net->EncodeImage(rgb), d, grid), std::invalid_argument);
+    }
+  }
 }
 
 TEST_F(NnTest, InferenceKernelsGiveTheNumbersOfTheAutogradPath) {

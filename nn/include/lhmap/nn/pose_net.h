@@ -39,7 +39,12 @@ struct PoseNetOutput {
   // training, MatchLoss). With FlowRequest::from_coarse, match_logits' candidates are relative to
   // this level's flow.
   torch::Tensor coarse_match_logits;
-  torch::Tensor heat;            // [B, 1, H, W], sums to 1 over H x W: per-pixel residual weights
+  torch::Tensor heat;  // [B, 1, H, W], sums to 1 over H x W: per-pixel residual weights
+  // FlowRequest::input_size false only (else empty): flow_px and heat before their last step, on
+  // the match decoder's last grid (H/4 x W/4 with its fine level, else H/8 x W/8): the flow in
+  // input pixels and the confidence. flow_px is grid_flow_px resized bilinearly (half-pixel
+  // centres) to H x W; heat is grid_confidence resized so, clamped at 0 and normalised to sum 1.
+  torch::Tensor grid_flow_px, grid_confidence;
   torch::Tensor embedding_heat;  // [B, C, h, w], softmax over h x w per channel (attention)
   torch::Tensor w_x, w_q;        // learned loss weights (paper Eq. LOSS_2)
 };
@@ -79,6 +84,10 @@ struct FlowRequest {
   bool from_coarse = false;    // the 1/8 level matches around the 1/16 level's flow (needs
                                // match_coarse_displacement > 0): a reach of (r16 * 2 + r) 1/8
                                // cells for displacements beyond the 1/8 level's own
+  // flow_decoder match only: false leaves flow_px and heat empty and fills grid_flow_px and
+  // grid_confidence instead (the localizer resizes those itself, for less work than LibTorch's
+  // resize of the whole input grid).
+  bool input_size = true;
 };
 
 class PoseNetImpl : public torch::nn::Module {
