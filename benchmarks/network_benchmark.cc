@@ -43,11 +43,14 @@ uint64_t TransposedConvFlops(const std::vector<std::vector<int64_t>>& shapes) {
 }
 
 // The GFLOP of one call of `f` as LibTorch's profiler counts them (convolutions, matrix products,
-// elementwise products and sums; 2 per multiply-add), with the transposed convolutions added.
+// elementwise products and sums; 2 per multiply-add), with the transposed convolutions added, and
+// PoseNet's convolutions sent through LibTorch's dispatch for the count (DispatchedConvolutions).
 // Work outside ATen operators (the fused matching kernels of nn/src/inference_kernels.cc) is not
 // counted, so the rates are lower bounds.
 double CountGflop(const std::function<void()>& f) {
   namespace prof = torch::autograd::profiler;
+  // PoseNet's convolutions through aten::conv2d, which the profiler counts (the same work).
+  const DispatchedConvolutions dispatched;
   using torch::profiler::impl::ProfilerConfig;
   using torch::profiler::impl::ProfilerState;
   prof::enableProfilerLegacy(ProfilerConfig(ProfilerState::CPU, /*report_input_shapes=*/true,

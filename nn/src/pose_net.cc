@@ -40,6 +40,41 @@ torch::Tensor NormalisedWeights(const torch::Tensor& weights, std::vector<int64_
   return full / full.sum({2, 3}, true).clamp_min(1e-12);
 }
 
+// A Conv2d's forward. For inference (no autograd) on float CPU tensors it calls oneDNN's
+// convolution directly: LibTorch 1.13 sends a convolution of an input under 20480 values to its
+// im2col path (ConvUtils' use_mkldnn), which takes up to 3.5x as long on the 1/32 and 1/64 maps
+// here (docs/network.md). Training keeps LibTorch's dispatch.
+thread_local bool g_dispatched_convolutions = false;  // DispatchedConvolutions
+
+torch::Tensor ConvForward(torch::nn::Conv2dImpl& conv, const torch::Tensor& x) {
+  const auto& o = conv.options;
+  const auto* padding = c10::get_if<torch::ExpandingArray<2>>(&o.padding());
+  if (g_dispatched_convolutions || torch::GradMode::is_enabled() || !at::hasMKLDNN() ||
+      !x.device().is_cpu() || x.scalar_type() != torch::kFloat || x.dim() != 4 ||
+      !conv.weight.device().is_cpu() || padding == nullptr ||
+      !c10::holds_alternative<torch::enumtype::kZeros>(o.padding_mode())) {
+    return conv.forward(x);
+  }
+  const c10::optional<torch::Tensor> bias =
+      conv.bias.defined() ? c10::optional<torch::Tensor>(conv.bias) : c10::nullopt;
+  return at::mkldnn_convolution(x.contiguous(), conv.weight.contiguous(), bias, *padding,
+                                o.stride(), o.dilation(), o.groups());
+}
+
+// One module of a Sequential: its convolutions through ConvForward.
+torch::Tensor ModuleForward(torch::nn::AnyModule& module, const torch::Tensor& x) {
+  if (auto conv = std::dynamic_pointer_cast<torch::nn::Conv2dImpl>(module.ptr())) {
+    return ConvForward(*conv, x);
+  }
+  return module.forward(x);
+}
+
+// A Sequential's forward, its convolutions through ConvForward.
+torch::Tensor SequentialForward(torch::nn::Sequential& sequential, torch::Tensor x) {
+  for (auto& module : *sequential) x = ModuleForward(module, x);
+  return x;
+}
+
 }  // namespace
 
 torch::nn::Sequential PoseNetImpl::Level(int in, int out) {
@@ -145,9 +180,9 @@ PoseNetOutput PoseNetImpl::forward(const torch::Tensor& rgb, const torch::Tensor
 std::vector<torch::Tensor> PoseNetImpl::EncodeImage(const torch::Tensor& rgb) {
   // Feature pyramid (levels 1/2 .. 1/64), 3x3 convs with LeakyReLU(0.1), no batch norm.
   std::vector<torch::Tensor> fr;
-  torch::Tensor x = LRelu(rgb_stem_->forward(rgb));
+  torch::Tensor x = LRelu(SequentialForward(rgb_stem_, rgb));
   for (int l = 0; l < 6; ++l) {
-    x = rgb_levels_[l]->forward(x);
+    x = SequentialForward(rgb_levels_[l], x);
     fr.push_back(x);
   }
   return fr;
@@ -166,12 +201,12 @@ PoseNetOutput PoseNetImpl::ForwardEncoded(const std::vector<torch::Tensor>& fr,
   std::vector<torch::Tensor> fd;
   torch::Tensor y = depth;
   for (int l = 0; l < 6; ++l) {
-    y = depth_levels_[l]->forward(y);
+    y = SequentialForward(depth_levels_[l], y);
     fd.push_back(y);
   }
   const int md = options_.max_displacement;
   auto dense = [](torch::nn::Sequential& block, torch::Tensor t) {
-    for (auto& conv : *block) t = torch::cat({t, LRelu(conv.forward(t))}, 1);
+    for (auto& conv : *block) t = torch::cat({t, LRelu(ModuleForward(conv, t))}, 1);
     return t;
   };
   const bool c2f = options_.flow_decoder == "coarse_to_fine";
@@ -181,7 +216,7 @@ PoseNetOutput PoseNetImpl::ForwardEncoded(const std::vector<torch::Tensor>& fr,
   if (!c2f) {
     // PWC level 6 (1/64): correlation, dense block, flow.
     const torch::Tensor x6 = dense(dense6_, Correlation(fr[5], fd[5], md));
-    const torch::Tensor flow6 = predict_flow6_->forward(x6);
+    const torch::Tensor flow6 = ConvForward(*predict_flow6_, x6);
     const torch::Tensor up_flow6 = upflow6_->forward(flow6);
     const torch::Tensor up_feat6 = upfeat6_->forward(x6);
     // Level 5 (1/32): the depth features warped by the upsampled flow, correlation again.
@@ -193,23 +228,23 @@ PoseNetOutput PoseNetImpl::ForwardEncoded(const std::vector<torch::Tensor>& fr,
     // features warped by the coarser flow are correlated with the depth features. Flows are in
     // input pixels / flow_scale at every level (PWC-Net's convention).
     const torch::Tensor x6 = dense(dense6_, Correlation(fd[5], fr[5], md));
-    const torch::Tensor flow6 = predict_flow6_->forward(x6);
+    const torch::Tensor flow6 = ConvForward(*predict_flow6_, x6);
     const torch::Tensor base5 = Resize(flow6, {fd[4].size(2), fd[4].size(3)});
     const torch::Tensor warped5 = Warp(fr[4], base5 * (scale / 32.0));
     x5 = dense(dense5_, torch::cat({Correlation(fd[4], warped5, md), fd[4],
                                     upflow6_->forward(flow6), upfeat6_->forward(x6)},
                                    1));
-    flow5 = predict_flow5_->forward(x5) + base5;
+    flow5 = ConvForward(*predict_flow5_, x5) + base5;
     out.coarse_flow_px = {flow6 * scale, flow5 * scale};
   }
   // Flow embedding E at 1/16.
   const torch::Tensor embedding = LRelu(convlast_->forward(x5));
   // Heat H from the depth features alone, softmax over space per channel (Sec. III-C).
   torch::Tensor heat = LRelu(heat_up6_->forward(fd[5]));
-  heat = LRelu(heat_conv6_->forward(torch::cat({heat, fd[4]}, 1)));
+  heat = LRelu(ConvForward(*heat_conv6_, torch::cat({heat, fd[4]}, 1)));
   heat = LRelu(heat_up5_->forward(heat));
-  heat = LRelu(heat_conv5a_->forward(torch::cat({heat, fd[3]}, 1)));
-  const torch::Tensor heat_logits = heat_conv5b_->forward(heat);
+  heat = LRelu(ConvForward(*heat_conv5a_, torch::cat({heat, fd[3]}, 1)));
+  const torch::Tensor heat_logits = ConvForward(*heat_conv5b_, heat);
   const torch::Tensor attention = SpatialSoftmax(heat_logits);
   // V = sum over h x w of E * softmax(H), then MLP_t and MLP_q.
   const torch::Tensor v = (embedding * attention).sum({2, 3});
@@ -243,8 +278,8 @@ PoseNetOutput PoseNetImpl::ForwardEncoded(const std::vector<torch::Tensor>& fr,
       // The coarse level (1/16): supervised in training; with from_coarse its flow, resized to the
       // 1/8 grid and detached, warps the 1/8 image descriptors, as the 1/8 flow does the fine
       // level's.
-      out.coarse_match_logits =
-          MatchLogits(match_depth16_->forward(fd[3]), match_rgb16_->forward(fr[3]), r16);
+      out.coarse_match_logits = MatchLogits(SequentialForward(match_depth16_, fd[3]),
+                                            SequentialForward(match_rgb16_, fr[3]), r16);
       if (request.from_coarse) {
         const auto [cells16, confidence16] = SoftArgmaxFlow(out.coarse_match_logits, r16);
         const double cell16 = static_cast<double>(h) / static_cast<double>(fd[3].size(2));
@@ -252,9 +287,9 @@ PoseNetOutput PoseNetImpl::ForwardEncoded(const std::vector<torch::Tensor>& fr,
         coarse_confidence = Resize(confidence16, eighth);
       }
     }
-    torch::Tensor rgb8 = match_rgb_->forward(fr[2]);
+    torch::Tensor rgb8 = SequentialForward(match_rgb_, fr[2]);
     if (coarse_base.defined()) rgb8 = Warp(rgb8, coarse_base);
-    out.match_logits = MatchLogits(match_depth_->forward(fd[2]), rgb8, r);
+    out.match_logits = MatchLogits(SequentialForward(match_depth_, fd[2]), rgb8, r);
     auto [cells, confidence] = SoftArgmaxFlow(out.match_logits, r);
     if (coarse_base.defined()) {
       cells = coarse_base + cells;
@@ -269,8 +304,8 @@ PoseNetOutput PoseNetImpl::ForwardEncoded(const std::vector<torch::Tensor>& fr,
       const double cell4 = static_cast<double>(h) / static_cast<double>(quarter[0]);
       const torch::Tensor base = Resize(cells * (cell / cell4), quarter).detach();  // 1/4 cells
       out.fine_base_px = base * cell4;
-      out.fine_match_logits =
-          MatchLogits(match_depth4_->forward(fd[1]), Warp(match_rgb4_->forward(fr[1]), base), r4);
+      out.fine_match_logits = MatchLogits(SequentialForward(match_depth4_, fd[1]),
+                                          Warp(SequentialForward(match_rgb4_, fr[1]), base), r4);
       const auto [residual, fine_confidence] = SoftArgmaxFlow(out.fine_match_logits, r4);
       cells = base + residual;
       confidence = Resize(confidence, quarter) * fine_confidence;
@@ -303,6 +338,11 @@ PoseNetOutput PoseNetImpl::ForwardEncoded(const std::vector<torch::Tensor>& fr,
   out.heat = NormalisedWeights(SpatialSoftmax(heat_logits.mean(1, true)), {h, w});
   return out;
 }
+
+DispatchedConvolutions::DispatchedConvolutions() : before_(g_dispatched_convolutions) {
+  g_dispatched_convolutions = true;
+}
+DispatchedConvolutions::~DispatchedConvolutions() { g_dispatched_convolutions = before_; }
 
 Rigid3d PredictedCorrection(const PoseNetOutput& out, int64_t i) {
   const auto q = out.rotation_wxyz[i].to(torch::kCPU).to(torch::kDouble).contiguous();

@@ -4,6 +4,7 @@
 #include "lhmap/nn/pose_net.h"
 
 #include <gtest/gtest.h>
+#include <torch/csrc/autograd/profiler_legacy.h>
 
 #include <algorithm>
 #include <cmath>
@@ -545,6 +546,64 @@ TEST_F(NnTest, TorchPoseNetworkGivesTheForwardsFlowAndHeat) {
       EXPECT_THROW(net->ForwardEncoded(net->EncodeImage(rgb), d, grid), std::invalid_argument);
     }
   }
+}
+
+// Without autograd the convolutions go straight to oneDNN (ConvForward in pose_net.cc), with it
+// through LibTorch's dispatch, which takes its im2col path on small maps: at the cpu preset's
+// size (its 1/32 and 1/64 maps are 6 x 20 and 3 x 10 cells) the image pyramid and the pose
+// (through the dense blocks and the heat's convolutions) agree to float rounding.
+TEST_F(NnTest, InferenceConvolutionsGiveTheNumbersOfTheTrainingPath) {
+  constexpr double kFeatureTol = 1e-4;  // of features of order 1, after ~20 layers
+  constexpr double kPoseTol = 1e-4;
+  PoseNet net(PoseNetOptions::Preset("cpu"));
+  net->eval();
+  const auto& o = net->options();
+  torch::manual_seed(4);
+  const torch::Tensor rgb = torch::randn({1, 3, o.input_height, o.input_width});
+  const torch::Tensor depth = torch::rand({1, 1, o.input_height, o.input_width});
+  std::vector<torch::Tensor> trained_path;
+  PoseNetOutput trained_pose;
+  {
+    torch::AutoGradMode grad(true);
+    trained_path = net->EncodeImage(rgb);
+    ASSERT_TRUE(trained_path.back().requires_grad());
+    trained_pose = net->ForwardEncoded(trained_path, depth, {false});
+  }
+  torch::NoGradGuard no_grad;
+  const std::vector<torch::Tensor> inference = net->EncodeImage(rgb);
+  ASSERT_EQ(inference.size(), trained_path.size());
+  for (size_t l = 0; l < inference.size(); ++l) {
+    EXPECT_NEAR((inference[l] - trained_path[l]).abs().max().item<double>(), 0.0, kFeatureTol)
+        << "level " << l + 1;
+  }
+  const PoseNetOutput pose = net->ForwardEncoded(inference, depth, {false});
+  EXPECT_NEAR((pose.translation - trained_pose.translation).abs().max().item<double>(), 0.0,
+              kPoseTol);
+  EXPECT_NEAR((pose.rotation_wxyz - trained_pose.rotation_wxyz).abs().max().item<double>(), 0.0,
+              kPoseTol);
+  // Which operators run, as LibTorch's profiler records them: oneDNN's directly, or aten::conv2d
+  // (which the profiler counts the work of) inside a DispatchedConvolutions scope. The pyramid
+  // has 19 convolutions (the stem and 3 per level).
+  namespace prof = torch::autograd::profiler;
+  auto count_ops = [&](const char* name) {
+    prof::enableProfilerLegacy(torch::profiler::impl::ProfilerConfig(
+        torch::profiler::impl::ProfilerState::CPU, false, false));
+    net->EncodeImage(rgb);
+    int n = 0;
+    for (auto& list : prof::disableProfilerLegacy()) {
+      for (auto& event : list) {
+        n += event.kind() == prof::EventKind::PushRange && std::string(event.name()) == name;
+      }
+    }
+    return n;
+  };
+  EXPECT_EQ(count_ops("aten::conv2d"), 0);
+  EXPECT_EQ(count_ops("aten::mkldnn_convolution"), 19);
+  {
+    const DispatchedConvolutions dispatched;
+    EXPECT_EQ(count_ops("aten::conv2d"), 19);
+  }
+  EXPECT_EQ(count_ops("aten::conv2d"), 0);
 }
 
 TEST_F(NnTest, InferenceKernelsGiveTheNumbersOfTheAutogradPath) {

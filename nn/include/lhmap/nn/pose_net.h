@@ -49,6 +49,21 @@ struct PoseNetOutput {
   torch::Tensor w_x, w_q;        // learned loss weights (paper Eq. LOSS_2)
 };
 
+/// While one lives on a thread, PoseNet's inference convolutions on it go through LibTorch's
+/// dispatch instead of straight to oneDNN (docs/network.md, "Convolutions at inference"): for
+/// LibTorch's profiler, which counts the work of aten::conv2d but not of the oneDNN call
+/// (benchmarks/network_benchmark). The numbers agree to float rounding.
+class DispatchedConvolutions {
+ public:
+  DispatchedConvolutions();
+  ~DispatchedConvolutions();
+  DispatchedConvolutions(const DispatchedConvolutions&) = delete;
+  DispatchedConvolutions& operator=(const DispatchedConvolutions&) = delete;
+
+ private:
+  bool before_;
+};
+
 /// Sample i's predicted correction as a Rigid3d (double, on the CPU):
 /// gt_cam_from_map ~= correction * init_cam_from_map.
 Rigid3d PredictedCorrection(const PoseNetOutput& out, int64_t i);
