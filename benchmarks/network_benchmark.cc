@@ -166,10 +166,14 @@ void ForwardEncoded(benchmark::State& state, const std::string& flow_decoder, in
   const torch::Tensor depth = torch::rand({1, 1, o.input_height, o.input_width});
   torch::NoGradGuard no_grad;
   const std::vector<torch::Tensor> features = net->EncodeImage(rgb);
-  for (int i = 0; i < 3; ++i) net->ForwardEncoded(features, depth, {with_flow});  // warm-up
+  // As the localizer asks: the match decoder's flow and heat on its grid (its network resizes
+  // them with OpenCV, about 0.2 ms not timed here).
+  FlowRequest request;
+  request.flow = with_flow;
+  request.input_size = flow_decoder != "match";
+  for (int i = 0; i < 3; ++i) net->ForwardEncoded(features, depth, request);  // warm-up
   RunAndReportRate(state, [&] {
-    benchmark::DoNotOptimize(
-        net->ForwardEncoded(features, depth, {with_flow}).translation.data_ptr());
+    benchmark::DoNotOptimize(net->ForwardEncoded(features, depth, request).translation.data_ptr());
   });
 }
 void BM_ForwardEncodedCpuPreset(benchmark::State& state) {
