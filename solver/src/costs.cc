@@ -10,6 +10,9 @@
 #include <limits>
 #include <stdexcept>
 #include <string>
+#include <vector>
+
+#include "lhmap/core/parallel.h"
 
 namespace lhmap {
 
@@ -339,37 +342,61 @@ bool EdgeNormalCost::Evaluate(double const* const* parameters, double* residuals
                               double** jacobians) const {
   const Rigid3d cam_from_map = FromPoseBlock(parameters[0]);
   const Eigen::Matrix3d rotation = cam_from_map.rotation.toRotationMatrix();
-  const Eigen::Vector3d& translation = cam_from_map.translation;
+  const Eigen::Vector3d translation = cam_from_map.translation;
   const bool want_jacobian = jacobians != nullptr && jacobians[0] != nullptr;
+  // The points in blocks on OpenMP's threads (core/parallel.h), each block's sums added in block
+  // order: the same numbers on any number of threads.
+  struct Sums {
+    Matrix6d h = Matrix6d::Zero();
+    Vector6d b = Vector6d::Zero();
+    double cost2 = 0.0;
+    bool in_front = true;
+  };
+  constexpr int64_t kPointsPerBlock = 256;
+  const int64_t n = static_cast<int64_t>(points_.size());
+  std::vector<Sums> sums(static_cast<size_t>(NumBlocks(n, kPointsPerBlock)));
+  ForEachBlock(n, kPointsPerBlock, [&](int64_t block, int64_t begin, int64_t end) {
+    Sums& out = sums[static_cast<size_t>(block)];
+    const double fx = camera_.fx, fy = camera_.fy, cx = camera_.cx, cy = camera_.cy;
+    const double inv_sigma = inv_sigma_;
+    for (int64_t k = begin; k < end; ++k) {
+      const Eigen::Vector3d p = rotation * points_[k] + translation;
+      if (p.z() < kMinPointDepthM) {
+        out.in_front = false;
+        return;
+      }
+      const double inv_z = 1.0 / p.z();
+      const double un = p.x() * inv_z, vn = p.y() * inv_z;
+      double d, dd_dv, dd_du;
+      field_->Evaluate(fy * vn + cy, fx * un + cx, &d, &dd_dv, &dd_du);
+      const double r = d * inv_sigma;
+      const double s = r * r;
+      double rho[3] = {s, 1.0, 0.0};
+      if (loss_ != nullptr) loss_->Evaluate(s, rho);
+      out.cost2 += rho[0];
+      if (!want_jacobian) continue;
+      double g, dg_ds;
+      RobustResidualScale(s, 1.0, rho, &g, &dg_ds);
+      // d(u, v) / d delta for Plus(x, delta) = [Exp(dtheta) | dt] x (dp = -[p]x dtheta + dt),
+      // as in ReprojectionNormalCost; then the chain through the field's gradient.
+      const double a = fx * inv_z, c = fy * inv_z;
+      Eigen::Matrix<double, 2, 6> duv;
+      duv << -fx * un * vn, fx * (1.0 + un * un), -fx * vn, a, 0.0, -a * un,  //
+          -fy * (1.0 + vn * vn), fy * un * vn, fy * un, 0.0, c, -c * vn;
+      const Eigen::Matrix<double, 1, 6> dr = inv_sigma * (dd_du * duv.row(0) + dd_dv * duv.row(1));
+      const Eigen::Matrix<double, 1, 6> jt = (g + 2.0 * dg_ds * s) * dr;
+      out.h.noalias() += jt.transpose() * jt;
+      out.b.noalias() += jt.transpose() * (g * r);
+    }
+  });
   Matrix6d h = Matrix6d::Zero();
   Vector6d b = Vector6d::Zero();
   double cost2 = 0.0;
-  for (const Eigen::Vector3d& x : points_) {
-    const Eigen::Vector3d p = rotation * x + translation;
-    if (p.z() < kMinPointDepthM) return false;
-    const double inv_z = 1.0 / p.z();
-    const double un = p.x() * inv_z, vn = p.y() * inv_z;
-    double d, dd_dv, dd_du;
-    field_->Evaluate(camera_.fy * vn + camera_.cy, camera_.fx * un + camera_.cx, &d, &dd_dv,
-                     &dd_du);
-    const double r = d * inv_sigma_;
-    const double s = r * r;
-    double rho[3] = {s, 1.0, 0.0};
-    if (loss_ != nullptr) loss_->Evaluate(s, rho);
-    cost2 += rho[0];
-    if (!want_jacobian) continue;
-    double g, dg_ds;
-    RobustResidualScale(s, 1.0, rho, &g, &dg_ds);
-    // d(u, v) / d delta for Plus(x, delta) = [Exp(dtheta) | dt] x (dp = -[p]x dtheta + dt),
-    // as in ReprojectionNormalCost; then the chain through the field's gradient.
-    const double fx = camera_.fx, fy = camera_.fy, a = fx * inv_z, c = fy * inv_z;
-    Eigen::Matrix<double, 2, 6> duv;
-    duv << -fx * un * vn, fx * (1.0 + un * un), -fx * vn, a, 0.0, -a * un,  //
-        -fy * (1.0 + vn * vn), fy * un * vn, fy * un, 0.0, c, -c * vn;
-    const Eigen::Matrix<double, 1, 6> dr = inv_sigma_ * (dd_du * duv.row(0) + dd_dv * duv.row(1));
-    const Eigen::Matrix<double, 1, 6> jt = (g + 2.0 * dg_ds * s) * dr;
-    h.noalias() += jt.transpose() * jt;
-    b.noalias() += jt.transpose() * (g * r);
+  for (const Sums& block : sums) {
+    if (!block.in_front) return false;
+    h += block.h;
+    b += block.b;
+    cost2 += block.cost2;
   }
   WriteReducedResidual(h, b, cost2, parameters[0], residuals,
                        want_jacobian ? jacobians[0] : nullptr);

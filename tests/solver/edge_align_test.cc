@@ -122,6 +122,20 @@ TEST(EdgeNormalCost, MatchesPerPointBlocksAndNumericGradient) {
   for (double g : gb) gmax = std::max(gmax, std::abs(g));
   ASSERT_EQ(ga.size(), 6u);
   for (int k = 0; k < 6; ++k) EXPECT_NEAR(ga[k], gb[k], kRelTol * gmax) << k;
+  // The one block sums its points in blocks on OpenMP's threads: one thread and several give the
+  // same cost and gradient (ASSERT_GT above: several blocks of its 256 points).
+  {
+    const int threads_before = ParallelThreads();
+    SetParallelThreads(1);
+    std::vector<double> g1;
+    const double c1 = Cost(&a, &g1);
+    SetParallelThreads(3);
+    std::vector<double> g3;
+    const double c3 = Cost(&a, &g3);
+    SetParallelThreads(threads_before);
+    EXPECT_EQ(c1, c3);
+    EXPECT_EQ(g1, g3);
+  }
 
   // Central differences of the cost along each tangent direction.
   constexpr double kStep = 1e-6;
