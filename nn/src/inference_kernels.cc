@@ -56,8 +56,10 @@ torch::Tensor VolumeKernel(const torch::Tensor& f1, const torch::Tensor& f2, int
   constexpr float kNormEps = 1e-6f;  // MatchLogits' F::normalize eps
   const std::vector<float> inverse_a = cosine ? InverseNorms(a, kNormEps) : std::vector<float>();
   const std::vector<float> inverse_b = cosine ? InverseNorms(p, kNormEps) : std::vector<float>();
-  torch::Tensor out = cosine ? torch::full({b, k * k, h, w}, -1e4, f1.options())
-                             : torch::zeros({b, k * k, h, w}, f1.options());
+  // Every value is written below: the candidates outside the image get `outside` there (so the
+  // volume needs no fill of its own first).
+  torch::Tensor out = torch::empty({b, k * k, h, w}, f1.options());
+  const float outside = cosine ? -1e4f : 0.0f;
   const float* pa = a.data_ptr<float>();
   const float* pp = p.data_ptr<float>();
   float* po = out.data_ptr<float>();
@@ -70,13 +72,23 @@ torch::Tensor VolumeKernel(const torch::Tensor& f1, const torch::Tensor& f2, int
       const float* row_a = pa + bi * c * plane + y * w;  // channel ch at row_a + ch * plane
       for (int64_t dy = -md; dy <= md; ++dy) {
         const int64_t y2 = y + dy;
-        if (y2 < 0 || y2 >= h) continue;
+        if (y2 < 0 || y2 >= h) {  // every candidate of this row lies outside the image
+          for (int64_t dx = -md; dx <= md; ++dx) {
+            float* row_out = po + ((bi * k * k + (dy + md) * k + (dx + md)) * h + y) * w;
+            std::fill(row_out, row_out + w, outside);
+          }
+          continue;
+        }
         const float* row_b = pp + bi * c * plane + y2 * w;
         for (int64_t dx = -md; dx <= md; ++dx) {
           // Cells x in [x0, x0 + n) have their candidate x + dx inside the row.
-          const int64_t x0 = std::max<int64_t>(0, -dx), n = std::min(w, w - dx) - x0;
+          float* row_out = po + ((bi * k * k + (dy + md) * k + (dx + md)) * h + y) * w;
+          const int64_t x0 = std::max<int64_t>(0, -dx);
+          const int64_t n = std::max<int64_t>(0, std::min(w, w - dx) - x0);
+          std::fill(row_out, row_out + std::min(x0, w), outside);
+          std::fill(row_out + std::min(w, x0 + n), row_out + w, outside);
           if (n <= 0) continue;  // a reach beyond the row's width
-          float* __restrict o = po + ((bi * k * k + (dy + md) * k + (dx + md)) * h + y) * w + x0;
+          float* __restrict o = row_out + x0;
           for (int64_t x = 0; x < n; ++x) o[x] = 0.0f;
           const float* first_a = row_a + x0;
           const float* first_b = row_b + x0 + dx;

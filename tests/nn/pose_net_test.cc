@@ -610,10 +610,11 @@ TEST_F(NnTest, InferenceKernelsGiveTheNumbersOfTheAutogradPath) {
   // Without a gradient wanted, CostVolume and SoftArgmaxFlow run fused CPU loops; with one, the
   // LibTorch expressions that training differentiates. Both must agree: the small volume
   // (unfolded) and the large one (shift by shift), with an even and an odd channel count (the
-  // kernel sums two channels per sweep), and the soft-argmax.
+  // kernel sums two channels per sweep), a reach beyond the map's width and height, and the
+  // soft-argmax.
   constexpr double kKernelTol = 1e-5;
-  for (const auto& [md, size, channels] :
-       {std::make_tuple(2, 6, 8), std::make_tuple(6, 24, 8), std::make_tuple(3, 9, 7)}) {
+  for (const auto& [md, size, channels] : {std::make_tuple(2, 6, 8), std::make_tuple(6, 24, 8),
+                                           std::make_tuple(3, 9, 7), std::make_tuple(9, 3, 3)}) {
     const torch::Tensor f1 = torch::randn({2, channels, size, size + 5}, torch::requires_grad());
     const torch::Tensor f2 = torch::randn({2, channels, size, size + 5}, torch::requires_grad());
     const torch::Tensor with_grad = CostVolume(f1, f2, md);
