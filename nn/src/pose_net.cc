@@ -5,8 +5,10 @@
 #include <cstdint>
 #include <cstring>
 #include <initializer_list>
+#include <mutex>
 #include <sstream>
 #include <stdexcept>
+#include <unordered_map>
 #include <vector>
 
 #include "lhmap/core/checkpoint_file.h"
@@ -40,42 +42,67 @@ torch::Tensor NormalisedWeights(const torch::Tensor& weights, std::vector<int64_
   return full / full.sum({2, 3}, true).clamp_min(1e-12);
 }
 
-// A Conv2d's forward. For inference (no autograd) on float CPU tensors it calls oneDNN's
-// convolution directly: LibTorch 1.13 sends a convolution of an input under 20480 values to its
-// im2col path (ConvUtils' use_mkldnn), which takes up to 3.5x as long on the 1/32 and 1/64 maps
-// here (docs/network.md). Training keeps LibTorch's dispatch.
 thread_local bool g_dispatched_convolutions = false;  // DispatchedConvolutions
 
-torch::Tensor ConvForward(torch::nn::Conv2dImpl& conv, const torch::Tensor& x) {
+}  // namespace
+
+// The reordered weights of each convolution, made at its first inference call and again when its
+// weights change (another tensor, or an in-place change: LibTorch's version counter).
+struct PoseNetImpl::InferenceWeights {
+  struct Entry {
+    const void* data = nullptr;
+    int64_t version = -1;
+    torch::Tensor reordered;
+  };
+  std::mutex mutex;
+  std::unordered_map<const torch::nn::Conv2dImpl*, Entry> entries;
+};
+
+// For inference (no autograd) on float CPU tensors a convolution calls oneDNN's directly, with
+// its weights reordered once into oneDNN's blocked layout: LibTorch 1.13 sends a convolution of an
+// input under 20480 values to its im2col path (ConvUtils' use_mkldnn), which takes up to 3.5x as
+// long on the 1/32 and 1/64 maps here, and reorders the weights in every call (docs/network.md).
+// Training keeps LibTorch's dispatch.
+torch::Tensor PoseNetImpl::ConvForward(torch::nn::Conv2dImpl& conv, const torch::Tensor& x) {
   const auto& o = conv.options;
   const auto* padding = c10::get_if<torch::ExpandingArray<2>>(&o.padding());
   if (g_dispatched_convolutions || torch::GradMode::is_enabled() || !at::hasMKLDNN() ||
       !x.device().is_cpu() || x.scalar_type() != torch::kFloat || x.dim() != 4 ||
-      !conv.weight.device().is_cpu() || padding == nullptr ||
-      !c10::holds_alternative<torch::enumtype::kZeros>(o.padding_mode())) {
+      !conv.weight.device().is_cpu() || conv.weight.scalar_type() != torch::kFloat ||
+      padding == nullptr || !c10::holds_alternative<torch::enumtype::kZeros>(o.padding_mode())) {
     return conv.forward(x);
+  }
+  torch::Tensor weight;
+  {
+    const std::lock_guard<std::mutex> lock(inference_weights_->mutex);
+    InferenceWeights::Entry& entry = inference_weights_->entries[&conv];
+    const void* data = conv.weight.data_ptr();
+    const int64_t version = conv.weight._version();
+    if (!entry.reordered.defined() || entry.data != data || entry.version != version) {
+      entry.reordered = at::mkldnn_reorder_conv2d_weight(
+          conv.weight.contiguous().to_mkldnn(), *padding, o.stride(), o.dilation(), o.groups());
+      entry.data = data;
+      entry.version = version;
+    }
+    weight = entry.reordered;
   }
   const c10::optional<torch::Tensor> bias =
       conv.bias.defined() ? c10::optional<torch::Tensor>(conv.bias) : c10::nullopt;
-  return at::mkldnn_convolution(x.contiguous(), conv.weight.contiguous(), bias, *padding,
-                                o.stride(), o.dilation(), o.groups());
+  return at::mkldnn_convolution(x.contiguous(), weight, bias, *padding, o.stride(), o.dilation(),
+                                o.groups());
 }
 
-// One module of a Sequential: its convolutions through ConvForward.
-torch::Tensor ModuleForward(torch::nn::AnyModule& module, const torch::Tensor& x) {
+torch::Tensor PoseNetImpl::ModuleForward(torch::nn::AnyModule& module, const torch::Tensor& x) {
   if (auto conv = std::dynamic_pointer_cast<torch::nn::Conv2dImpl>(module.ptr())) {
     return ConvForward(*conv, x);
   }
   return module.forward(x);
 }
 
-// A Sequential's forward, its convolutions through ConvForward.
-torch::Tensor SequentialForward(torch::nn::Sequential& sequential, torch::Tensor x) {
+torch::Tensor PoseNetImpl::SequentialForward(torch::nn::Sequential& sequential, torch::Tensor x) {
   for (auto& module : *sequential) x = ModuleForward(module, x);
   return x;
 }
-
-}  // namespace
 
 torch::nn::Sequential PoseNetImpl::Level(int in, int out) {
   torch::nn::Sequential level;
@@ -99,7 +126,8 @@ torch::nn::Sequential PoseNetImpl::Dense(int in) {
   return dense;
 }
 
-PoseNetImpl::PoseNetImpl(const PoseNetOptions& options) : options_(options) {
+PoseNetImpl::PoseNetImpl(const PoseNetOptions& options)
+    : options_(options), inference_weights_(std::make_shared<InferenceWeights>()) {
   options_.Check();
   const auto& c = options_.encoder_channels;
   rgb_stem_ = register_module("rgb_stem", torch::nn::Sequential(Conv(3, options_.stem_channels)));
@@ -205,7 +233,7 @@ PoseNetOutput PoseNetImpl::ForwardEncoded(const std::vector<torch::Tensor>& fr,
     fd.push_back(y);
   }
   const int md = options_.max_displacement;
-  auto dense = [](torch::nn::Sequential& block, torch::Tensor t) {
+  auto dense = [this](torch::nn::Sequential& block, torch::Tensor t) {
     for (auto& conv : *block) t = torch::cat({t, LRelu(ModuleForward(conv, t))}, 1);
     return t;
   };

@@ -604,6 +604,30 @@ TEST_F(NnTest, InferenceConvolutionsGiveTheNumbersOfTheTrainingPath) {
     EXPECT_EQ(count_ops("aten::conv2d"), 19);
   }
   EXPECT_EQ(count_ops("aten::conv2d"), 0);
+  // Inference keeps each convolution's weights reordered for oneDNN; weights changed in place
+  // (as an optimizer step does) or replaced (as loading a checkpoint does) are seen.
+  for (const bool in_place : {true, false}) {
+    for (auto& p : net->parameters()) {
+      if (p.dim() != 4) continue;
+      if (in_place) {
+        p.mul_(0.5);
+      } else {
+        p.set_(p.clone() * 1.5);
+      }
+    }
+    const std::vector<torch::Tensor> changed = net->EncodeImage(rgb);
+    std::vector<torch::Tensor> reference;
+    {
+      const DispatchedConvolutions dispatched;
+      reference = net->EncodeImage(rgb);
+    }
+    for (size_t l = 0; l < changed.size(); ++l) {
+      const double scale = reference[l].abs().max().item<double>();
+      EXPECT_NEAR((changed[l] - reference[l]).abs().max().item<double>(), 0.0,
+                  kFeatureTol * std::max(1.0, scale))
+          << "level " << l + 1 << (in_place ? ", in place" : ", replaced");
+    }
+  }
 }
 
 TEST_F(NnTest, InferenceKernelsGiveTheNumbersOfTheAutogradPath) {

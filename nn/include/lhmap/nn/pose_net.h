@@ -8,6 +8,7 @@
 
 #include <torch/torch.h>
 
+#include <memory>
 #include <string>
 #include <utility>
 #include <vector>
@@ -122,11 +123,21 @@ class PoseNetImpl : public torch::nn::Module {
                                const FlowRequest& request = FlowRequest());
   const PoseNetOptions& options() const { return options_; }
 
+  /// Per convolution, its weights in oneDNN's blocked layout for inference (defined in
+  /// pose_net.cc; docs/network.md, "Convolutions at inference").
+  struct InferenceWeights;
+
  private:
   torch::nn::Sequential Level(int in, int out);
   torch::nn::Sequential Dense(int in);
+  // A convolution's forward, one module's, a Sequential's: for inference straight to oneDNN with
+  // the convolution's cached reordered weights.
+  torch::Tensor ConvForward(torch::nn::Conv2dImpl& conv, const torch::Tensor& x);
+  torch::Tensor ModuleForward(torch::nn::AnyModule& module, const torch::Tensor& x);
+  torch::Tensor SequentialForward(torch::nn::Sequential& sequential, torch::Tensor x);
 
   PoseNetOptions options_;
+  std::shared_ptr<InferenceWeights> inference_weights_;
   torch::nn::Sequential rgb_stem_{nullptr};
   std::vector<torch::nn::Sequential> rgb_levels_, depth_levels_;
   torch::nn::Sequential dense6_{nullptr}, dense5_{nullptr};
