@@ -75,7 +75,7 @@ void MapIndex::Crop(const Rigid3d& velo_from_map, const Rigid3d& cam_from_velo,
   const float y0 = static_cast<float>(o.y_min_m), y1 = static_cast<float>(o.y_max_m);
   const float z0 = static_cast<float>(o.z_min_m), z1 = static_cast<float>(o.z_max_m);
   // The overlapped cells' point ranges in cell order, then their points tested in blocks of
-  // cells on OpenMP's threads (core/parallel.h), each block's points joined in block order: the
+  // cells on OpenMP's threads (core/parallel.h), each block's points kept in block order: the
   // same points in the same order on any number of threads.
   std::vector<std::pair<uint32_t, uint32_t>> ranges;
   for (int cx = c0.x(); cx <= c1.x(); ++cx) {
@@ -86,22 +86,34 @@ void MapIndex::Crop(const Rigid3d& velo_from_map, const Rigid3d& cam_from_velo,
       }
     }
   }
-  struct Block {
-    std::vector<Eigen::Vector3f> points;
-    std::vector<uint32_t> indices;
-  };
+  // Each block of cells writes its points straight into its own stretch of the outputs, as long as
+  // its cells hold points; the stretches are then moved together in block order.
   constexpr int64_t kCellsPerBlock = 16;
   const int64_t num_cells = static_cast<int64_t>(ranges.size());
-  std::vector<Block> blocks(static_cast<size_t>(NumBlocks(num_cells, kCellsPerBlock)));
+  const int64_t num_blocks = NumBlocks(num_cells, kCellsPerBlock);
+  std::vector<size_t> start(static_cast<size_t>(num_blocks) + 1, 0), kept(num_blocks, 0);
+  for (int64_t b = 0; b < num_blocks; ++b) {
+    size_t n = 0;
+    for (int64_t c = b * kCellsPerBlock; c < std::min(num_cells, (b + 1) * kCellsPerBlock); ++c) {
+      n += ranges[c].second - ranges[c].first;
+    }
+    start[b + 1] = start[b] + n;
+  }
+  const bool want_indices = map_indices != nullptr;
+  points_in_cam->resize(start.back());
+  if (want_indices) map_indices->resize(start.back());
+  Eigen::Vector3f* out_points = points_in_cam->data();
+  uint32_t* out_indices = want_indices ? map_indices->data() : nullptr;
   ForEachBlock(num_cells, kCellsPerBlock, [&](int64_t b, int64_t begin, int64_t end) {
-    // Local copies, which the push_backs cannot alias: they stay in registers.
+    // Local copies, which the stores cannot alias: they stay in registers.
     const Eigen::Matrix3f rv = r_velo, rc = r_cam;
     const Eigen::Vector3f tv = t_velo, tc = t_cam;
     const float bx0 = x0, bx1 = x1, by0 = y0, by1 = y1, bz0 = z0, bz1 = z1;
     const Eigen::Vector3f* points = points_.data();
     const uint32_t* original = original_.data();
-    const bool want_indices = map_indices != nullptr;
-    Block& block = blocks[static_cast<size_t>(b)];
+    Eigen::Vector3f* to_points = out_points + start[b];
+    uint32_t* to_indices = out_indices != nullptr ? out_indices + start[b] : nullptr;
+    size_t n = 0;
     for (int64_t c = begin; c < end; ++c) {
       for (uint32_t k = ranges[c].first; k < ranges[c].second; ++k) {
         const Eigen::Vector3f pv = rv * points[k] + tv;
@@ -109,17 +121,25 @@ void MapIndex::Crop(const Rigid3d& velo_from_map, const Rigid3d& cam_from_velo,
             pv.z() > bz1) {
           continue;
         }
-        block.points.push_back(rc * points[k] + tc);
-        if (want_indices) block.indices.push_back(original[k]);
+        to_points[n] = rc * points[k] + tc;
+        if (to_indices != nullptr) to_indices[n] = original[k];
+        ++n;
       }
     }
+    kept[b] = n;
   });
-  for (const Block& block : blocks) {
-    points_in_cam->insert(points_in_cam->end(), block.points.begin(), block.points.end());
-    if (map_indices) {
-      map_indices->insert(map_indices->end(), block.indices.begin(), block.indices.end());
+  size_t total = 0;
+  for (int64_t b = 0; b < num_blocks; ++b) {
+    if (total != start[b]) {  // (moved down: the copy's target starts before its source)
+      std::copy(out_points + start[b], out_points + start[b] + kept[b], out_points + total);
+      if (want_indices) {
+        std::copy(out_indices + start[b], out_indices + start[b] + kept[b], out_indices + total);
+      }
     }
+    total += kept[b];
   }
+  points_in_cam->resize(total);
+  if (want_indices) map_indices->resize(total);
 }
 
 }  // namespace lhmap
