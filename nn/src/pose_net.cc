@@ -47,9 +47,12 @@ thread_local bool g_dispatched_convolutions = false;  // DispatchedConvolutions
 }  // namespace
 
 // The reordered weights of each convolution, made at its first inference call and again when its
-// weights change (another tensor, or an in-place change: LibTorch's version counter).
+// weights change: another tensor, other storage (set_, as loading a checkpoint does) or an
+// in-place change (LibTorch's version counter). The entry holds the weight it was made from, so
+// that its storage cannot be freed and reused unseen.
 struct PoseNetImpl::InferenceWeights {
   struct Entry {
+    torch::Tensor source;  // the weight, shallow
     const void* data = nullptr;
     int64_t version = -1;
     torch::Tensor reordered;
@@ -78,9 +81,11 @@ torch::Tensor PoseNetImpl::ConvForward(torch::nn::Conv2dImpl& conv, const torch:
     InferenceWeights::Entry& entry = inference_weights_->entries[&conv];
     const void* data = conv.weight.data_ptr();
     const int64_t version = conv.weight._version();
-    if (!entry.reordered.defined() || entry.data != data || entry.version != version) {
+    if (!entry.reordered.defined() || !entry.source.is_same(conv.weight) || entry.data != data ||
+        entry.version != version) {
       entry.reordered = at::mkldnn_reorder_conv2d_weight(
           conv.weight.contiguous().to_mkldnn(), *padding, o.stride(), o.dilation(), o.groups());
+      entry.source = conv.weight;
       entry.data = data;
       entry.version = version;
     }

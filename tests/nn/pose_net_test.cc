@@ -605,14 +605,19 @@ TEST_F(NnTest, InferenceConvolutionsGiveTheNumbersOfTheTrainingPath) {
   }
   EXPECT_EQ(count_ops("aten::conv2d"), 0);
   // Inference keeps each convolution's weights reordered for oneDNN; weights changed in place
-  // (as an optimizer step does) or replaced (as loading a checkpoint does) are seen.
-  for (const bool in_place : {true, false}) {
+  // (as an optimizer step does), given other storage (as loading a checkpoint does) or replaced
+  // by another tensor are seen.
+  for (const int change : {0, 1, 2}) {
     for (auto& p : net->parameters()) {
       if (p.dim() != 4) continue;
-      if (in_place) {
-        p.mul_(0.5);
-      } else {
-        p.set_(p.clone() * 1.5);
+      if (change == 0) p.mul_(0.5);
+      if (change == 1) p.set_(p.clone() * 1.5);
+    }
+    if (change == 2) {
+      for (auto& module : net->modules(/*include_self=*/false)) {
+        if (auto conv = std::dynamic_pointer_cast<torch::nn::Conv2dImpl>(module)) {
+          conv->weight = conv->weight.clone() * 0.8;
+        }
       }
     }
     const std::vector<torch::Tensor> changed = net->EncodeImage(rgb);
@@ -625,7 +630,7 @@ TEST_F(NnTest, InferenceConvolutionsGiveTheNumbersOfTheTrainingPath) {
       const double scale = reference[l].abs().max().item<double>();
       EXPECT_NEAR((changed[l] - reference[l]).abs().max().item<double>(), 0.0,
                   kFeatureTol * std::max(1.0, scale))
-          << "level " << l + 1 << (in_place ? ", in place" : ", replaced");
+          << "level " << l + 1 << ", change " << change;
     }
   }
 }

@@ -25,8 +25,8 @@ int64_t NumBlocks(int64_t n, int64_t block_size);
 /// set) when lhmap is built with OpenMP and there are at least two blocks, else one after another
 /// on the calling thread; inside another parallel region they run on the calling thread. Which
 /// thread runs a block is not fixed, so a caller that collects results per block and joins them in
-/// block order gets the same result on any number of threads. The first exception fn throws is
-/// rethrown here after every block has finished or been skipped.
+/// block order gets the same result on any number of threads. If fn throws, the blocks not yet
+/// started are skipped and the first exception caught is rethrown here once the others are done.
 void ForEachBlock(int64_t n, int64_t block_size,
                   const std::function<void(int64_t block, int64_t begin, int64_t end)>& fn);
 
