@@ -26,14 +26,11 @@ cv::Mat PlaneToMat(const torch::Tensor& plane) {
       .clone();
 }
 
-// A [h, w] CPU tensor plane resized bilinearly to width x height with half-pixel centres (what
+// A [h, w] plane resized bilinearly to width x height with half-pixel centres (what
 // F::interpolate's bilinear mode without align_corners computes).
 cv::Mat ResizedPlane(const torch::Tensor& plane, int width, int height) {
-  const torch::Tensor p = plane.to(torch::kCPU).contiguous();
-  const cv::Mat grid(static_cast<int>(p.size(0)), static_cast<int>(p.size(1)), CV_32F,
-                     const_cast<float*>(p.data_ptr<float>()));
   cv::Mat out;
-  cv::resize(grid, out, cv::Size(width, height), 0.0, 0.0, cv::INTER_LINEAR);
+  cv::resize(PlaneToMat(plane), out, cv::Size(width, height), 0.0, 0.0, cv::INTER_LINEAR);
   return out;
 }
 
