@@ -287,15 +287,8 @@ void DepthProjector::OcclusionFilter(const std::vector<Eigen::Vector3f>& points)
   // The pixels are tested in blocks of consecutive pixels (rows), on OpenMP's threads; each
   // block's hidden pixels are joined in block order, so the result does not depend on the threads.
   auto test_pixels = [&](auto&& test_block) {
-    const int64_t n = static_cast<int64_t>(by_row_.size());
-    hidden_blocks_.resize(static_cast<size_t>(NumBlocks(n, kPixelsPerBlock)));
-    for (std::vector<int>& ids : hidden_blocks_) ids.clear();
-    ForEachBlock(n, kPixelsPerBlock, [&](int64_t block, int64_t begin, int64_t end) {
-      test_block(begin, end, hidden_blocks_[static_cast<size_t>(block)]);
-    });
-    for (const std::vector<int>& ids : hidden_blocks_) {
-      hidden_.insert(hidden_.end(), ids.begin(), ids.end());
-    }
+    AppendInBlockOrder(static_cast<int64_t>(by_row_.size()), kPixelsPerBlock, test_block, &hidden_,
+                       &hidden_blocks_);
   };
   hidden_.clear();
   if (bound_decides) {

@@ -240,10 +240,7 @@ void AppendReflectancePairs(const EdgeAlignOptions& o, const PinholeCamera& came
   // points joined in block order: the same points in the same order on any number of threads.
   constexpr int64_t kPointsPerBlock = 2048;
   const int64_t n = static_cast<int64_t>(projected.size());
-  std::vector<std::vector<Eigen::Vector3d>> found(
-      static_cast<size_t>(NumBlocks(n, kPointsPerBlock)));
-  ForEachBlock(n, kPointsPerBlock, [&](int64_t block, int64_t begin, int64_t end) {
-    std::vector<Eigen::Vector3d>& out = found[static_cast<size_t>(block)];
+  auto search = [&](int64_t begin, int64_t end, std::vector<Eigen::Vector3d>& out) {
     for (int64_t k = begin; k < end; ++k) {
       if (!visible[k]) continue;
       const Projected& p = projected[k];
@@ -280,10 +277,8 @@ void AppendReflectancePairs(const EdgeAlignOptions& o, const PinholeCamera& came
       out.push_back(
           0.5 * (points_in_map[p.index] + points_in_map[projected[partner].index]).cast<double>());
     }
-  });
-  for (const std::vector<Eigen::Vector3d>& points : found) {
-    edge_points->insert(edge_points->end(), points.begin(), points.end());
-  }
+  };
+  AppendInBlockOrder(n, kPointsPerBlock, search, edge_points);
 }
 
 // The occluding contours of the visible map (EdgeAlignOptions::depth_edges), appended to `out`.

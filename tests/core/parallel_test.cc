@@ -1,5 +1,5 @@
 // ForEachBlock (core/parallel.h): every index once, in blocks of the asked size, the first
-// exception rethrown, bad arguments refused; and the thread count's setting.
+// exception rethrown, bad arguments refused; AppendInBlockOrder's join; the thread count's setting.
 #include "lhmap/core/parallel.h"
 
 #include <gtest/gtest.h>
@@ -59,6 +59,30 @@ TEST(ForEachBlock, RethrowsTheFirstExceptionAfterTheBlocks) {
   int sum = 0;
   ForEachBlock(10, 10, [&](int64_t, int64_t begin, int64_t end) { sum += end - begin; });
   EXPECT_EQ(sum, 10);
+}
+
+TEST(AppendInBlockOrder, JoinsTheBlocksItemsInBlockOrderOnAnyThreadCount) {
+  ThreadsGuard guard;
+  // Each block keeps the odd indices of its range: the joined items are all odd indices in order.
+  auto odd = [](int64_t begin, int64_t end, std::vector<int64_t>& items) {
+    for (int64_t i = begin; i < end; ++i) {
+      if (i % 2 == 1) items.push_back(i);
+    }
+  };
+  std::vector<int64_t> want;
+  for (int64_t i = 1; i < 1001; i += 2) want.push_back(i);
+  std::vector<std::vector<int64_t>> scratch(3, std::vector<int64_t>{-5});  // stale items
+  for (const int threads : {1, 3}) {
+    SetParallelThreads(threads);
+    std::vector<int64_t> got = {-1};  // appended to
+    AppendInBlockOrder(1001, 7, odd, &got, &scratch);
+    ASSERT_EQ(got.front(), -1);
+    got.erase(got.begin());
+    EXPECT_EQ(got, want) << threads << " threads";
+    std::vector<int64_t> without_scratch;
+    AppendInBlockOrder(1001, 7, odd, &without_scratch);
+    EXPECT_EQ(without_scratch, want);
+  }
 }
 
 TEST(ForEachBlock, RefusesBadArguments) {

@@ -5,6 +5,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <vector>
 
 namespace lhmap {
 
@@ -29,5 +30,21 @@ int64_t NumBlocks(int64_t n, int64_t block_size);
 /// started are skipped and the first exception caught is rethrown here once the others are done.
 void ForEachBlock(int64_t n, int64_t block_size,
                   const std::function<void(int64_t block, int64_t begin, int64_t end)>& fn);
+
+/// ForEachBlock whose blocks each collect items in a vector of their own: fn(begin, end, items)
+/// for each block; then every block's items are appended to `out` in block order, the same on
+/// any number of threads. `scratch` (optional) keeps the per-block vectors between calls.
+template <typename T, typename Fn>
+void AppendInBlockOrder(int64_t n, int64_t block_size, Fn&& fn, std::vector<T>* out,
+                        std::vector<std::vector<T>>* scratch = nullptr) {
+  std::vector<std::vector<T>> local;
+  std::vector<std::vector<T>>& blocks = scratch != nullptr ? *scratch : local;
+  blocks.resize(static_cast<size_t>(NumBlocks(n, block_size)));
+  for (std::vector<T>& items : blocks) items.clear();
+  ForEachBlock(n, block_size, [&](int64_t block, int64_t begin, int64_t end) {
+    fn(begin, end, blocks[static_cast<size_t>(block)]);
+  });
+  for (const std::vector<T>& items : blocks) out->insert(out->end(), items.begin(), items.end());
+}
 
 }  // namespace lhmap
