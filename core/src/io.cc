@@ -49,6 +49,20 @@ bool ParseNumbers(const std::string& text, std::vector<double>* numbers) {
   }
 }
 
+bool ParseCommaSeparatedNumbers(const std::string& text, std::vector<double>* numbers) {
+  numbers->clear();
+  if (text.find_first_not_of(" \t\r\n") == std::string::npos) return true;
+  std::vector<double> field;
+  for (size_t start = 0;;) {
+    const size_t comma = text.find(',', start);
+    const size_t end = comma == std::string::npos ? text.size() : comma;
+    if (!ParseNumbers(text.substr(start, end - start), &field) || field.size() != 1) return false;
+    numbers->push_back(field[0]);
+    if (comma == std::string::npos) return true;
+    start = comma + 1;
+  }
+}
+
 void WriteFileAtomically(const std::string& path,
                          const std::function<void(const std::string& tmp_path)>& write) {
   namespace fs = std::filesystem;

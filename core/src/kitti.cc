@@ -165,9 +165,7 @@ std::vector<Rigid3d> ReadCmrnetPoses(const std::string& path) {
   poses.reserve(lines.size() - 1);
   std::vector<double> numbers;
   for (size_t i = 1; i < lines.size(); ++i) {
-    std::string row = lines[i];
-    std::replace(row.begin(), row.end(), ',', ' ');
-    if (!ParseNumbers(row, &numbers) || numbers.size() != 8) {
+    if (!ParseCommaSeparatedNumbers(lines[i], &numbers) || numbers.size() != 8) {
       throw FileError(Where(path, i) +
                       ": expected 8 comma-separated numbers (frame,x,y,z,qx,qy,qz,qw)");
     }

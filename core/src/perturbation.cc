@@ -26,10 +26,8 @@ Rigid3d SamplePerturbation(std::mt19937_64& rng, double max_t_m, double max_r_de
 }
 
 void ParsePerturbation(const std::string& text, double* max_t_m, double* max_r_deg) {
-  std::string spaced = text;
-  std::replace(spaced.begin(), spaced.end(), ',', ' ');
   std::vector<double> v;
-  if (!ParseNumbers(spaced, &v) || v.size() != 2 || !(v[0] >= 0) || !(v[1] >= 0) ||
+  if (!ParseCommaSeparatedNumbers(text, &v) || v.size() != 2 || !(v[0] >= 0) || !(v[1] >= 0) ||
       !std::isfinite(v[0]) || !std::isfinite(v[1])) {
     throw std::invalid_argument(
         "--perturb '" + text + "': expected T_M,R_DEG with two non-negative numbers, e.g. 0.3,1.5");
@@ -101,10 +99,8 @@ constexpr char kCmrnetHeader[] = "id,tx,ty,tz,rx,ry,rz";
 // The numbers of a data line, each finite, or a FileError naming `where`.
 std::vector<double> ParseRow(const std::string& line, size_t count, const std::string& fields,
                              const std::string& where) {
-  std::string spaced = line;
-  std::replace(spaced.begin(), spaced.end(), ',', ' ');
   std::vector<double> v;
-  if (!ParseNumbers(spaced, &v) || v.size() != count) {
+  if (!ParseCommaSeparatedNumbers(line, &v) || v.size() != count) {
     throw FileError(where + "expected " + std::to_string(count) + " comma-separated numbers (" +
                     fields + ")");
   }

@@ -113,10 +113,8 @@ std::vector<std::vector<double>> ReadCsvColumns(const std::string& file,
   std::vector<std::vector<double>> out;
   for (size_t l = 1; l < lines.size(); ++l) {
     if (lines[l].empty()) continue;
-    std::string spaced = lines[l];
-    std::replace(spaced.begin(), spaced.end(), ',', ' ');
     std::vector<double> fields;
-    if (!ParseNumbers(spaced, &fields) || fields.size() != header.size()) {
+    if (!ParseCommaSeparatedNumbers(lines[l], &fields) || fields.size() != header.size()) {
       throw FileError(file + ":" + std::to_string(l + 1) + ": expected " +
                       std::to_string(header.size()) +
                       " comma-separated numbers as in the header (move the file aside to resume "

@@ -23,6 +23,17 @@ TEST(Io, ParseNumbers) {
   EXPECT_FALSE(ParseNumbers("1e999", &v));
 }
 
+TEST(Io, ParseCommaSeparatedNumbers) {
+  std::vector<double> v;
+  EXPECT_TRUE(ParseCommaSeparatedNumbers("1, -2.5e3,7 \r", &v));
+  EXPECT_EQ(v, (std::vector<double>{1, -2500, 7}));
+  EXPECT_TRUE(ParseCommaSeparatedNumbers(" ", &v));
+  EXPECT_TRUE(v.empty());
+  for (const char* bad : {"1,,2", "1,2,", ",1", "1 2,3", "1,x", "1,1e999", "1;2"}) {
+    EXPECT_FALSE(ParseCommaSeparatedNumbers(bad, &v)) << bad;
+  }
+}
+
 TEST(Io, AtomicWriteLeavesNoPartialFile) {
   test::TempDir dir;
   const std::string path = dir / "out.txt";

@@ -20,6 +20,9 @@ std::string ReadTextFile(const std::string& path);
 std::vector<std::string> SplitLines(const std::string& text);
 /// Parses every whitespace-separated number of `text`. Returns false if a token is not a number.
 bool ParseNumbers(const std::string& text, std::vector<double>* numbers);
+/// Parses a comma-separated row of numbers (spaces around each allowed). Returns false if a
+/// field is empty or not one number; an empty or blank `text` gives no numbers.
+bool ParseCommaSeparatedNumbers(const std::string& text, std::vector<double>* numbers);
 
 /// Writes a file atomically: `write` fills a temporary file beside `path`, which is renamed onto
 /// `path` only after it succeeded, so a failure never leaves a partial file. Throws FileError.
