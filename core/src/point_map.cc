@@ -15,9 +15,14 @@ void CropOptions::Check() const {
   CheckInRange("z_max_m", z_max_m, z_min_m, 1e4);
 }
 
-int64_t MapIndex::Key(int x, int y, int z) {
+int64_t CubeKey(int x, int y, int z) {
   return (static_cast<int64_t>(x) & 0x1FFFFF) | ((static_cast<int64_t>(y) & 0x1FFFFF) << 21) |
          ((static_cast<int64_t>(z) & 0x1FFFFF) << 42);
+}
+
+int64_t CubeKeyOf(const Eigen::Vector3f& p, double cell_m) {
+  const Eigen::Vector3i c = (p.cast<double>() / cell_m).array().floor().cast<int>();
+  return CubeKey(c.x(), c.y(), c.z());
 }
 
 MapIndex::MapIndex(const PointMap& map, double cell_m) : cell_m_(cell_m) {
@@ -27,7 +32,7 @@ MapIndex::MapIndex(const PointMap& map, double cell_m) : cell_m_(cell_m) {
   max_cell_ = Eigen::Vector3i::Constant(std::numeric_limits<int>::min());
   for (size_t i = 0; i < n; ++i) {
     const Eigen::Vector3i c = (map.points[i].cast<double>() / cell_m).array().floor().cast<int>();
-    keys[i] = Key(c.x(), c.y(), c.z());
+    keys[i] = CubeKey(c.x(), c.y(), c.z());
     min_cell_ = min_cell_.cwiseMin(c);
     max_cell_ = max_cell_.cwiseMax(c);
   }
@@ -81,7 +86,7 @@ void MapIndex::Crop(const Rigid3d& velo_from_map, const Rigid3d& cam_from_velo,
   for (int cx = c0.x(); cx <= c1.x(); ++cx) {
     for (int cy = c0.y(); cy <= c1.y(); ++cy) {
       for (int cz = c0.z(); cz <= c1.z(); ++cz) {
-        const auto it = cells_.find(Key(cx, cy, cz));
+        const auto it = cells_.find(CubeKey(cx, cy, cz));
         if (it != cells_.end()) ranges.push_back(it->second);
       }
     }

@@ -56,15 +56,8 @@ std::vector<std::pair<cv::Point, float>> SelectInFrame(const MappingSample& m, L
 // that ordering by it first spreads a cut over the cubes.
 std::vector<double> PlaceInCell(const std::vector<uint32_t>& kept, const std::vector<double>& rank,
                                 const PointMap& map, double cell_m) {
-  std::unordered_map<uint64_t, std::vector<uint32_t>> cells;
-  for (uint32_t i : kept) {
-    const Eigen::Vector3f& p = map.points[i];
-    // Through int64_t: a negative cell index cast straight to uint64_t is undefined.
-    auto key = [&](float v) {
-      return static_cast<uint64_t>(static_cast<int64_t>(std::floor(v / cell_m))) & 0x1FFFFF;
-    };
-    cells[key(p.x()) | key(p.y()) << 21 | key(p.z()) << 42].push_back(i);
-  }
+  std::unordered_map<int64_t, std::vector<uint32_t>> cells;
+  for (uint32_t i : kept) cells[CubeKeyOf(map.points[i], cell_m)].push_back(i);
   std::vector<double> place(map.size(), 0.0);
   for (auto& [key, members] : cells) {
     std::sort(members.begin(), members.end(),

@@ -33,6 +33,18 @@ ProjectionOptions NoOcclusion() {
   return o;
 }
 
+TEST(CubeKey, FloorsEachAxisAndKeepsNegativeCubesApart) {
+  EXPECT_EQ(CubeKeyOf(Eigen::Vector3f(-0.5f, 0.2f, 3.9f), 2.0), CubeKey(-1, 0, 1));
+  EXPECT_EQ(CubeKeyOf(Eigen::Vector3f(4.0f, -4.0f, -0.0f), 2.0), CubeKey(2, -2, 0));
+  std::set<int64_t> keys;
+  for (int x = -2; x <= 1; ++x) {
+    for (int y = -2; y <= 1; ++y) {
+      for (int z = -2; z <= 1; ++z) keys.insert(CubeKey(x, y, z));
+    }
+  }
+  EXPECT_EQ(keys.size(), 64u);
+}
+
 TEST(Projection, HandComputedPixelDepthAndIndex) {
   // (1, 0.5, 10): u = 100 * 0.1 + 50 = 60, v = 100 * 0.05 + 40 = 45.
   // (-2.04, -1.96, 4): u = -51 + 50 = -1 -> outside; (0.2, 0.1, 2) -> (60, 45) too, nearer.

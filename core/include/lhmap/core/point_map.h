@@ -43,6 +43,11 @@ struct CropOptions {
   void Check() const;
 };
 
+/// The hash key of cube (x, y, z): 21 bits per axis (an index beyond +-2^20 wraps).
+int64_t CubeKey(int x, int y, int z);
+/// The key of the cube of edge `cell_m` that holds `p` (cube indices floor(p / cell_m)).
+int64_t CubeKeyOf(const Eigen::Vector3f& p, double cell_m);
+
 /// A voxel-hash index over a map: points reordered by cell, so that a crop visits only the cells
 /// its box overlaps.
 class MapIndex {
@@ -57,7 +62,6 @@ class MapIndex {
             std::vector<Eigen::Vector3f>* points_in_cam, std::vector<uint32_t>* map_indices) const;
 
  private:
-  static int64_t Key(int x, int y, int z);
   double cell_m_;
   std::vector<Eigen::Vector3f> points_;                               // cell order
   std::vector<uint32_t> original_;                                    // index into the source map
