@@ -13,7 +13,8 @@
 # the voxel map's points), PER_FRAME (6000 points a frame before the cut), WORLDS ("sim real"),
 # SELECTIONS ("random network"), SPREAD (0: one ranking of the union; > 0: the cut spread over
 # cubes of this edge in metres, make_lhmap.spread_cell_m, for both selections),
-# SIM_SEEDS, REAL_SEEDS, DRIVE (../shared/data/kitti-raw-0009), REAL (out/real), OUT (out/ablation).
+# SIM_SEEDS, REAL_SEEDS, DRIVE (../shared/data/kitti-raw-0009), REAL (out/real), OUT (out/ablation),
+# LOCALIZER (empty: each world's config's model; else the localizer checkpoint for every world).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 BUILD_DIR=${BUILD_DIR:-build}
@@ -30,6 +31,7 @@ REAL_SEEDS=${REAL_SEEDS:-1 2 3}
 DRIVE=${DRIVE:-../shared/data/kitti-raw-0009}
 REAL=${REAL:-out/real}
 OUT=${OUT:-out/ablation}
+LOCALIZER=${LOCALIZER:-}
 LHMAP="$BUILD_DIR/apps/lhmap"
 # shellcheck source=scripts/lib/medians.sh
 source scripts/lib/medians.sh
@@ -86,6 +88,7 @@ evaluate() {
       --set eval.map="$map" --set eval.seed="$seed" --set eval.modes=[hybrid]
       --set eval.overlays=0 --set eval.out_dir="$dir" --quiet)
     [[ -n "$POSES" ]] && args+=(--set eval.poses="$POSES")
+    [[ -n "$LOCALIZER" ]] && args+=(--set "localizer.models=[$LOCALIZER]")
     "$LHMAP" evaluate "${args[@]}" > /dev/null
   done
 }
