@@ -25,9 +25,12 @@ add_library(lhmap_nn
 add_library(lhmap::nn ALIAS lhmap_nn)
 # The fused inference kernels' loops vectorise only when the compiler may assume that float
 # operations do not trap (they never test the FP exception flags): their selects stay branches
-# otherwise. It changes no result. Kept on every file that was once pose_net.cc.
+# otherwise. It changes no result. Kept on every file that was once pose_net.cc. -ffp-contract=off:
+# their vector clones (core/vector_clones.h) compute the baseline's floats, with no fused
+# multiply-add (the baseline x86-64 target has none, so this changes no result either).
 list(TRANSFORM LHMAP_POSENET_SOURCES PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/)
-set_source_files_properties(${LHMAP_POSENET_SOURCES} PROPERTIES COMPILE_OPTIONS -fno-trapping-math)
+set_source_files_properties(${LHMAP_POSENET_SOURCES} PROPERTIES COMPILE_OPTIONS
+  "-fno-trapping-math;-ffp-contract=off")
 set_target_properties(lhmap_nn PROPERTIES EXPORT_NAME nn OUTPUT_NAME lhmap_nn)
 target_include_directories(lhmap_nn PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
