@@ -328,7 +328,7 @@ PoseNetOutput PoseNetImpl::ForwardEncoded(const std::vector<torch::Tensor>& fr,
       cells = coarse_base + cells;
       confidence = coarse_confidence * confidence;
     }
-    const int r4 = options_.match_refine_displacement;
+    const int r4 = request.fine_level ? options_.match_refine_displacement : 0;
     if (r4 > 0) {
       // The fine level: at 1/4, the image descriptors warped by the (detached) 1/8 flow are
       // matched again within r4 cells; the flow is the coarse one plus that residual, the

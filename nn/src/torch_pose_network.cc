@@ -67,6 +67,7 @@ class TorchPoseNetwork : public PoseNetwork {
     request.flow = query.flow;
     request.match_displacement = query.match_displacement;
     request.from_coarse = query.from_coarse;
+    request.fine_level = query.fine_level;
     // The match decoder's flow and heat come on its grid and are resized here (OpenCV's resize
     // is several times faster than LibTorch's on these planes; docs/network.md).
     request.input_size = !match_decoder_;

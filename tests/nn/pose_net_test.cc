@@ -179,6 +179,21 @@ TEST_F(NnTest, MatchDecoderFineLevelRefinesTheCoarseFlowWithinItsReach) {
   // Without the fine level there are no fine outputs, and the fingerprints differ (checkpoints
   // written before the option keep theirs).
   EXPECT_FALSE(PoseNet(Matching(TestOptions()))->forward(rgb, depth).fine_match_logits.defined());
+  // A request without the fine level gives the 1/8 level's flow and heat: those of the same
+  // weights in a network that has no fine level.
+  PoseNet plain(Matching(TestOptions()));
+  const auto refining_parameters = net->named_parameters();
+  for (auto& p : plain->named_parameters()) p.value().copy_(*refining_parameters.find(p.key()));
+  plain->eval();
+  FlowRequest unrefined;
+  unrefined.fine_level = false;
+  const PoseNetOutput u = net->ForwardEncoded(net->EncodeImage(rgb), depth, unrefined);
+  const PoseNetOutput m = plain->forward(rgb, depth);
+  EXPECT_FALSE(u.fine_match_logits.defined());
+  EXPECT_TRUE(u.flow_px.equal(m.flow_px));
+  EXPECT_TRUE(u.heat.equal(m.heat));
+  EXPECT_TRUE(u.translation.equal(out.translation));
+  EXPECT_GT((u.flow_px - out.flow_px).abs().max().item<double>(), 1e-3);
   EXPECT_EQ(Matching(TestOptions()).Fingerprint().find("refine"), std::string::npos);
   const std::string f = Refining(TestOptions()).Fingerprint();
   EXPECT_NE(f.find("decoder match r 3 mc 8 refine r 2 mc 8"), std::string::npos) << f;
@@ -540,6 +555,16 @@ TEST_F(NnTest, TorchPoseNetworkGivesTheForwardsFlowAndHeat) {
       EXPECT_FALSE(at_grid.flow_px.defined());
       EXPECT_EQ(at_grid.grid_flow_px.size(2), o.input_height / (refine > 0 ? 4 : 8));
       EXPECT_TRUE(at_grid.translation.equal(g.translation));
+      // PoseQuery::fine_level false reaches the network: the 1/8 level's flow.
+      PoseQuery unrefined;
+      unrefined.fine_level = false;
+      FlowRequest eighth;
+      eighth.fine_level = false;
+      const PoseNetOutput want8 = net->ForwardEncoded(net->EncodeImage(rgb), d, eighth);
+      EXPECT_LE(cv::norm(network->Run(depth, unrefined).flow_x_px, plane(want8.flow_px[0][0]),
+                         cv::NORM_INF),
+                kFlowTolPx)
+          << refine;
     } else {
       FlowRequest grid;
       grid.input_size = false;

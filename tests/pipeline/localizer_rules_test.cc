@@ -168,6 +168,7 @@ TEST_F(LocalizerRulesTest, PassesBeforeFirstSolverPassTakeTheMlpPoseAndQueriesFo
   LocalizerOptions o = Options();
   o.first_solver_pass = 3;
   o.coarse_passes = 1;
+  o.unrefined_passes = 2;
   o.match_displacement = {6, 5, 4};
   const Rigid3d prior = Shift(0.3, 0.0, 0.2);
   const LocalizationResult r = Run(o, {ToTruth(prior)}, prior);
@@ -177,6 +178,7 @@ TEST_F(LocalizerRulesTest, PassesBeforeFirstSolverPassTakeTheMlpPoseAndQueriesFo
     SCOPED_TRACE(p);
     EXPECT_EQ(log_->calls[p].query.flow, p == 2);
     EXPECT_EQ(log_->calls[p].query.from_coarse, p == 0);
+    EXPECT_EQ(log_->calls[p].query.fine_level, p == 2);
     EXPECT_EQ(log_->calls[p].query.match_displacement, 6 - p);
     EXPECT_EQ(r.passes[p].solver_used, p == 2);
     EXPECT_GT(log_->calls[p].occupied_pixels, 100);

@@ -50,6 +50,7 @@ void LocalizerOptions::Check() const {
     CheckInRange("localizer.match_displacement", r, 1, 32);
   }
   CheckInRange("localizer.coarse_passes", coarse_passes, 0, passes);
+  CheckInRange("localizer.unrefined_passes", unrefined_passes, 0, passes);
   CheckInRange("localizer.two_hypotheses_min_distance_m", two_hypotheses_min_distance_m, 0.0, 1e4);
   CheckInRange("localizer.resize_scale", resize_scale, 0.05, 4.0);
   CheckInRange("localizer.prior_sigma_t_m", prior_sigma_t_m, 1e-4, 100.0);
@@ -225,6 +226,7 @@ Localizer::PassOutcome Localizer::RunPass(int pass, const Rigid3d& from, Frame* 
   const std::vector<int>& reach = options_.match_displacement;
   query.match_displacement = reach.empty() ? 0 : reach[reach.size() == 1 ? 0 : pass];
   query.from_coarse = pass < options_.coarse_passes;
+  query.fine_level = pass >= options_.unrefined_passes;
   const PoseNetworkOutput out = networks_[network_of_pass_[pass]]->Run(depth_input, query);
   pr.mlp_cam_from_map = out.correction * from;
   pr.times.network_s = SecondsSince(t0);

@@ -26,6 +26,7 @@ struct PoseQuery {
   bool flow = true;            // false: the pose alone (flow and heat stay empty)
   int match_displacement = 0;  // > 0: the matching reach for this call (0: the network's own)
   bool from_coarse = false;    // match around the coarse level's flow (needs has_coarse_level)
+  bool fine_level = true;      // false: the flow without the network's finest matching level
 };
 
 /// One call's outputs, in the pixels of the network's input.

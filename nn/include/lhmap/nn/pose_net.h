@@ -100,6 +100,9 @@ struct FlowRequest {
   bool from_coarse = false;    // the 1/8 level matches around the 1/16 level's flow (needs
                                // match_coarse_displacement > 0): a reach of (r16 * 2 + r) 1/8
                                // cells for displacements beyond the 1/8 level's own
+  // flow_decoder match only: false skips the fine (1/4) level, so the flow and its confidence are
+  // the 1/8 level's (as for a network without match_refine_displacement).
+  bool fine_level = true;
   // flow_decoder match only: false leaves flow_px and heat empty and fills grid_flow_px and
   // grid_confidence instead (the localizer resizes those itself, for less work than LibTorch's
   // resize of the whole input grid).

@@ -50,6 +50,9 @@ struct LocalizerOptions {
   /// The first this many passes start the match at the network's coarse matching level's flow
   /// (PoseQuery::from_coarse), for displacements beyond the finer levels' reach.
   int coarse_passes = 1;
+  /// The first this many passes ask for the flow without the network's finest matching level
+  /// (PoseQuery::fine_level false: the 1/8 level's flow, less work); 0: every pass has it.
+  int unrefined_passes = 0;
   /// When pass 1 solves and its solve lies more than two_hypotheses_min_distance_m from its MLP
   /// pose: pass 2 runs from both, and the start whose pass-2 solve agrees with the larger share
   /// of its correspondences goes on (a solve that locked onto a wrong match, e.g. the next of a
@@ -94,6 +97,7 @@ struct LocalizerOptions {
     v("models", models);
     v("match_displacement", match_displacement);
     v("coarse_passes", coarse_passes);
+    v("unrefined_passes", unrefined_passes);
     v("two_hypotheses", two_hypotheses);
     v("two_hypotheses_min_distance_m", two_hypotheses_min_distance_m);
     v("resize_scale", resize_scale);
