@@ -8,6 +8,8 @@ localizer:
   models: [models/posenet_cpu.ckpt]   # one shared by all passes, or one per pass
   match_displacement: []  # the 1/8 level's reach per pass (empty: the network's, 6 cells)
   coarse_passes: 1        # pass 1 starts its flow at the 1/16 level (reach 96 + 48 + 12 px)
+  unrefined_passes: 1     # pass 1's flow without the 1/4 level (less work; chosen on val04 for
+                          # this model: docs/training.md; 0 on real frames, configs/localize_kitti.yaml)
   two_hypotheses: true    # pass 2 also runs from pass 1's MLP pose; the larger inlier ratio wins
   two_hypotheses_min_distance_m: 1.5   # ... when pass 1's solve lies further than this from it
   resize_scale: 0.5       # as in training (cpu preset)

@@ -21,6 +21,7 @@ localizer:
   mode: hybrid
   passes: 3
   models: [models/posenet_cpu.ckpt]
+  unrefined_passes: 1   # pass 1's flow without the 1/4 level (chosen on val04: docs/training.md)
   resize_scale: 0.5
   prior_sigma_t_m: 0.3
   prior_sigma_r_deg: 1.0

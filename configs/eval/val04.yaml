@@ -12,6 +12,7 @@ eval:
   out_dir: out/eval/val04
 localizer:
   models: [models/posenet_cpu.ckpt]
+  unrefined_passes: 1   # pass 1's flow without the 1/4 level (chosen here: docs/training.md)
 network:
   preset: cpu
 torch:
