@@ -49,7 +49,7 @@ struct VolumeArgs {
   const float* inverse_a;  // [B, h * w] (cosine only)
   const float* inverse_b;
   float* out;  // [B, k * k, h, w]
-  int64_t b, c, h, w, md;
+  int64_t c, h, w, md;
   bool cosine;
 };
 
@@ -131,7 +131,6 @@ torch::Tensor VolumeKernel(const torch::Tensor& f1, const torch::Tensor& f2, int
                         inverse_a.data(),
                         inverse_b.data(),
                         out.data_ptr<float>(),
-                        b,
                         c,
                         h,
                         w,
