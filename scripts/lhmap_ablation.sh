@@ -35,6 +35,8 @@ LOCALIZER=${LOCALIZER:-}
 LHMAP="$BUILD_DIR/apps/lhmap"
 # shellcheck source=scripts/lib/medians.sh
 source scripts/lib/medians.sh
+# shellcheck source=scripts/lib/lhmap_budget.sh
+source scripts/lib/lhmap_budget.sh
 [[ -x "$LHMAP" ]] || bash scripts/build.sh
 
 # world WORLD: sets the world's dataset, sequence, pose and map files, eval config and seeds.
@@ -54,28 +56,18 @@ world() {
   }
 }
 
-pcd_points() { head -c 2000 "$1" | grep -a '^POINTS' | cut -d' ' -f2; }
-
-# make_map SELECT KEEP: the world's LHMap of that selection at that budget, into $MAP. A union
-# short of the budget is made again with twice the points a frame (up to three times), so that
-# both selections are compared at the same number of points.
+# make_map SELECT KEEP: the world's LHMap of that selection at that budget, into $MAP
+# (make_lhmap_at_budget, scripts/lib/lhmap_budget.sh).
 make_map() {
-  local select=$1 keep=$2 budget per_frame=$PER_FRAME tries
-  budget=$(awk -v n="$(pcd_points "$VOXEL")" -v k="$keep" 'BEGIN { printf "%d", n * k + 0.5 }')
+  local select=$1 keep=$2
   MAP="$OUT/$W/${select}_$keep$SPREAD_TAG.lhmap"
   [[ -f "$MAP" ]] && return 0
-  for tries in 1 2 3 4; do
-    local args=(--dataset "$DATASET" --sequence "$SEQ" --map "$VOXEL" --select "$select"
-      --points-per-frame "$per_frame" --max-points "$budget" --out "$MAP.tmp.lhmap" --quiet
-      --set make_lhmap.spread_cell_m="$SPREAD")
-    [[ -n "$POSES" ]] && args+=(--poses "$POSES")
-    [[ $select == network ]] && args+=(--config configs/make_lhmap.yaml --model "$MODEL")
-    "$LHMAP" make-lhmap "${args[@]}" | sed "s|^|  [$W $select $keep] |"
-    (($(pcd_points "$MAP.tmp.lhmap.pcd") >= budget || tries == 4)) && break
-    per_frame=$((per_frame * 2))
-  done
-  mv "$MAP.tmp.lhmap.pcd" "$MAP.pcd"
-  mv "$MAP.tmp.lhmap" "$MAP"
+  local args=(--dataset "$DATASET" --sequence "$SEQ" --map "$VOXEL" --select "$select"
+    --set make_lhmap.spread_cell_m="$SPREAD")
+  [[ -n "$POSES" ]] && args+=(--poses "$POSES")
+  [[ $select == network ]] && args+=(--config configs/make_lhmap.yaml --model "$MODEL")
+  make_lhmap_at_budget "$LHMAP" "$MAP" "$(budget_of "$VOXEL" "$keep")" "$PER_FRAME" \
+    "$W $select $keep" "${args[@]}"
 }
 
 # evaluate NAME MAPFILE: the hybrid localizer on MAPFILE once per seed, into $OUT/$W/eval_NAME_sSEED.

@@ -20,7 +20,8 @@ LHMAP="$BUILD_DIR/apps/lhmap"
   echo "localizer_on_learned.sh: no data/sim_train (run scripts/train_model.sh's simulate step)" >&2
   exit 1
 }
-pcd_points() { head -c 2000 "$1" | grep -a '^POINTS' | cut -d' ' -f2; }
+# shellcheck source=scripts/lib/lhmap_budget.sh
+source scripts/lib/lhmap_budget.sh
 
 echo "== 1/2 Learned LHMaps at $KEEP of each voxel map's points ($MODEL) =="
 mkdir -p "$OUT"
@@ -28,17 +29,9 @@ for seq in 03 05 06 07 04; do
   voxel=data/sim_train/maps/$seq.pcd map=$OUT/$seq.lhmap
   [[ -f "$voxel" ]] || "$LHMAP" build-map --dataset data/sim_train --sequence "$seq" --out "$voxel"
   [[ -f "$map" ]] && continue
-  budget=$(awk -v n="$(pcd_points "$voxel")" -v k="$KEEP" 'BEGIN { printf "%d", n * k + 0.5 }')
-  per_frame=$PER_FRAME
-  for tries in 1 2 3 4; do  # a union short of the budget is made again with twice the points a frame
-    "$LHMAP" make-lhmap --dataset data/sim_train --sequence "$seq" --map "$voxel" --select network \
-      --config configs/make_lhmap.yaml --model "$MODEL" --points-per-frame "$per_frame" \
-      --max-points "$budget" --out "$map.tmp.lhmap" --quiet | sed "s|^|  [$seq] |"
-    (($(pcd_points "$map.tmp.lhmap.pcd") >= budget || tries == 4)) && break
-    per_frame=$((per_frame * 2))
-  done
-  mv "$map.tmp.lhmap.pcd" "$map.pcd"
-  mv "$map.tmp.lhmap" "$map"
+  make_lhmap_at_budget "$LHMAP" "$map" "$(budget_of "$voxel" "$KEEP")" "$PER_FRAME" "$seq" \
+    --dataset data/sim_train --sequence "$seq" --map "$voxel" --select network \
+    --config configs/make_lhmap.yaml --model "$MODEL"
 done
 
 echo "== 2/2 Fine-tune the localizer on them (configs/train/cpu_on_learned.yaml) =="
