@@ -6,6 +6,7 @@
 #include <cstring>
 #include <vector>
 
+#include "lhmap/core/parallel.h"
 #include "lhmap/core/vector_clones.h"
 #include "lhmap/nn/pose_net.h"
 
@@ -23,6 +24,14 @@ bool UseInferenceKernel(std::initializer_list<const torch::Tensor*> inputs) {
 
 namespace {
 
+// The kernels below run their blocks on OpenMP's threads through ForEachBlock (core/parallel.h),
+// not at::parallel_for: that template is compiled into this file, and without -fopenmp here
+// (lhmap_nn is not an OpenMP target) it ran every block on the calling thread. Each block writes
+// cells of its own, so the numbers do not depend on the number of threads.
+constexpr int64_t kCellsPerNormBlock = 1024;  // InverseNorms
+constexpr int64_t kRowsPerVolumeBlock = 1;    // VolumeKernel: one cell row (12, 24 or 48 a level)
+constexpr int64_t kSoftArgmaxBlocksPerTask = 4;
+
 // 1 / max(|f|, eps) per cell of a contiguous [B, C, h, w] float tensor (F::normalize's divisor),
 // the squares summed in channel order: [B, h * w].
 std::vector<float> InverseNorms(const torch::Tensor& f, float eps) {
@@ -30,7 +39,7 @@ std::vector<float> InverseNorms(const torch::Tensor& f, float eps) {
   const float* pf = f.data_ptr<float>();
   std::vector<float> inverse(static_cast<size_t>(b * plane), 0.0f);
   for (int64_t bi = 0; bi < b; ++bi) {
-    at::parallel_for(0, plane, 1024, [&](int64_t begin, int64_t end) {
+    ForEachBlock(plane, kCellsPerNormBlock, [&](int64_t, int64_t begin, int64_t end) {
       float* __restrict sum = inverse.data() + bi * plane;
       for (int64_t ch = 0; ch < c; ++ch) {
         const float* __restrict v = pf + (bi * c + ch) * plane;
@@ -136,7 +145,8 @@ torch::Tensor VolumeKernel(const torch::Tensor& f1, const torch::Tensor& f2, int
                         w,
                         md,
                         cosine};
-  at::parallel_for(0, b * h, 1, [&](int64_t begin, int64_t end) { VolumeRows(args, begin, end); });
+  ForEachBlock(b * h, kRowsPerVolumeBlock,
+               [&](int64_t, int64_t begin, int64_t end) { VolumeRows(args, begin, end); });
   return out;
 }
 
@@ -237,8 +247,8 @@ std::pair<torch::Tensor, torch::Tensor> SoftArgmaxKernel(const torch::Tensor& lo
   const SoftArgmaxArgs args{
       l.data_ptr<float>(), flow.data_ptr<float>(), mass.data_ptr<float>(), h, w, md,
       blocks_per_plane};
-  at::parallel_for(0, b * blocks_per_plane, 4,
-                   [&](int64_t begin, int64_t end) { SoftArgmaxBlocks(args, begin, end); });
+  ForEachBlock(b * blocks_per_plane, kSoftArgmaxBlocksPerTask,
+               [&](int64_t, int64_t begin, int64_t end) { SoftArgmaxBlocks(args, begin, end); });
   return {flow, mass};
 }
 

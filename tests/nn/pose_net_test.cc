@@ -16,6 +16,7 @@
 
 #include "lhmap/core/checkpoint_file.h"
 #include "lhmap/core/io.h"
+#include "lhmap/core/parallel.h"
 #include "lhmap/nn/losses.h"
 #include "lhmap/nn/runtime.h"
 #include "lhmap/nn/tensor_image.h"
@@ -706,6 +707,28 @@ TEST_F(NnTest, InferenceKernelsGiveTheNumbersOfTheAutogradPath) {
   const auto [flow, mass] = SoftArgmaxFlow(logits, 3);
   EXPECT_NEAR((flow - flow_grad).abs().max().item<double>(), 0.0, kKernelTol);
   EXPECT_NEAR((mass - mass_grad).abs().max().item<double>(), 0.0, kKernelTol);
+}
+
+TEST_F(NnTest, InferenceKernelsAreTheSameOnOneThreadAndOnSeveral) {
+  // The fused kernels cut their work into blocks on OpenMP's threads (core/parallel.h); each block
+  // writes cells of its own, so one thread and several give the same bits. Sizes of the cpu
+  // preset's 1/8 level (24 x 80 cells, reach 6) with more rows than blocks of one thread.
+  torch::NoGradGuard no_grad;
+  const torch::Tensor f1 = torch::randn({1, 32, 24, 80});
+  const torch::Tensor f2 = torch::randn({1, 32, 24, 80});
+  const int threads_before = ParallelThreads();
+  torch::Tensor volume[2], logits[2], flow[2], mass[2];
+  for (const int run : {0, 1}) {
+    SetParallelThreads(run == 0 ? 1 : 3);
+    volume[run] = CostVolume(f1, f2, 6);
+    logits[run] = MatchLogits(f1, f2, 6);
+    std::tie(flow[run], mass[run]) = SoftArgmaxFlow(logits[run], 6);
+  }
+  SetParallelThreads(threads_before);
+  EXPECT_TRUE(torch::equal(volume[0], volume[1]));
+  EXPECT_TRUE(torch::equal(logits[0], logits[1]));
+  EXPECT_TRUE(torch::equal(flow[0], flow[1]));
+  EXPECT_TRUE(torch::equal(mass[0], mass[1]));
 }
 
 TEST_F(NnTest, CorrelationMatchesANaiveLoop) {
