@@ -141,6 +141,9 @@ struct ReprojectionCache {
 #endif
 
 constexpr int kLanes = ReprojectionNormalCost::kLanes;
+// ReprojectionNormalCost's points per block of work (ForEachBlock): whole lanes.
+constexpr int64_t kReprojectionPointsPerBlock = 512;
+static_assert(kReprojectionPointsPerBlock % kLanes == 0, "a block holds whole lanes");
 
 // H's upper triangle (21 values) and b, each summed in kLanes lanes.
 struct LaneSums {
@@ -154,8 +157,8 @@ LHMAP_VECTOR_CLONES
 bool ProjectPoints(const double* rotation_row_major, const double* translation, double fx,
                    double fy, double cx, double cy, const double* __restrict x,
                    const double* __restrict y, const double* __restrict z,
-                   const double* __restrict target_u, const double* __restrict target_v, size_t n,
-                   ReprojectionCache* out) {
+                   const double* __restrict target_u, const double* __restrict target_v,
+                   size_t begin, size_t end, ReprojectionCache* out) {
   const double m0 = rotation_row_major[0], m1 = rotation_row_major[1], m2 = rotation_row_major[2];
   const double m3 = rotation_row_major[3], m4 = rotation_row_major[4], m5 = rotation_row_major[5];
   const double m6 = rotation_row_major[6], m7 = rotation_row_major[7], m8 = rotation_row_major[8];
@@ -167,7 +170,7 @@ bool ProjectPoints(const double* rotation_row_major, const double* translation, 
   double* __restrict r1_out = out->r1.data();
   double* __restrict s_out = out->s.data();
   int behind = 0;
-  for (size_t k = 0; k < n; ++k) {
+  for (size_t k = begin; k < end; ++k) {
     const double px = m0 * x[k] + m1 * y[k] + m2 * z[k] + t0;
     const double py = m3 * x[k] + m4 * y[k] + m5 * z[k] + t1;
     const double pz = m6 * x[k] + m7 * y[k] + m8 * z[k] + t2;
@@ -186,11 +189,11 @@ bool ProjectPoints(const double* rotation_row_major, const double* translation, 
 }
 
 // Step 2 (scalar: the loss is Ceres' virtual LossFunction): each point's rho(s) and rho'(s), and
-// the cost sum w_i rho(s_i), summed in the points' order.
-double ApplyLoss(const ceres::LossFunction* loss, const double* weights, size_t n,
+// the cost sum w_i rho(s_i) of points [begin, end), summed in their order.
+double ApplyLoss(const ceres::LossFunction* loss, const double* weights, size_t begin, size_t end,
                  ReprojectionCache* io) {
   double cost2 = 0.0;
-  for (size_t i = 0; i < n; ++i) {
+  for (size_t i = begin; i < end; ++i) {
     double rho[3] = {io->s[i], 1.0, 0.0};
     if (loss != nullptr) loss->Evaluate(io->s[i], rho);
     io->rho0[i] = rho[0];
@@ -204,7 +207,7 @@ double ApplyLoss(const ceres::LossFunction* loss, const double* weights, size_t 
 // rt_i = g(s_i) r_i, each of kLanes lanes summing its own points.
 LHMAP_VECTOR_CLONES
 void AccumulateNormalEquations(const ReprojectionCache& in, const double* __restrict weights,
-                               size_t n, double fx, double fy, LaneSums* sums) {
+                               size_t begin, size_t end, double fx, double fy, LaneSums* sums) {
   const double* __restrict u_in = in.u.data();
   const double* __restrict v_in = in.v.data();
   const double* __restrict inv_z_in = in.inv_z.data();
@@ -215,7 +218,7 @@ void AccumulateNormalEquations(const ReprojectionCache& in, const double* __rest
   const double* __restrict rho1_in = in.rho1.data();
   double(&h_lanes)[21][kLanes] = sums->h;
   double(&b_lanes)[6][kLanes] = sums->b;
-  for (size_t i = 0; i < n; i += kLanes) {
+  for (size_t i = begin; i < end; i += kLanes) {
     // Each step below is one loop over the lanes, the form the compiler vectorizes.
     // g and dg/ds as RobustResidualScale computes them, with selects in place of its branches.
     double g[kLanes], two_dg_ds[kLanes], r0[kLanes], r1[kLanes];
@@ -288,33 +291,66 @@ bool ReprojectionNormalCost::Evaluate(double const* const* parameters, double* r
       cam_from_map.rotation.toRotationMatrix();
   const bool want_jacobian = jacobians != nullptr && jacobians[0] != nullptr;
   const double fx = camera_.fx * inv_sigma_, fy = camera_.fy * inv_sigma_;
-  thread_local ReprojectionCache cache;
+  // The cache by reference: in the blocks' lambdas on other threads the name `cache` would be
+  // their own thread's.
+  thread_local ReprojectionCache this_threads_cache;
+  ReprojectionCache& cache = this_threads_cache;
+  // The points in blocks on OpenMP's threads (core/parallel.h), each block's sums added in block
+  // order: the same numbers on any number of threads.
+  const int64_t padded = static_cast<int64_t>(x_.size());
+  const int64_t blocks = NumBlocks(padded, kReprojectionPointsPerBlock);
+  auto block_end = [&](int64_t end) {  // a block's last point, the padding left out of the loss
+    return std::min(static_cast<size_t>(end), num_points_);
+  };
   if (!cache.Holds(id_, parameters[0])) {
     cache.owner = 0;  // invalid until it is filled
     cache.Resize(x_.size());
-    cache.in_front =
-        ProjectPoints(rotation.data(), cam_from_map.translation.data(), fx, fy,
-                      camera_.cx * inv_sigma_, camera_.cy * inv_sigma_, x_.data(), y_.data(),
-                      z_.data(), target_u_.data(), target_v_.data(), x_.size(), &cache);
-    if (cache.in_front) {
-      cache.cost2 = ApplyLoss(loss_, weights_.data(), num_points_, &cache);
-      std::fill(cache.rho0.begin() + num_points_, cache.rho0.end(), 0.0);  // the padding
-      std::fill(cache.rho1.begin() + num_points_, cache.rho1.end(), 0.0);
-    }
+    std::vector<char> in_front(static_cast<size_t>(blocks), 1);
+    std::vector<double> cost2(static_cast<size_t>(blocks), 0.0);
+    ForEachBlock(
+        padded, kReprojectionPointsPerBlock, [&](int64_t block, int64_t begin, int64_t end) {
+          in_front[block] = ProjectPoints(
+              rotation.data(), cam_from_map.translation.data(), fx, fy, camera_.cx * inv_sigma_,
+              camera_.cy * inv_sigma_, x_.data(), y_.data(), z_.data(), target_u_.data(),
+              target_v_.data(), static_cast<size_t>(begin), static_cast<size_t>(end), &cache);
+          if (!in_front[block]) return;
+          const size_t last = block_end(end);
+          if (static_cast<size_t>(begin) < last) {
+            cost2[block] =
+                ApplyLoss(loss_, weights_.data(), static_cast<size_t>(begin), last, &cache);
+          }
+          // The padding (weight 0) adds nothing to the normal equations.
+          for (int64_t k = std::max<int64_t>(begin, static_cast<int64_t>(last)); k < end; ++k) {
+            cache.rho0[k] = cache.rho1[k] = 0.0;
+          }
+        });
+    cache.in_front = std::all_of(in_front.begin(), in_front.end(), [](char f) { return f != 0; });
+    cache.cost2 = 0.0;
+    for (double c : cost2) cache.cost2 += c;
     std::copy(parameters[0], parameters[0] + 7, cache.pose_block.begin());
     cache.owner = id_;
   }
   if (!cache.in_front) return false;
-  LaneSums sums;
-  if (want_jacobian) AccumulateNormalEquations(cache, weights_.data(), x_.size(), fx, fy, &sums);
+  std::vector<LaneSums> sums(want_jacobian ? static_cast<size_t>(blocks) : 0);
+  if (want_jacobian) {
+    ForEachBlock(padded, kReprojectionPointsPerBlock,
+                 [&](int64_t block, int64_t begin, int64_t end) {
+                   AccumulateNormalEquations(cache, weights_.data(), static_cast<size_t>(begin),
+                                             static_cast<size_t>(end), fx, fy, &sums[block]);
+                 });
+  }
   Matrix6d h = Matrix6d::Zero();
   Vector6d b = Vector6d::Zero();
-  for (int row = 0, k = 0; row < 6; ++row) {
-    for (int l = 0; l < kLanes; ++l) b[row] += sums.b[row][l];
-    for (int col = row; col < 6; ++col, ++k) {
-      for (int l = 0; l < kLanes; ++l) h(row, col) += sums.h[k][l];
-      h(col, row) = h(row, col);
+  for (const LaneSums& block : sums) {
+    for (int row = 0, k = 0; row < 6; ++row) {
+      for (int l = 0; l < kLanes; ++l) b[row] += block.b[row][l];
+      for (int col = row; col < 6; ++col, ++k) {
+        for (int l = 0; l < kLanes; ++l) h(row, col) += block.h[k][l];
+      }
     }
+  }
+  for (int row = 0; row < 6; ++row) {
+    for (int col = row + 1; col < 6; ++col) h(col, row) = h(row, col);
   }
   WriteReducedResidual(h, b, cache.cost2, parameters[0], residuals,
                        want_jacobian ? jacobians[0] : nullptr);

@@ -9,6 +9,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "lhmap/core/parallel.h"
 #include "lhmap/solver/costs.h"
 #include "lhmap/solver/pose_manifold.h"
 #include "lhmap/solver/synthetic.h"
@@ -104,6 +105,18 @@ std::vector<double> WeightsOf(const SyntheticProblem& p) {
   return w;
 }
 
+std::vector<Eigen::Vector3d> PointsOf(const SyntheticProblem& p) {
+  std::vector<Eigen::Vector3d> points;
+  for (const auto& c : p.correspondences) points.push_back(c.point_in_map);
+  return points;
+}
+
+std::vector<Eigen::Vector2d> TargetsOf(const SyntheticProblem& p) {
+  std::vector<Eigen::Vector2d> targets;
+  for (const auto& c : p.correspondences) targets.push_back(c.target_px);
+  return targets;
+}
+
 class NormalCostMatchesPerPoint : public ::testing::TestWithParam<const char*> {};
 
 TEST_P(NormalCostMatchesPerPoint, CostGradientAndGaussNewtonMatrix) {
@@ -141,10 +154,11 @@ TEST_P(NormalCostMatchesPerPoint, CostGradientAndGaussNewtonMatrix) {
 INSTANTIATE_TEST_SUITE_P(Losses, NormalCostMatchesPerPoint,
                          ::testing::Values("none", "huber", "cauchy"));
 
-// The cost evaluates its points in groups of kLanes, padding the last group: counts that are not
-// a multiple of it must give the per-point reference's cost and gradient too.
+// The cost evaluates its points in groups of kLanes, padding the last group, and in blocks of 512
+// points: counts that are not a multiple of either must give the per-point reference's cost and
+// gradient too.
 TEST(ReprojectionNormalCost, AnyNumberOfPointsMatchesThePerPointCost) {
-  for (int n : {1, 2, 3, 5, 6, 7, 301}) {
+  for (int n : {1, 2, 3, 5, 6, 7, 301, 1029}) {
     std::mt19937_64 rng(11 + n);
     const SyntheticProblem p = MakeSyntheticProblem(rng, n, 2.0, 0.0, 1.0);
     ASSERT_EQ(p.correspondences.size(), static_cast<size_t>(n));
@@ -184,12 +198,8 @@ Evaluation EvaluateAt(const ceres::CostFunction& cost, const PoseBlock& x, bool 
 TEST(ReprojectionNormalCost, ReusedValuesGiveWhatAFreshEvaluationGives) {
   std::mt19937_64 rng(5);
   const SyntheticProblem p = MakeSyntheticProblem(rng, 203, 2.0, 0.3, 0.4);
-  std::vector<Eigen::Vector3d> points;
-  std::vector<Eigen::Vector2d> targets;
-  for (const auto& c : p.correspondences) {
-    points.push_back(c.point_in_map);
-    targets.push_back(c.target_px);
-  }
+  const std::vector<Eigen::Vector3d> points = PointsOf(p);
+  const std::vector<Eigen::Vector2d> targets = TargetsOf(p);
   const std::vector<double> weights = WeightsOf(p);
   ceres::CauchyLoss cauchy(3.0);
   ceres::HuberLoss huber(1.0);
@@ -227,6 +237,37 @@ TEST(ReprojectionNormalCost, ReusedValuesGiveWhatAFreshEvaluationGives) {
   other.set_loss(&huber);
   EXPECT_NEAR(EvaluateAt(other, x, false).residuals[6],
               std::sqrt(2.0) * with_huber.residuals.norm(), 1e-9 * with_huber.residuals.norm());
+}
+
+// The points' blocks run on OpenMP's threads and are added in block order: one thread and
+// several give the same bits, and a point behind the camera in any block fails the evaluation.
+TEST(ReprojectionNormalCost, IsTheSameOnOneThreadAndOnSeveral) {
+  std::mt19937_64 rng(8);
+  const SyntheticProblem p = MakeSyntheticProblem(rng, 1500, 2.0, 0.3, 0.4);
+  const std::vector<Eigen::Vector3d> points = PointsOf(p);
+  const std::vector<Eigen::Vector2d> targets = TargetsOf(p);
+  const std::vector<double> weights = WeightsOf(p);
+  ceres::CauchyLoss cauchy(3.0);
+  const PoseBlock x = ToPoseBlock(PerturbPose(rng, p.gt_cam_from_map, 0.5, 2.0));
+  std::vector<Eigen::Vector3d> one_behind = PointsOf(p);
+  one_behind[1400] = FromPoseBlock(x.data()).Inverse() * Eigen::Vector3d(0.0, 0.0, -5.0);
+  const int threads_before = ParallelThreads();
+  Evaluation e[2];
+  bool behind_ok[2];
+  for (const int run : {0, 1}) {
+    SetParallelThreads(run == 0 ? 1 : 3);
+    ReprojectionNormalCost cost(p.camera, 1.0, points, targets, weights);
+    cost.set_loss(&cauchy);
+    e[run] = EvaluateAt(cost, x, true);
+    ReprojectionNormalCost behind(p.camera, 1.0, one_behind, targets, weights);
+    behind_ok[run] = EvaluateAt(behind, x, true).ok;
+  }
+  SetParallelThreads(threads_before);
+  ASSERT_TRUE(e[0].ok && e[1].ok);
+  EXPECT_EQ(e[0].residuals, e[1].residuals);
+  EXPECT_EQ(e[0].jacobian, e[1].jacobian);
+  EXPECT_FALSE(behind_ok[0]);
+  EXPECT_FALSE(behind_ok[1]);
 }
 
 TEST(ReprojectionNormalCost, RefusesTargetsOrWeightsOfAnotherCount) {
