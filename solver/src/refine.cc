@@ -299,19 +299,36 @@ RefinementSummary RefinePose(const RefinerOptions& options, const PinholeCamera&
 
 void FlowCorrespondences(const DepthImage& depth, const std::vector<Eigen::Vector3f>& map_points,
                          const std::vector<uint32_t>& map_ids, const FlowPlanes& flow,
-                         double max_flow_px, std::vector<Correspondence>* out) {
+                         double max_flow_px, std::vector<Correspondence>* out,
+                         int max_correspondences) {
   if (flow.x == nullptr || flow.y == nullptr || flow.stride < depth.depth_m.cols) {
     throw std::invalid_argument("FlowCorrespondences: the flow planes are missing or narrower (" +
                                 std::to_string(flow.stride) + ") than the depth image (" +
                                 std::to_string(depth.depth_m.cols) + ")");
   }
   out->clear();
-  for (const cv::Point& px : depth.occupied) {
+  // The occupied pixels whose flow is kept, then the correspondences of those that the even
+  // thinning keeps (ThinOutEvenly's rule: every stride-th, from the first).
+  thread_local std::vector<uint32_t> kept;
+  kept.clear();
+  for (size_t i = 0; i < depth.occupied.size(); ++i) {
+    const cv::Point& px = depth.occupied[i];
     const size_t k = static_cast<size_t>(px.y) * flow.stride + px.x;
     const double dx = flow.x[k], dy = flow.y[k];
     if (!std::isfinite(dx) || !std::isfinite(dy) || std::hypot(dx, dy) > max_flow_px) continue;
+    kept.push_back(static_cast<uint32_t>(i));
+  }
+  const size_t stride =
+      max_correspondences > 0 && kept.size() > static_cast<size_t>(max_correspondences)
+          ? (kept.size() + max_correspondences - 1) / max_correspondences
+          : 1;
+  out->reserve((kept.size() + stride - 1) / stride);
+  for (size_t j = 0; j < kept.size(); j += stride) {
+    const cv::Point& px = depth.occupied[kept[j]];
+    const size_t k = static_cast<size_t>(px.y) * flow.stride + px.x;
     Correspondence c;
     c.point_in_map = map_points[map_ids[depth.index.at<int32_t>(px)]].cast<double>();
+    const double dx = flow.x[k], dy = flow.y[k];
     c.target_px = Eigen::Vector2d(px.x + dx, px.y + dy);
     c.weight = flow.heat != nullptr ? std::max(0.0f, flow.heat[k]) : 1.0;
     out->push_back(c);

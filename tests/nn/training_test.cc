@@ -106,6 +106,19 @@ TEST(TrainingData, TheFlowTargetAsTheLocalizersCorrespondencesGivesTheTruePose) 
     const Eigen::Vector2d p = camera.Project(init * c.point_in_map);
     EXPECT_LE((c.target_px - p).norm(), 20.0 + 1.0);  // + the pixel's rounding
   }
+
+  // A maximum count keeps what ThinOutEvenly keeps of them all, element for element.
+  for (const int max : {1, 7, 250, static_cast<int>(correspondences.size()), 100000}) {
+    std::vector<Correspondence> thinned = correspondences, capped;
+    ThinOutEvenly(max, &thinned);
+    FlowCorrespondences(depth, map_points, map_ids, planes, 20.0, &capped, max);
+    ASSERT_EQ(capped.size(), thinned.size()) << max;
+    for (size_t i = 0; i < capped.size(); ++i) {
+      EXPECT_EQ(capped[i].point_in_map, thinned[i].point_in_map) << max << " " << i;
+      EXPECT_EQ(capped[i].target_px, thinned[i].target_px) << max << " " << i;
+      EXPECT_EQ(capped[i].weight, thinned[i].weight) << max << " " << i;
+    }
+  }
 }
 
 // The numbers of the last row of a log.csv.

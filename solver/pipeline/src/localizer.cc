@@ -249,8 +249,7 @@ void Localizer::SolvePass(int pass, const Rigid3d& from, const DepthImage& depth
   planes.heat = options_.use_heat ? out.heat.ptr<float>() : nullptr;
   planes.stride = out.flow_x_px.cols;
   FlowCorrespondences(depth, map_.points, frame->map_ids, planes, options_.max_flow_px,
-                      &frame->correspondences);
-  ThinOutEvenly(options_.max_correspondences, &frame->correspondences);
+                      &frame->correspondences, options_.max_correspondences);
   PosePrior prior;
   Rigid3d x = from;
   if (options_.mode == LocalizerMode::kHybrid) {

@@ -66,11 +66,13 @@ struct FlowPlanes {
 /// The flow as 3D-2D correspondences: every occupied pixel p of `depth` whose point is
 /// `map_points[map_ids[depth.index(p)]]` gives that point -> p + flow(p), weighted by
 /// max(0, heat(p)) (1 without heat). Non-finite flows and flows longer than `max_flow_px` are
-/// dropped. `out` is cleared first. Missing planes or a stride below the image's width throw
-/// std::invalid_argument.
+/// dropped. With `max_correspondences` > 0 they are then thinned as ThinOutEvenly thins them
+/// (below; only the kept ones are built). `out` is cleared first. Missing planes or a stride
+/// below the image's width throw std::invalid_argument.
 void FlowCorrespondences(const DepthImage& depth, const std::vector<Eigen::Vector3f>& map_points,
                          const std::vector<uint32_t>& map_ids, const FlowPlanes& flow,
-                         double max_flow_px, std::vector<Correspondence>* out);
+                         double max_flow_px, std::vector<Correspondence>* out,
+                         int max_correspondences = 0);
 
 /// Keeps every k-th element, k = ceil(size / max), when there are more than `max` (0: all): an
 /// even thinning in the vector's order (the localizer's correspondences in image order, edge
