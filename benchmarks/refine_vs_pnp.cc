@@ -15,6 +15,7 @@
 #include <string>
 #include <vector>
 
+#include "lhmap/core/parallel.h"
 #include "lhmap/solver/refine.h"
 #include "lhmap/solver/synthetic.h"
 
@@ -94,7 +95,10 @@ int main(int argc, char** argv) {
       return 2;
     }
   }
+  // One thread each: OpenCV's, and lhmap's blocks on OpenMP's threads (core/parallel.h), which
+  // would otherwise take both cores.
   cv::setNumThreads(1);
+  lhmap::SetParallelThreads(1);
   lhmap::RefinerOptions options;      // defaults: Cauchy 3 px, 3 annealing stages, 1 thread
   const double outlier_weight = 0.1;  // what a heat map that recognises outliers might give
 
