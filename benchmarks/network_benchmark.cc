@@ -152,7 +152,8 @@ void Forward(benchmark::State& state, const std::string& preset) {
 void BM_ForwardCpuPreset(benchmark::State& state) { Forward(state, "cpu"); }
 BENCHMARK(BM_ForwardCpuPreset)->Unit(benchmark::kMillisecond)->UseRealTime();
 
-// What the localizer's second and third passes cost: the image's pyramid is reused.
+// What the localizer's second and third passes cost: the image's pyramid and matching descriptors
+// are reused.
 void ForwardEncoded(benchmark::State& state, const std::string& flow_decoder, int refine,
                     bool with_flow) {
   SetThreads();
@@ -165,12 +166,15 @@ void ForwardEncoded(benchmark::State& state, const std::string& flow_decoder, in
   const torch::Tensor rgb = torch::randn({1, 3, o.input_height, o.input_width});
   const torch::Tensor depth = torch::rand({1, 1, o.input_height, o.input_width});
   torch::NoGradGuard no_grad;
-  const std::vector<torch::Tensor> features = net->EncodeImage(rgb);
-  // As the localizer asks: the match decoder's flow and heat on its grid (its network resizes
-  // them with OpenCV, about 0.2 ms not timed here).
+  std::vector<torch::Tensor> features = net->EncodeImage(rgb);
+  // As the localizer asks in passes 2 and 3: the image's matching descriptors computed once per
+  // frame with its pyramid, no coarse (1/16) level, and the match decoder's flow and heat on its
+  // grid (its network resizes them with OpenCV, about 0.2 ms not timed here).
+  if (with_flow) net->AppendImageDescriptors(&features);
   FlowRequest request;
   request.flow = with_flow;
   request.input_size = flow_decoder != "match";
+  request.coarse_logits = false;
   for (int i = 0; i < 3; ++i) net->ForwardEncoded(features, depth, request);  // warm-up
   RunAndReportRate(state, [&] {
     benchmark::DoNotOptimize(net->ForwardEncoded(features, depth, request).translation.data_ptr());

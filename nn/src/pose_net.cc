@@ -221,11 +221,31 @@ std::vector<torch::Tensor> PoseNetImpl::EncodeImage(const torch::Tensor& rgb) {
   return fr;
 }
 
+namespace {
+// EncodeImage's levels, and with AppendImageDescriptors the match decoder's image descriptors at
+// these slots.
+constexpr size_t kImageLevels = 6;
+constexpr size_t kRgb8Slot = 6, kRgb4Slot = 7, kRgb16Slot = 8, kWithDescriptors = 9;
+}  // namespace
+
+void PoseNetImpl::AppendImageDescriptors(std::vector<torch::Tensor>* fr) {
+  if (options_.flow_decoder != "match" || fr->size() != kImageLevels) return;
+  const std::vector<torch::Tensor>& levels = *fr;
+  torch::Tensor rgb8 = SequentialForward(match_rgb_, levels[2]);
+  torch::Tensor rgb4 = match_rgb4_ ? SequentialForward(match_rgb4_, levels[1]) : torch::Tensor();
+  torch::Tensor rgb16 = match_rgb16_ ? SequentialForward(match_rgb16_, levels[3]) : torch::Tensor();
+  fr->push_back(std::move(rgb8));
+  fr->push_back(std::move(rgb4));
+  fr->push_back(std::move(rgb16));
+}
+
 PoseNetOutput PoseNetImpl::ForwardEncoded(const std::vector<torch::Tensor>& fr,
                                           const torch::Tensor& depth, const FlowRequest& request) {
   const int64_t h = depth.size(2), w = depth.size(3);
-  if (h != options_.input_height || w != options_.input_width || fr.size() != 6 ||
-      fr[0].size(2) != (h + 1) / 2 || fr[0].size(0) != depth.size(0)) {
+  const bool with_descriptors = fr.size() == kWithDescriptors && options_.flow_decoder == "match";
+  if (h != options_.input_height || w != options_.input_width ||
+      (fr.size() != kImageLevels && !with_descriptors) || fr[0].size(2) != (h + 1) / 2 ||
+      fr[0].size(0) != depth.size(0)) {
     throw std::invalid_argument("PoseNet expects " + std::to_string(options_.input_height) + "x" +
                                 std::to_string(options_.input_width) +
                                 " inputs and the image's 6-level pyramid, got depth " +
@@ -307,12 +327,16 @@ PoseNetOutput PoseNetImpl::ForwardEncoded(const std::vector<torch::Tensor>& fr,
     double cell = static_cast<double>(h) / static_cast<double>(eighth[0]);
     const int r16 = options_.match_coarse_displacement;
     torch::Tensor coarse_base, coarse_confidence;  // 1/8 cells; from_coarse only
-    if (r16 > 0) {
+    // The image's descriptors of a level: appended by AppendImageDescriptors, or computed here.
+    auto image_descriptors = [&](size_t slot, torch::nn::Sequential& head, size_t level) {
+      return with_descriptors ? fr[slot] : SequentialForward(head, fr[level]);
+    };
+    if (r16 > 0 && (request.coarse_logits || request.from_coarse)) {
       // The coarse level (1/16): supervised in training; with from_coarse its flow, resized to the
       // 1/8 grid and detached, warps the 1/8 image descriptors, as the 1/8 flow does the fine
       // level's.
       out.coarse_match_logits = MatchLogits(SequentialForward(match_depth16_, fd[3]),
-                                            SequentialForward(match_rgb16_, fr[3]), r16);
+                                            image_descriptors(kRgb16Slot, match_rgb16_, 3), r16);
       if (request.from_coarse) {
         const auto [cells16, confidence16] = SoftArgmaxFlow(out.coarse_match_logits, r16);
         const double cell16 = static_cast<double>(h) / static_cast<double>(fd[3].size(2));
@@ -320,7 +344,7 @@ PoseNetOutput PoseNetImpl::ForwardEncoded(const std::vector<torch::Tensor>& fr,
         coarse_confidence = Resize(confidence16, eighth);
       }
     }
-    torch::Tensor rgb8 = SequentialForward(match_rgb_, fr[2]);
+    torch::Tensor rgb8 = image_descriptors(kRgb8Slot, match_rgb_, 2);
     if (coarse_base.defined()) rgb8 = Warp(rgb8, coarse_base);
     out.match_logits = MatchLogits(SequentialForward(match_depth_, fd[2]), rgb8, r);
     auto [cells, confidence] = SoftArgmaxFlow(out.match_logits, r);
@@ -337,8 +361,9 @@ PoseNetOutput PoseNetImpl::ForwardEncoded(const std::vector<torch::Tensor>& fr,
       const double cell4 = static_cast<double>(h) / static_cast<double>(quarter[0]);
       const torch::Tensor base = Resize(cells * (cell / cell4), quarter).detach();  // 1/4 cells
       out.fine_base_px = base * cell4;
-      out.fine_match_logits = MatchLogits(SequentialForward(match_depth4_, fd[1]),
-                                          Warp(SequentialForward(match_rgb4_, fr[1]), base), r4);
+      out.fine_match_logits =
+          MatchLogits(SequentialForward(match_depth4_, fd[1]),
+                      Warp(image_descriptors(kRgb4Slot, match_rgb4_, 1), base), r4);
       const auto [residual, fine_confidence] = SoftArgmaxFlow(out.fine_match_logits, r4);
       cells = base + residual;
       confidence = Resize(confidence, quarter) * fine_confidence;

@@ -34,8 +34,9 @@ cv::Mat ResizedPlane(const torch::Tensor& plane, int width, int height) {
   return out;
 }
 
-// A loaded PoseNet. The image's feature pyramid depends on the weights and the image only: it is
-// encoded at the first Run after SetImage (counted in that pass's network time) and reused.
+// A loaded PoseNet. The image's feature pyramid and its matching descriptors depend on the weights
+// and the image only: they are encoded at the first Run after SetImage (counted in that pass's
+// network time) and reused.
 class TorchPoseNetwork : public PoseNetwork {
  public:
   TorchPoseNetwork(const PoseNetOptions& options, const std::string& device,
@@ -62,12 +63,14 @@ class TorchPoseNetwork : public PoseNetwork {
     CheckInput(depth_input, CV_32F, "depth");
     torch::NoGradGuard no_grad;
     if (image_features_.empty()) image_features_ = net_->EncodeImage(rgb_);
+    if (query.flow) net_->AppendImageDescriptors(&image_features_);  // once per image
     const torch::Tensor depth = ImageToChw(depth_input).unsqueeze(0).to(device_);
     FlowRequest request;
     request.flow = query.flow;
     request.match_displacement = query.match_displacement;
     request.from_coarse = query.from_coarse;
     request.fine_level = query.fine_level;
+    request.coarse_logits = false;  // only training's loss reads them
     // The match decoder's flow and heat come on its grid and are resized here (OpenCV's resize
     // is several times faster than LibTorch's on these planes; docs/network.md).
     request.input_size = !match_decoder_;

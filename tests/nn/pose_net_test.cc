@@ -500,6 +500,61 @@ TEST_F(NnTest, EncodedImageGivesTheSameOutputsAsForward) {
   EXPECT_THROW(net->ForwardEncoded(features, torch::zeros({1, 1, 64, 128})), std::invalid_argument);
 }
 
+// The localizer appends the image's matching descriptors to the pyramid once per frame
+// (AppendImageDescriptors); every request must give what it gives without them, and
+// coarse_logits false must leave the coarse logits out unless from_coarse needs them.
+TEST_F(NnTest, AppendedImageDescriptorsGiveTheSameOutputs) {
+  PoseNet net(WithCoarseLevel(TestOptions()));
+  net->eval();
+  torch::manual_seed(6);
+  const torch::Tensor rgb = torch::randn({1, 3, 64, 192}), depth = torch::rand({1, 1, 64, 192});
+  torch::NoGradGuard no_grad;
+  const std::vector<torch::Tensor> levels = net->EncodeImage(rgb);
+  std::vector<torch::Tensor> with = levels;
+  net->AppendImageDescriptors(&with);
+  ASSERT_EQ(with.size(), levels.size() + 3);
+  net->AppendImageDescriptors(&with);  // already there: nothing added
+  EXPECT_EQ(with.size(), levels.size() + 3);
+  auto expect_same = [](const torch::Tensor& a, const torch::Tensor& b, const char* what,
+                        int request) {
+    ASSERT_EQ(a.defined(), b.defined()) << what << ", request " << request;
+    if (a.defined()) EXPECT_TRUE(a.equal(b)) << what << ", request " << request;
+  };
+  std::vector<FlowRequest> requests(4);
+  requests[1].from_coarse = true;
+  requests[2].fine_level = false;
+  requests[3].from_coarse = true;
+  requests[3].input_size = false;
+  for (size_t k = 0; k < requests.size(); ++k) {
+    for (const bool coarse_logits : {true, false}) {
+      FlowRequest request = requests[k];
+      request.coarse_logits = coarse_logits;
+      const int id = static_cast<int>(2 * k + (coarse_logits ? 0 : 1));
+      const PoseNetOutput a = net->ForwardEncoded(levels, depth, requests[k]);
+      const PoseNetOutput b = net->ForwardEncoded(with, depth, request);
+      expect_same(a.translation, b.translation, "translation", id);
+      expect_same(a.rotation_wxyz, b.rotation_wxyz, "rotation", id);
+      expect_same(a.flow_px, b.flow_px, "flow", id);
+      expect_same(a.heat, b.heat, "heat", id);
+      expect_same(a.grid_flow_px, b.grid_flow_px, "grid flow", id);
+      expect_same(a.grid_confidence, b.grid_confidence, "grid confidence", id);
+      expect_same(a.match_logits, b.match_logits, "1/8 logits", id);
+      expect_same(a.fine_match_logits, b.fine_match_logits, "1/4 logits", id);
+      ASSERT_TRUE(a.coarse_match_logits.defined());
+      if (coarse_logits || request.from_coarse) {
+        expect_same(a.coarse_match_logits, b.coarse_match_logits, "1/16 logits", id);
+      } else {
+        EXPECT_FALSE(b.coarse_match_logits.defined()) << id;
+      }
+    }
+  }
+  // Other decoders have no matching descriptors.
+  PoseNet latent(TestOptions());
+  std::vector<torch::Tensor> latent_levels = latent->EncodeImage(rgb);
+  latent->AppendImageDescriptors(&latent_levels);
+  EXPECT_EQ(latent_levels.size(), levels.size());
+}
+
 // TorchPoseNetwork (the localizer's network) resizes the match decoder's flow and heat from its
 // grid with OpenCV (FlowRequest::input_size false); it gives what the network's own forward gives
 // at the input size, for the match decoder with and without its fine level and for the latent one

@@ -107,6 +107,9 @@ struct FlowRequest {
   // grid_confidence instead (the localizer resizes those itself, for less work than LibTorch's
   // resize of the whole input grid).
   bool input_size = true;
+  // flow_decoder match only: false skips the coarse (1/16) level unless from_coarse needs it, and
+  // coarse_match_logits stays empty (only training's loss reads those logits).
+  bool coarse_logits = true;
 };
 
 class PoseNetImpl : public torch::nn::Module {
@@ -124,6 +127,11 @@ class PoseNetImpl : public torch::nn::Module {
   PoseNetOutput ForwardEncoded(const std::vector<torch::Tensor>& image_features,
                                const torch::Tensor& depth,
                                const FlowRequest& request = FlowRequest());
+  /// For flow_decoder match: appends to EncodeImage's 6 levels the image's descriptors of the
+  /// matching levels (1/8, then 1/4 and 1/16, undefined where the network has no such level),
+  /// which depend on the image alone; ForwardEncoded then reuses them instead of computing them
+  /// in every call, with the same outputs. No effect for other decoders or when already there.
+  void AppendImageDescriptors(std::vector<torch::Tensor>* image_features);
   const PoseNetOptions& options() const { return options_; }
 
   /// Per convolution, its weights in oneDNN's blocked layout for inference (defined in
