@@ -19,7 +19,14 @@ namespace lhmap::nn {
 namespace F = torch::nn::functional;
 namespace {
 
-torch::Tensor LRelu(const torch::Tensor& x) { return torch::leaky_relu(x, 0.1); }
+constexpr double kLeakySlope = 0.1;
+
+// LeakyReLU(0.1) of a temporary (every call site passes a layer's fresh output): in place unless
+// autograd needs the input, the same numbers without allocating and writing a second tensor.
+torch::Tensor LRelu(torch::Tensor x, double slope = kLeakySlope) {
+  if (torch::GradMode::is_enabled() && x.requires_grad()) return torch::leaky_relu(x, slope);
+  return torch::leaky_relu_(x, slope);
+}
 
 torch::nn::Conv2d Conv(int in, int out, int stride = 1) {
   return torch::nn::Conv2d(torch::nn::Conv2dOptions(in, out, 3).stride(stride).padding(1));
@@ -105,18 +112,27 @@ torch::Tensor PoseNetImpl::ModuleForward(torch::nn::AnyModule& module, const tor
 }
 
 torch::Tensor PoseNetImpl::SequentialForward(torch::nn::Sequential& sequential, torch::Tensor x) {
-  for (auto& module : *sequential) x = ModuleForward(module, x);
+  bool fresh = false;  // whether x is a layer's own output (not the caller's tensor)
+  for (auto& module : *sequential) {
+    const auto leaky = std::dynamic_pointer_cast<torch::nn::LeakyReLUImpl>(module.ptr());
+    if (fresh && leaky) {
+      x = LRelu(std::move(x), leaky->options.negative_slope());  // in place where it can be
+    } else {
+      x = ModuleForward(module, x);
+    }
+    fresh = true;
+  }
   return x;
 }
 
 torch::nn::Sequential PoseNetImpl::Level(int in, int out) {
   torch::nn::Sequential level;
   level->push_back(Conv(in, out, 2));
-  level->push_back(torch::nn::LeakyReLU(torch::nn::LeakyReLUOptions().negative_slope(0.1)));
+  level->push_back(torch::nn::LeakyReLU(torch::nn::LeakyReLUOptions().negative_slope(kLeakySlope)));
   level->push_back(Conv(out, out));
-  level->push_back(torch::nn::LeakyReLU(torch::nn::LeakyReLUOptions().negative_slope(0.1)));
+  level->push_back(torch::nn::LeakyReLU(torch::nn::LeakyReLUOptions().negative_slope(kLeakySlope)));
   level->push_back(Conv(out, out));
-  level->push_back(torch::nn::LeakyReLU(torch::nn::LeakyReLUOptions().negative_slope(0.1)));
+  level->push_back(torch::nn::LeakyReLU(torch::nn::LeakyReLUOptions().negative_slope(kLeakySlope)));
   return level;
 }
 
@@ -166,7 +182,7 @@ PoseNetImpl::PoseNetImpl(const PoseNetOptions& options)
     auto head = [](int in, int mc) {
       torch::nn::Sequential s;
       s->push_back(Conv(in, mc));
-      s->push_back(torch::nn::LeakyReLU(torch::nn::LeakyReLUOptions().negative_slope(0.1)));
+      s->push_back(torch::nn::LeakyReLU(torch::nn::LeakyReLUOptions().negative_slope(kLeakySlope)));
       s->push_back(Conv(mc, mc));
       return s;
     };
@@ -258,9 +274,27 @@ PoseNetOutput PoseNetImpl::ForwardEncoded(const std::vector<torch::Tensor>& fr,
     fd.push_back(y);
   }
   const int md = options_.max_displacement;
+  // PWC's DenseNet block: each conv's output appended to its input's channels. Without autograd
+  // the block's channels are written into one tensor, each conv reading the channels before its
+  // own (contiguous at batch 1), instead of a concatenation that copies them all again.
   auto dense = [this](torch::nn::Sequential& block, torch::Tensor t) {
-    for (auto& conv : *block) t = torch::cat({t, LRelu(ModuleForward(conv, t))}, 1);
-    return t;
+    if (torch::GradMode::is_enabled() && t.requires_grad()) {
+      for (auto& conv : *block) t = torch::cat({t, LRelu(ModuleForward(conv, t))}, 1);
+      return t;
+    }
+    int64_t channels = t.size(1);
+    for (auto& conv : *block) {
+      channels += conv.get<torch::nn::Conv2d>()->options.out_channels();
+    }
+    torch::Tensor all = torch::empty({t.size(0), channels, t.size(2), t.size(3)}, t.options());
+    int64_t filled = t.size(1);
+    all.narrow(1, 0, filled).copy_(t);
+    for (auto& conv : *block) {
+      const torch::Tensor out = LRelu(ModuleForward(conv, all.narrow(1, 0, filled)));
+      all.narrow(1, filled, out.size(1)).copy_(out);
+      filled += out.size(1);
+    }
+    return all;
   };
   const bool c2f = options_.flow_decoder == "coarse_to_fine";
   const double scale = options_.flow_scale;
