@@ -307,8 +307,8 @@ void FlowCorrespondences(const DepthImage& depth, const std::vector<Eigen::Vecto
                                 std::to_string(depth.depth_m.cols) + ")");
   }
   out->clear();
-  // The occupied pixels whose flow is kept, then the correspondences of those that the even
-  // thinning keeps (ThinOutEvenly's rule: every stride-th, from the first).
+  // The occupied pixels whose flow is kept, thinned evenly (ThinOutEvenly), then the
+  // correspondences of those left.
   thread_local std::vector<uint32_t> kept;
   kept.clear();
   for (size_t i = 0; i < depth.occupied.size(); ++i) {
@@ -318,13 +318,10 @@ void FlowCorrespondences(const DepthImage& depth, const std::vector<Eigen::Vecto
     if (!std::isfinite(dx) || !std::isfinite(dy) || std::hypot(dx, dy) > max_flow_px) continue;
     kept.push_back(static_cast<uint32_t>(i));
   }
-  const size_t stride =
-      max_correspondences > 0 && kept.size() > static_cast<size_t>(max_correspondences)
-          ? (kept.size() + max_correspondences - 1) / max_correspondences
-          : 1;
-  out->reserve((kept.size() + stride - 1) / stride);
-  for (size_t j = 0; j < kept.size(); j += stride) {
-    const cv::Point& px = depth.occupied[kept[j]];
+  ThinOutEvenly(max_correspondences, &kept);
+  out->reserve(kept.size());
+  for (uint32_t i : kept) {
+    const cv::Point& px = depth.occupied[i];
     const size_t k = static_cast<size_t>(px.y) * flow.stride + px.x;
     Correspondence c;
     c.point_in_map = map_points[map_ids[depth.index.at<int32_t>(px)]].cast<double>();
