@@ -56,6 +56,7 @@ endif()
 lhmap_add_test_binary(pipeline_tests
   pipeline/evaluate_test.cc
   pipeline/fake_network.cc
+  pipeline/forward_search_test.cc
   pipeline/localizer_rules_test.cc
 )
 target_link_libraries(pipeline_tests PRIVATE lhmap_pipeline opencv_imgproc opencv_imgcodecs)

@@ -3,6 +3,7 @@
 add_library(lhmap_pipeline
   src/evaluate.cc
   src/figures.cc
+  src/forward_search.cc
   src/frames.cc
   src/localizer.cc
   src/localizer_config.cc

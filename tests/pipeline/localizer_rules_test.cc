@@ -339,6 +339,51 @@ TEST_F(LocalizerRulesTest, AnEstimateFarFromThePriorIsNotFlaggedWhenAsked) {
   EXPECT_THROW(o.Check(), std::invalid_argument);
 }
 
+// forward_search.before_pass 3: before pass 3 the network's flow is queried from each start of the
+// scan (17 from -2 to 2 m), and pass 3 starts from the one whose flow is shortest (the camera
+// advanced by its offset); a flow that says "stay" everywhere keeps the estimate; MLP mode skips
+// it.
+TEST_F(LocalizerRulesTest, TheForwardSearchStartsItsPassWhereTheFlowIsShortest) {
+  const Rigid3d prior = Shift(0.3, 0.0, 0.4);
+  LocalizerOptions o = Options();
+  o.forward_search.before_pass = 3;
+  constexpr int kStarts = 17, kBest = 12;  // offset (12 - 8) x 0.25 = 1.0 m
+  constexpr double kBestOffset = 1.0;
+  // Calls: pass 1 (to the truth), pass 2 (stay), the scan's 17, pass 3 (stay).
+  std::vector<test::ScriptedStep> script = {ToTruth(prior), test::ScriptedStep()};
+  for (int k = 0; k < kStarts; ++k) {
+    test::ScriptedStep scan;
+    scan.flow_correction = Shift(0.0, 0.0, 0.3 * (k - kBest));  // longer flows away from kBest
+    script.push_back(scan);
+  }
+  script.push_back(test::ScriptedStep());
+  const LocalizationResult r = Run(o, script, prior);
+  ASSERT_EQ(r.passes.size(), 3u) << r.reason;
+  ASSERT_EQ(log_->calls.size(), 3u + kStarts);
+  for (int k = 0; k < kStarts; ++k) EXPECT_TRUE(log_->calls[2 + k].query.flow);
+  EXPECT_FALSE(r.passes[1].forward_searched);
+  EXPECT_TRUE(r.passes[2].forward_searched);
+  EXPECT_NEAR(r.passes[2].forward_shift_m, kBestOffset, kExact);
+  // The camera advanced 1 m along its forward axis from pass 2's estimate (the truth).
+  ASSERT_LT(TranslationDistance(r.passes[1].cam_from_map, Rigid3d()), kSolved);
+  EXPECT_LT(TranslationDistance(r.cam_from_map, Shift(0.0, 0.0, -kBestOffset)), kSolved);
+  EXPECT_GT(r.passes[2].times.network_s, 0.0);
+
+  // A flow that says "stay" from every start: the estimate stays.
+  const LocalizationResult still = Run(o, {ToTruth(prior), test::ScriptedStep()}, prior);
+  ASSERT_EQ(still.passes.size(), 3u) << still.reason;
+  EXPECT_EQ(still.passes[2].forward_shift_m, 0.0);
+  EXPECT_LT(TranslationDistance(still.cam_from_map, Rigid3d()), kSolved);
+  // MLP mode: no scan.
+  o.mode = LocalizerMode::kMlp;
+  const LocalizationResult mlp = Run(o, script, prior);
+  EXPECT_EQ(log_->calls.size(), 3u);
+  EXPECT_FALSE(mlp.passes[2].forward_searched);
+  // A pass beyond localizer.passes is an error.
+  o.forward_search.before_pass = 4;
+  EXPECT_THROW(o.Check(), std::invalid_argument);
+}
+
 TEST_F(LocalizerRulesTest, BadInputsGiveErrorsOrReasons) {
   test::ScriptedStep stay;
   cv::Mat small;

@@ -64,7 +64,7 @@ void WriteEstimatedPoses(const std::string& path, const KittiSequence& sequence,
 void WriteErrorsCsv(const std::string& path, const std::vector<FrameRun>& runs) {
   std::string csv =
       "frame,pass,translation_error_m,rotation_error_deg,success,mlp_translation_error_m,"
-      "mlp_rotation_error_deg,correspondences,inliers,held,reason\n";
+      "mlp_rotation_error_deg,correspondences,inliers,held,forward_shift_m,reason\n";
   for (const FrameRun& r : runs) {
     std::string reason = r.result.reason;
     std::replace(reason.begin(), reason.end(), ',', ';');
@@ -75,13 +75,18 @@ void WriteErrorsCsv(const std::string& path, const std::vector<FrameRun>& runs) 
                     e.rotation_deg, r.result.success ? 1 : 0);
       csv += buf;
       if (pass == 0) {  // the initial pose: no network, no solve
-        csv += ",,,,,";
+        csv += ",,,,,,";
       } else {
         const PassResult& p = r.result.passes[pass - 1];
         const PoseError mlp = ComputePoseError(p.mlp_cam_from_map, r.gt_cam_from_map);
         std::snprintf(buf, sizeof(buf), "%.6f,%.6f,%d,%d,%d,", mlp.translation_m, mlp.rotation_deg,
                       p.correspondences, p.inliers, p.held ? 1 : 0);
         csv += buf;
+        if (p.forward_searched) {
+          std::snprintf(buf, sizeof(buf), "%.3f", p.forward_shift_m);
+          csv += buf;
+        }
+        csv += ",";
       }
       csv += reason + "\n";
     }

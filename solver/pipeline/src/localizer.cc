@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <opencv2/imgproc.hpp>
 #include <optional>
 #include <stdexcept>
@@ -27,6 +28,12 @@ double SecondsSince(std::chrono::steady_clock::time_point t0) {
 // The share of a solved pass's correspondences that agree with its solution (0 unsolved).
 double InlierRatio(const PassResult& pr) {
   return pr.solver_used ? static_cast<double>(pr.inliers) / std::max(1, pr.correspondences) : 0.0;
+}
+
+// ForwardShift(d) * cam_from_map: the camera advanced by d metres along its own forward axis (z),
+// so that every map point lies d nearer along it.
+Rigid3d ForwardShift(double metres) {
+  return Rigid3d(Eigen::Quaterniond::Identity(), Eigen::Vector3d(0.0, 0.0, -metres));
 }
 
 }  // namespace
@@ -66,6 +73,12 @@ void LocalizerOptions::Check() const {
   projection.Check();
   refiner.Check();
   edge_alignment.Check();
+  forward_search.Check();
+  if (forward_search.before_pass > passes) {
+    throw std::invalid_argument(
+        "forward_search.before_pass (" + std::to_string(forward_search.before_pass) +
+        ") must not exceed localizer.passes (" + std::to_string(passes) + ")");
+  }
 }
 
 // One Localize call's state: the image at the network's scale, its camera and projector, and the
@@ -150,8 +163,18 @@ LocalizationResult Localizer::Localize(const cv::Mat& image_bgr, const PinholeCa
   std::optional<Rigid3d> second_start;  // two_hypotheses: pass 1's MLP pose, beside its solve
   LastSolve last;
   for (int pass = 0; pass < options_.passes; ++pass) {
+    // forward_search.before_pass (ceres / hybrid): this pass starts from the estimate moved along
+    // the camera's forward axis.
+    StageTimes search_times;
+    double shift_m = 0.0;
+    const bool search =
+        options_.mode != LocalizerMode::kMlp && pass + 1 == options_.forward_search.before_pass;
+    if (search) estimate = SearchForward(pass, estimate, &frame, &shift_m, &search_times);
     PassOutcome outcome = RunPass(pass, estimate, &frame);
     if (pass == 0) outcome.pr.times.preprocess_s += frame.image_s;
+    outcome.pr.times += search_times;
+    outcome.pr.forward_searched = search;
+    outcome.pr.forward_shift_m = shift_m;
     // Choose between two starts: pass 1's solve and its MLP pose (localizer.two_hypotheses).
     if (second_start && outcome.failure == LocalizationStatus::kOk) {
       outcome = ChooseBetweenStarts(pass, std::move(outcome), *second_start, &frame, &estimate);
@@ -196,17 +219,61 @@ void Localizer::PrepareFrame(const cv::Mat& image_bgr, const PinholeCamera& came
   frame->image_s = SecondsSince(t0);
 }
 
+const DepthImage& Localizer::ProjectAt(const Rigid3d& cam_from_map, Frame* frame,
+                                       cv::Mat* depth_input) const {
+  index_->Crop(cam_from_velo_.Inverse() * cam_from_map, cam_from_velo_, options_.crop,
+               &frame->points_in_cam, &frame->map_ids);
+  const DepthImage& depth = frame->projector->Project(frame->points_in_cam);
+  depth.depth_m.convertTo(*depth_input, CV_32F, 1.0 / 100.0);
+  return depth;
+}
+
+PoseQuery Localizer::QueryOfPass(int pass) const {
+  PoseQuery query;
+  query.flow = options_.mode != LocalizerMode::kMlp &&
+               pass + 1 >= std::min(options_.first_solver_pass, options_.passes);
+  const std::vector<int>& reach = options_.match_displacement;
+  query.match_displacement = reach.empty() ? 0 : reach[reach.size() == 1 ? 0 : pass];
+  query.from_coarse = pass < options_.coarse_passes;
+  query.fine_level = pass >= options_.unrefined_passes;
+  return query;
+}
+
+Rigid3d Localizer::SearchForward(int pass, const Rigid3d& from, Frame* frame, double* shift_m,
+                                 StageTimes* times) {
+  // The network's flow from each start of the scan, as the pass would query it; its median length
+  // over the projected pixels is the start's score (a start with too few of them has none).
+  const std::vector<double> offsets = ForwardSearchOffsets(options_.forward_search);
+  PoseQuery query = QueryOfPass(pass);
+  query.flow = true;
+  std::vector<double> scores(offsets.size(), std::numeric_limits<double>::infinity());
+  for (size_t k = 0; k < offsets.size(); ++k) {
+    auto t0 = std::chrono::steady_clock::now();
+    const Rigid3d start = ForwardShift(offsets[k]) * from;
+    cv::Mat depth_input;
+    const DepthImage& depth = ProjectAt(start, frame, &depth_input);
+    times->preprocess_s += SecondsSince(t0);
+    if (static_cast<int>(depth.occupied.size()) < options_.min_projected_points) continue;
+    t0 = std::chrono::steady_clock::now();
+    const PoseNetworkOutput out = networks_[network_of_pass_[pass]]->Run(depth_input, query);
+    times->network_s += SecondsSince(t0);
+    scores[k] = MedianFlowLength(out.flow_x_px, out.flow_y_px, depth.occupied);
+  }
+  // The lowest smoothed score; none finite (no map near any start): the estimate stays.
+  const int centre = static_cast<int>(offsets.size() / 2);
+  const int best = SmoothedArgmin(scores, options_.forward_search.smoothing, centre);
+  *shift_m = best < 0 ? 0.0 : offsets[best];
+  return ForwardShift(*shift_m) * from;
+}
+
 Localizer::PassOutcome Localizer::RunPass(int pass, const Rigid3d& from, Frame* frame) {
   PassOutcome r;
   PassResult& pr = r.pr;
   // Pre-processing: the local map at the estimate, projected for the network.
   auto t0 = std::chrono::steady_clock::now();
-  index_->Crop(cam_from_velo_.Inverse() * from, cam_from_velo_, options_.crop,
-               &frame->points_in_cam, &frame->map_ids);
-  const DepthImage& depth = frame->projector->Project(frame->points_in_cam);
-  pr.projected_points = static_cast<int>(depth.occupied.size());
   cv::Mat depth_input;
-  depth.depth_m.convertTo(depth_input, CV_32F, 1.0 / 100.0);
+  const DepthImage& depth = ProjectAt(from, frame, &depth_input);
+  pr.projected_points = static_cast<int>(depth.occupied.size());
   pr.times.preprocess_s = SecondsSince(t0);
   if (pr.projected_points < options_.min_projected_points) {
     r.failure = LocalizationStatus::kNoMap;
@@ -220,13 +287,7 @@ Localizer::PassOutcome Localizer::RunPass(int pass, const Rigid3d& from, Frame* 
 
   // The network. A pass that takes the MLP pose skips the flow.
   t0 = std::chrono::steady_clock::now();
-  PoseQuery query;
-  query.flow = options_.mode != LocalizerMode::kMlp &&
-               pass + 1 >= std::min(options_.first_solver_pass, options_.passes);
-  const std::vector<int>& reach = options_.match_displacement;
-  query.match_displacement = reach.empty() ? 0 : reach[reach.size() == 1 ? 0 : pass];
-  query.from_coarse = pass < options_.coarse_passes;
-  query.fine_level = pass >= options_.unrefined_passes;
+  const PoseQuery query = QueryOfPass(pass);
   const PoseNetworkOutput out = networks_[network_of_pass_[pass]]->Run(depth_input, query);
   pr.mlp_cam_from_map = out.correction * from;
   pr.times.network_s = SecondsSince(t0);

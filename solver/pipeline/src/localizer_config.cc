@@ -8,6 +8,7 @@ void LoadLocalizerSections(Config& config, LocalizerOptions* options) {
   config.Load("projection", &options->projection);
   config.Load("refiner", &options->refiner);
   config.Load("edge_alignment", &options->edge_alignment);
+  config.Load("forward_search", &options->forward_search);
 }
 
 void StoreLocalizerSections(const LocalizerOptions& options, Config* config) {
@@ -16,6 +17,7 @@ void StoreLocalizerSections(const LocalizerOptions& options, Config* config) {
   config->Store("projection", options.projection);
   config->Store("refiner", options.refiner);
   config->Store("edge_alignment", options.edge_alignment);
+  config->Store("forward_search", options.forward_search);
 }
 
 }  // namespace lhmap::pipeline

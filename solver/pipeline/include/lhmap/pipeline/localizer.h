@@ -17,6 +17,7 @@
 #include "lhmap/core/point_map.h"
 #include "lhmap/core/pose_network.h"
 #include "lhmap/core/projection.h"
+#include "lhmap/pipeline/forward_search.h"
 #include "lhmap/solver/edge_align.h"
 #include "lhmap/solver/refine.h"
 
@@ -34,9 +35,9 @@ inline constexpr std::array<std::pair<LocalizerMode, const char*>, 3> EnumNames(
            {LocalizerMode::kHybrid, "hybrid"}}};
 }
 
-/// YAML section `localizer`; the crop, projection, refiner and edge_alignment options come from the
-/// sections of those names (crop and projection must match what the network was trained with: the
-/// defaults). LoadLocalizerSections (localizer_config.h) reads all five.
+/// YAML section `localizer`; the crop, projection, refiner, edge_alignment and forward_search
+/// options come from the sections of those names (crop and projection must match what the network
+/// was trained with: the defaults). LoadLocalizerSections (localizer_config.h) reads all five.
 struct LocalizerOptions {
   LocalizerMode mode = LocalizerMode::kHybrid;
   int passes = 3;
@@ -88,6 +89,9 @@ struct LocalizerOptions {
   /// After the last pass's solve (ceres / hybrid): the estimate aligned to the image's edges
   /// (solver/edge_align.h), counted in that pass's pose and solver time.
   EdgeAlignOptions edge_alignment;
+  /// Before one pass: the estimate moved along the camera's forward axis to where the network's
+  /// flow is smallest (forward_search.h; off by default).
+  ForwardSearchOptions forward_search;
 
   template <typename Visitor>
   void VisitFields(Visitor& v) {
@@ -145,6 +149,10 @@ struct PassResult {
   /// stays true: the solve ran, its counts are kept).
   bool held = false;
   int hypotheses = 1;  // starts this pass ran from (2: localizer.two_hypotheses' pass 2)
+  // forward_search.before_pass: the pass started from the estimate moved forward_shift_m along
+  // the camera's forward axis (its scan's time is in `times`).
+  bool forward_searched = false;
+  double forward_shift_m = 0.0;
   bool took_mlp_hypothesis = false;  // of 2: the previous pass's MLP pose won (else its solve)
   /// The last pass with edge_alignment enabled: whether the alignment ran (after a solve) and
   /// moved the estimate (else the solve's pose is kept), its edge points, and the pose before it.
@@ -210,7 +218,14 @@ class Localizer {
 
   static void CheckImage(const cv::Mat& image_bgr, const PinholeCamera& camera);
   void PrepareFrame(const cv::Mat& image_bgr, const PinholeCamera& camera, Frame* frame);
+  /// The local map cropped and projected at `cam_from_map` into the frame's buffers (valid until
+  /// the next projection), and the network's depth input made from it.
+  const DepthImage& ProjectAt(const Rigid3d& cam_from_map, Frame* frame,
+                              cv::Mat* depth_input) const;
+  PoseQuery QueryOfPass(int pass) const;
   PassOutcome RunPass(int pass, const Rigid3d& from, Frame* frame);
+  Rigid3d SearchForward(int pass, const Rigid3d& from, Frame* frame, double* shift_m,
+                        StageTimes* times);
   void SolvePass(int pass, const Rigid3d& from, const DepthImage& depth,
                  const PoseNetworkOutput& out, Frame* frame, PassOutcome* outcome) const;
   PassOutcome ChooseBetweenStarts(int pass, PassOutcome from_solve, const Rigid3d& mlp_start,
