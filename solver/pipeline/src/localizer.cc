@@ -173,12 +173,12 @@ LocalizationResult Localizer::Localize(const cv::Mat& image_bgr, const PinholeCa
     PassOutcome outcome = RunPass(pass, estimate, &frame);
     if (pass == 0) outcome.pr.times.preprocess_s += frame.image_s;
     outcome.pr.times += search_times;
-    outcome.pr.forward_searched = search;
-    outcome.pr.forward_shift_m = shift_m;
     // Choose between two starts: pass 1's solve and its MLP pose (localizer.two_hypotheses).
     if (second_start && outcome.failure == LocalizationStatus::kOk) {
       outcome = ChooseBetweenStarts(pass, std::move(outcome), *second_start, &frame, &estimate);
     }
+    outcome.pr.forward_searched = search;
+    outcome.pr.forward_shift_m = shift_m;
     second_start.reset();
     // Accept the pass, or stop: no map near the estimate, or a step beyond max_pass_step_m.
     if (!AcceptPass(pass, outcome, estimate, &last, &result)) break;

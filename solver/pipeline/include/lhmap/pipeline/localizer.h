@@ -150,7 +150,8 @@ struct PassResult {
   bool held = false;
   int hypotheses = 1;  // starts this pass ran from (2: localizer.two_hypotheses' pass 2)
   // forward_search.before_pass: the pass started from the estimate moved forward_shift_m along
-  // the camera's forward axis (its scan's time is in `times`).
+  // the camera's forward axis (its scan's time is in `times`; where the pass also ran from a
+  // second start, two_hypotheses, only the estimate's start was moved).
   bool forward_searched = false;
   double forward_shift_m = 0.0;
   bool took_mlp_hypothesis = false;  // of 2: the previous pass's MLP pose won (else its solve)
