@@ -37,7 +37,7 @@ inline constexpr std::array<std::pair<LocalizerMode, const char*>, 3> EnumNames(
 
 /// YAML section `localizer`; the crop, projection, refiner, edge_alignment and forward_search
 /// options come from the sections of those names (crop and projection must match what the network
-/// was trained with: the defaults). LoadLocalizerSections (localizer_config.h) reads all five.
+/// was trained with: the defaults). LoadLocalizerSections (localizer_config.h) reads all six.
 struct LocalizerOptions {
   LocalizerMode mode = LocalizerMode::kHybrid;
   int passes = 3;
@@ -149,12 +149,12 @@ struct PassResult {
   /// stays true: the solve ran, its counts are kept).
   bool held = false;
   int hypotheses = 1;  // starts this pass ran from (2: localizer.two_hypotheses' pass 2)
+  bool took_mlp_hypothesis = false;  // of 2: the previous pass's MLP pose won (else its solve)
   // forward_search.before_pass: the pass started from the estimate moved forward_shift_m along
   // the camera's forward axis (its scan's time is in `times`; where the pass also ran from a
   // second start, two_hypotheses, only the estimate's start was moved).
   bool forward_searched = false;
   double forward_shift_m = 0.0;
-  bool took_mlp_hypothesis = false;  // of 2: the previous pass's MLP pose won (else its solve)
   /// The last pass with edge_alignment enabled: whether the alignment ran (after a solve) and
   /// moved the estimate (else the solve's pose is kept), its edge points, and the pose before it.
   bool edge_alignment_ran = false;
