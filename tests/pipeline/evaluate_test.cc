@@ -92,6 +92,33 @@ TEST(LocalizerConfigTest, ModesAreReadAndWrittenByName) {
   EXPECT_THROW(bad_list.Load("eval", &e), ConfigError);
 }
 
+// The forward_search section is one of the localizer's: read, written back, and a bad value named.
+TEST(LocalizerConfigTest, TheForwardSearchSectionIsReadAndWritten) {
+  Config config = Config::FromString(
+      "localizer: {passes: 3}\nforward_search: {before_pass: 3, step_m: 0.5, smoothing: 1}\n",
+      "f.yaml");
+  LocalizerOptions o;
+  LoadLocalizerSections(config, &o);
+  EXPECT_EQ(o.forward_search.before_pass, 3);
+  EXPECT_EQ(o.forward_search.step_m, 0.5);
+  EXPECT_EQ(o.forward_search.smoothing, 1);
+  EXPECT_EQ(o.forward_search.range_m, ForwardSearchOptions().range_m);  // absent: the default
+  Config effective;
+  StoreLocalizerSections(o, &effective);
+  LocalizerOptions again;
+  LoadLocalizerSections(effective, &again);
+  EXPECT_EQ(again.forward_search.before_pass, 3);
+  EXPECT_EQ(again.forward_search.step_m, 0.5);
+  Config bad = Config::FromString("forward_search:\n  step_m: -1\n", "bad.yaml");
+  try {
+    LoadLocalizerSections(bad, &o);
+    FAIL() << "no error";
+  } catch (const std::exception& error) {
+    EXPECT_NE(std::string(error.what()).find("forward_search.step_m"), std::string::npos)
+        << error.what();
+  }
+}
+
 // A whole run on a small fixture: the files a user gets, parsable, and the same errors again from
 // the perturbation file it wrote.
 TEST(EvaluateTest, WritesParsableReportsThatItsPerturbationFileReproduces) {
