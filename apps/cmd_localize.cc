@@ -37,8 +37,8 @@ struct LocalizerConfig {
 
 struct LocalizeArgs {
   ConfigArgs config;
-  std::string dataset, sequence = "00", map, poses, out, errors, perturbations, perturb = "2,10",
-                       mode;
+  std::string dataset, sequence = "00", map, edge_map, poses, out, errors, perturbations,
+                       perturb = "2,10", mode;
   int frame = -1, first = 0, count = -1, step = 1;
   uint64_t seed = 1;
   bool quiet = false;
@@ -74,6 +74,7 @@ void RunLocalize(const LocalizeArgs& args) {
   }
   pipeline::Localizer localizer(lc.localizer, lc.Networks(), ReadLocalizationMap(args.map),
                                 sequence.calibration().Cam2FromVelo());
+  if (!args.edge_map.empty()) localizer.SetEdgeMap(ReadEdgeLayer(args.edge_map));
   const std::vector<pipeline::FrameRun> runs =
       pipeline::LocalizeFrames(localizer, sequence, perturbations, "localize", !args.quiet);
   // Nothing could be localized because of the input (no map near any prior): an error, no output.
@@ -149,6 +150,9 @@ void RegisterLocalize(CLI::App& app) {
   sub->add_option("--dataset", args->dataset, "KITTI dataset root")->required();
   sub->add_option("--sequence,-s", args->sequence, "Sequence name")->capture_default_str();
   sub->add_option("--map", args->map, "LHMap file (.lhmap) or map PCD")->required();
+  sub->add_option("--edge-map", args->edge_map,
+                  "The edge alignment's points instead of the map's: an edge layer (make-lhmap "
+                  "--select edges) or a map PCD");
   sub->add_option("--poses", args->poses,
                   "Ground truth instead of the dataset's poses/XX.txt: KITTI or CMRNet CSV");
   sub->add_option("--frame", args->frame, "One frame (default: --first/--count/--step)");

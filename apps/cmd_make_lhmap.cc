@@ -31,10 +31,11 @@ void PrintSizes(const MakeLHMapArgs& args, const LHMapFile& lhmap, const nn::Mak
   std::printf("voxel map: %llu points, %.2f MB%s\n",
               static_cast<unsigned long long>(lhmap.source_points), map_mb,
               ec ? " (as a binary PCD)" : " (its PCD)");
+  const std::string per_frame =
+      o.select == "edges" ? "" : ", " + std::to_string(o.points_per_frame) + " per frame";
   std::printf(
-      "LHMap (%s, %d per frame%s): %zu points (%.1f%% fewer), %.3f MB (%.1f%% smaller), "
-      "%.0f ms per frame\n",
-      o.select.c_str(), o.points_per_frame,
+      "%s (%s%s%s): %zu points (%.1f%% fewer), %.3f MB (%.1f%% smaller), %.0f ms per frame\n",
+      o.select == "edges" ? "edge layer" : "LHMap", o.select.c_str(), per_frame.c_str(),
       o.max_points > 0 ? (", at most " + std::to_string(o.max_points)).c_str() : "",
       lhmap.points.size(), 100.0 * (1.0 - kept), lhmap_mb,
       map_mb > 0 ? 100.0 * (1.0 - lhmap_mb / map_mb) : 0.0, 1e3 * seconds_per_frame);
@@ -104,7 +105,11 @@ void RegisterMakeLHMap(CLI::App& app) {
       "--poses", args->poses,
       "Poses instead of the dataset's poses/XX.txt: KITTI or CMRNet CSV (e.g. refine-poses')");
   sub->add_option("--model", args->model, "LHMap network checkpoint (lhmap train, model lhmap)");
-  sub->add_option("--select", args->select, "network | random")->capture_default_str();
+  sub->add_option(
+         "--select", args->select,
+         "network | random | edges (an edge layer: the visible points on the map's "
+         "reflectance edges, for the localizer's edge alignment: evaluate's eval.edge_map)")
+      ->capture_default_str();
   sub->add_option("--points-per-frame", args->points_per_frame, "N")->capture_default_str();
   sub->add_option("--max-points", args->max_points,
                   "Cut the union to this many points (a budget; 0: no cut): the hottest summed "

@@ -13,6 +13,9 @@
 # the voxel map's points), PER_FRAME (6000 points a frame before the cut), WORLDS ("sim real"),
 # SELECTIONS ("random network"), SPREAD (0: one ranking of the union; > 0: the cut spread over
 # cubes of this edge in metres, make_lhmap.spread_cell_m, for both selections),
+# EDGE_SHARE (0: none; > 0: that share of each budget is an edge layer, make-lhmap --select edges,
+# which the edge alignment uses, eval.edge_map, and the selection gets the rest; the same layer
+# for both selections; the full map's row is unchanged),
 # SIM_SEEDS, REAL_SEEDS, DRIVE (../shared/data/kitti-raw-0009), REAL (out/real), OUT (out/ablation),
 # LOCALIZER (empty: each world's config's model; else the localizer checkpoint for every world).
 set -euo pipefail
@@ -26,6 +29,9 @@ SELECTIONS=${SELECTIONS:-random network}
 SPREAD=${SPREAD:-0}
 SPREAD_LABEL="" SPREAD_TAG=""  # a spread run's rows, maps and runs are its own, in the same OUT
 [[ $SPREAD != 0 ]] && SPREAD_LABEL=", spread over ${SPREAD} m cubes" SPREAD_TAG="_spread$SPREAD"
+EDGE_SHARE=${EDGE_SHARE:-0}
+[[ $EDGE_SHARE != 0 ]] && SPREAD_LABEL+=" + edge layer (${EDGE_SHARE} of the budget)" \
+  SPREAD_TAG+="_edges$EDGE_SHARE"
 SIM_SEEDS=${SIM_SEEDS:-4 5 6}
 REAL_SEEDS=${REAL_SEEDS:-1 2 3}
 DRIVE=${DRIVE:-../shared/data/kitti-raw-0009}
@@ -57,22 +63,33 @@ world() {
 }
 
 # make_map SELECT KEEP: the world's LHMap of that selection at that budget, into $MAP
-# (make_lhmap_at_budget, scripts/lib/lhmap_budget.sh).
+# (make_lhmap_at_budget, scripts/lib/lhmap_budget.sh); with EDGE_SHARE the budget's edge layer
+# into $EDGE_MAP first (a world holding fewer edge points gives them all) and the rest of the
+# budget to the selection.
 make_map() {
-  local select=$1 keep=$2
+  local select=$1 keep=$2 budget
+  budget=$(budget_of "$VOXEL" "$keep")
+  local args=(--dataset "$DATASET" --sequence "$SEQ" --map "$VOXEL")
+  [[ -n "$POSES" ]] && args+=(--poses "$POSES")
+  EDGE_MAP=""
+  if [[ $EDGE_SHARE != 0 ]]; then
+    EDGE_MAP="$OUT/$W/edges_${keep}_$EDGE_SHARE.lhmap"
+    [[ -f "$EDGE_MAP" ]] || "$LHMAP" make-lhmap "${args[@]}" --select edges --quiet \
+      --max-points "$(awk -v b="$budget" -v s="$EDGE_SHARE" 'BEGIN { printf "%d", b * s + 0.5 }')" \
+      --out "$EDGE_MAP" | sed "s|^|  [$W edge layer $keep] |"
+    budget=$((budget - $(pcd_points "$EDGE_MAP.pcd")))
+  fi
   MAP="$OUT/$W/${select}_$keep$SPREAD_TAG.lhmap"
   [[ -f "$MAP" ]] && return 0
-  local args=(--dataset "$DATASET" --sequence "$SEQ" --map "$VOXEL" --select "$select"
-    --set make_lhmap.spread_cell_m="$SPREAD")
-  [[ -n "$POSES" ]] && args+=(--poses "$POSES")
+  args+=(--select "$select" --set make_lhmap.spread_cell_m="$SPREAD")
   [[ $select == network ]] && args+=(--config configs/make_lhmap.yaml --model "$MODEL")
-  make_lhmap_at_budget "$LHMAP" "$MAP" "$(budget_of "$VOXEL" "$keep")" "$PER_FRAME" \
-    "$W $select $keep" "${args[@]}"
+  make_lhmap_at_budget "$LHMAP" "$MAP" "$budget" "$PER_FRAME" "$W $select $keep" "${args[@]}"
 }
 
-# evaluate NAME MAPFILE: the hybrid localizer on MAPFILE once per seed, into $OUT/$W/eval_NAME_sSEED.
+# evaluate NAME MAPFILE [EDGE_MAP]: the hybrid localizer on MAPFILE (its edge alignment on
+# EDGE_MAP when given) once per seed, into $OUT/$W/eval_NAME_sSEED.
 evaluate() {
-  local name=$1 map=$2 seed args
+  local name=$1 map=$2 edge_map=${3:-} seed args
   for seed in $SEEDS; do
     local dir="$OUT/$W/eval_${name}_s$seed"
     [[ -f "$dir/hybrid_errors.csv" ]] && continue
@@ -81,18 +98,25 @@ evaluate() {
       --set eval.overlays=0 --set eval.out_dir="$dir" --quiet)
     [[ -n "$POSES" ]] && args+=(--set eval.poses="$POSES")
     [[ -n "$LOCALIZER" ]] && args+=(--set "localizer.models=[$LOCALIZER]")
+    [[ -n "$edge_map" ]] && args+=(--set eval.edge_map="$edge_map")
     "$LHMAP" evaluate "${args[@]}" > /dev/null
   done
 }
 
-# row NAME LABEL MAPFILE: the table row of evaluate NAME's runs.
+# row NAME LABEL MAPFILE [EDGE_MAP]: the table row of evaluate NAME's runs (points and bytes those
+# of the map and its edge layer together).
 row() {
-  local name=$1 label=$2 map=$3 files=() seed points bytes voxel_points voxel_bytes passes
+  local name=$1 label=$2 map=$3 edge_map=${4:-} files=() seed points bytes voxel_points voxel_bytes
+  local passes
   for seed in $SEEDS; do files+=("$OUT/$W/eval_${name}_s$seed/hybrid_errors.csv"); done
   voxel_points=$(pcd_points "$VOXEL")
   voxel_bytes=$(stat -c %s "$VOXEL")
   bytes=$(stat -c %s "$map")
   if [[ $map == *.pcd ]]; then points=$voxel_points; else points=$(pcd_points "$map.pcd"); fi
+  if [[ -n "$edge_map" ]]; then
+    bytes=$((bytes + $(stat -c %s "$edge_map")))
+    points=$((points + $(pcd_points "$edge_map.pcd")))
+  fi
   passes=$(join <(pass_medians 3 "${files[@]}") <(pass_medians 4 "${files[@]}") |
     awk '$1 > 0 { printf " %.3f m / %.2f deg |", $2, $4 }')
   awk -v w="$W" -v l="$label" -v p="$points" -v vp="$voxel_points" -v b="$bytes" -v vb="$voxel_bytes" \
@@ -116,8 +140,8 @@ for W in $WORLDS; do
     for select in $SELECTIONS; do
       echo "== $W: $select selection, keeping $keep of the voxel map's points =="
       make_map "$select" "$keep"
-      evaluate "${select}_$keep$SPREAD_TAG" "$MAP"
-      row "${select}_$keep$SPREAD_TAG" "$select$SPREAD_LABEL" "$MAP" >> "$TABLE.tmp"
+      evaluate "${select}_$keep$SPREAD_TAG" "$MAP" "$EDGE_MAP"
+      row "${select}_$keep$SPREAD_TAG" "$select$SPREAD_LABEL" "$MAP" "$EDGE_MAP" >> "$TABLE.tmp"
     done
   done
 done

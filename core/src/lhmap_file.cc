@@ -307,4 +307,14 @@ PointMap ReadLocalizationMap(const std::string& path) {
   return lhmap ? ReadLHMap(path).points : ReadPcd(path);
 }
 
+PointMap ReadEdgeLayer(const std::string& path) {
+  PointMap layer = ReadLocalizationMap(path);
+  if (layer.size() == 0) {
+    throw FileError(path +
+                    ": the edge layer holds no points (a map without LiDAR intensity has no "
+                    "reflectance edges)");
+  }
+  return layer;
+}
+
 }  // namespace lhmap

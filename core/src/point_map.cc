@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <numeric>
+#include <stdexcept>
+#include <string>
 
 #include "lhmap/core/config.h"
 #include "lhmap/core/parallel.h"
@@ -23,6 +25,42 @@ int64_t CubeKey(int x, int y, int z) {
 int64_t CubeKeyOf(const Eigen::Vector3f& p, double cell_m) {
   const Eigen::Vector3i c = (p.cast<double>() / cell_m).array().floor().cast<int>();
   return CubeKey(c.x(), c.y(), c.z());
+}
+
+std::vector<float> IntensityContrast(const PointMap& map, double radius_m) {
+  if (!(radius_m > 0.0) || !std::isfinite(radius_m)) {
+    throw std::invalid_argument("IntensityContrast: the radius must be positive, got " +
+                                std::to_string(radius_m));
+  }
+  std::vector<float> contrast(map.size(), 0.0f);
+  if (map.intensity.size() != map.size()) return contrast;
+  // Cubes of the radius's edge: a point's neighbours lie in its cube and the 26 around it.
+  std::unordered_map<int64_t, std::vector<uint32_t>> cells;
+  for (size_t i = 0; i < map.size(); ++i) {
+    cells[CubeKeyOf(map.points[i], radius_m)].push_back(static_cast<uint32_t>(i));
+  }
+  const float r2 = static_cast<float>(radius_m * radius_m);
+  ForEachBlock(static_cast<int64_t>(map.size()), 4096, [&](int64_t, int64_t begin, int64_t end) {
+    for (int64_t i = begin; i < end; ++i) {
+      const Eigen::Vector3f& p = map.points[i];
+      const Eigen::Vector3i c = (p.cast<double>() / radius_m).array().floor().cast<int>();
+      float best = 0.0f;
+      for (int dx = -1; dx <= 1; ++dx) {
+        for (int dy = -1; dy <= 1; ++dy) {
+          for (int dz = -1; dz <= 1; ++dz) {
+            const auto it = cells.find(CubeKey(c.x() + dx, c.y() + dy, c.z() + dz));
+            if (it == cells.end()) continue;
+            for (uint32_t j : it->second) {
+              if ((map.points[j] - p).squaredNorm() > r2) continue;
+              best = std::max(best, std::abs(map.intensity[j] - map.intensity[i]));
+            }
+          }
+        }
+      }
+      contrast[i] = best;
+    }
+  });
+  return contrast;
 }
 
 MapIndex::MapIndex(const PointMap& map, double cell_m) : cell_m_(cell_m) {

@@ -13,25 +13,29 @@
 namespace lhmap::nn {
 
 void MakeLHMapOptions::Check() const {
-  CheckOneOf("select", select, {"network", "random"});
+  CheckOneOf("select", select, {"network", "random", "edges"});
   CheckInRange("points_per_frame", points_per_frame, 1, 1e7);
   CheckInRange("frame_step", frame_step, 1, 1e6);
   CheckInRange("max_points", max_points, 0, 2e9);
   CheckInRange("spread_cell_m", spread_cell_m, 0.0, 1e4);
+  CheckInRange("edge_radius_m", edge_radius_m, 1e-3, 10.0);
+  CheckInRange("edge_intensity_step", edge_intensity_step, 0.0, 1.0);
 }
 
 namespace {
 
 // One frame's selection: the pixels of `m` the network rates hottest (with their heat), or random
-// visible ones (heat 0).
+// visible ones (heat 0), or with points_per_frame < 0 every visible one.
 std::vector<std::pair<cv::Point, float>> SelectInFrame(const MappingSample& m, LHMapNet& net,
                                                        int points_per_frame, std::mt19937_64& rng) {
   std::vector<std::pair<cv::Point, float>> selected;
   if (!net) {
     std::vector<cv::Point> visible;
     cv::findNonZero(m.both_visible > 0, visible);
-    std::shuffle(visible.begin(), visible.end(), rng);
-    visible.resize(std::min<size_t>(visible.size(), points_per_frame));
+    if (points_per_frame >= 0) {
+      std::shuffle(visible.begin(), visible.end(), rng);
+      visible.resize(std::min<size_t>(visible.size(), points_per_frame));
+    }
     for (const cv::Point& p : visible) selected.emplace_back(p, 0.0f);
     return selected;
   }
@@ -98,8 +102,9 @@ LHMapFile MakeLHMap(const SequenceSamples& samples, const std::string& checkpoin
                     const MakeLHMapOptions& o, bool progress) {
   o.Check();
   const bool random = o.select == "random";
+  const bool edges = o.select == "edges";
   LHMapNet net{nullptr};
-  if (!random) {
+  if (!random && !edges) {
     LHMapNetOptions with_n = lhmap;
     with_n.top_n = o.points_per_frame;
     net = LHMapNet(with_n, network);
@@ -115,7 +120,7 @@ LHMapFile MakeLHMap(const SequenceSamples& samples, const std::string& checkpoin
   for (size_t f = 0; f < samples.size(); f += o.frame_step) {
     std::mt19937_64 rng(static_cast<uint64_t>(o.seed) * 1000003u + f);
     const MappingSample m = samples.BuildMapping(f, rng);
-    for (const auto& [p, heat] : SelectInFrame(m, net, o.points_per_frame, rng)) {
+    for (const auto& [p, heat] : SelectInFrame(m, net, edges ? -1 : o.points_per_frame, rng)) {
       const int32_t id = m.gt_map_index.at<int32_t>(p);
       if (id < 0) continue;
       keep[id] = 1;
@@ -129,9 +134,16 @@ LHMapFile MakeLHMap(const SequenceSamples& samples, const std::string& checkpoin
     std::uniform_real_distribution<double> uniform(0.0, 1.0);
     for (double& r : rank) r = uniform(rng);
   }
+  if (edges) {  // the visible points on reflectance edges, the strongest first
+    const std::vector<float> contrast = IntensityContrast(map, o.edge_radius_m);
+    for (size_t i = 0; i < map.size(); ++i) {
+      rank[i] = contrast[i];
+      keep[i] = keep[i] && contrast[i] > o.edge_intensity_step;
+    }
+  }
   LHMapFile out;
   out.source_points = map.size();
-  out.points_per_frame = static_cast<uint32_t>(o.points_per_frame);
+  out.points_per_frame = edges ? 0u : static_cast<uint32_t>(o.points_per_frame);
   out.selection = o.select;
   for (uint32_t i : CutLHMapToBudget(rank, keep, o.max_points, map, o.spread_cell_m)) {
     out.points.points.push_back(map.points[i]);

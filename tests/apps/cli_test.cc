@@ -247,6 +247,13 @@ TEST(Cli, MakeLHMapRandomBaseline) {
       << r.out;
   EXPECT_NE(r.out.find("% smaller), "), std::string::npos) << r.out;
   EXPECT_NE(r.out.find(" ms per frame"), std::string::npos) << r.out;
+  // An edge layer needs no model and prints no points per frame.
+  r = RunCli("make-lhmap --dataset " + dir / "data" + " --select edges --quiet --out " +
+             dir / "e.lhmap");
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  EXPECT_NE(r.out.find("edge layer (edges): "), std::string::npos) << r.out;
+  EXPECT_EQ(ReadLHMap(dir / "e.lhmap").selection, "edges");
+  EXPECT_GT(ReadLHMap(dir / "e.lhmap").points.size(), 0u);
   r = RunCli("make-lhmap --dataset " + dir / "data" + " --out " + dir / "t.lhmap");
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_NE(r.out.find("--model is required"), std::string::npos) << r.out;
@@ -494,6 +501,30 @@ TEST(Cli, LocalizeAndEvaluateWithTheShippedModel) {
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_NE(r.out.find("missing.lhmap"), std::string::npos) << r.out;
   EXPECT_FALSE(std::filesystem::exists(dir / "p2.txt"));
+
+  // With an edge layer beside the map; a missing one is named and nothing is written.
+  r = RunCli("make-lhmap --dataset " + dir / "data" + " --map " + dir / "map.pcd" +
+             " --select edges --quiet --out " + dir / "edges.lhmap");
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  r = RunCli("localize " + common + " --edge-map " + dir / "edges.lhmap" +
+             " --frame 1 --perturb 0.5,2 --seed 3 --out " + dir / "poses_e.txt");
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  EXPECT_EQ(ReadKittiPoses(dir / "poses_e.txt").size(), 1u);
+  r = RunCli("localize " + common + " --edge-map " + dir / "missing_edges.lhmap" +
+             " --frame 1 --out " + dir / "p3.txt");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.out.find("missing_edges.lhmap"), std::string::npos) << r.out;
+  EXPECT_FALSE(std::filesystem::exists(dir / "p3.txt"));
+  r = RunCli("evaluate --set eval.dataset=" + dir / "data" + " --set eval.map=" + dir / "map.pcd" +
+             " --set eval.edge_map=" + dir / "edges.lhmap" +
+             " --set eval.frame_count=1 --set eval.modes=[hybrid] --set eval.overlays=0"
+             " --set localizer.resize_scale=1 --set localizer.models=[" +
+             std::string(LHMAP_SOURCE_DIR) + "/models/posenet_cpu.ckpt] --quiet --out-dir " +
+             dir / "e3");
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  EXPECT_NE(ReadTextFile(dir / "e3/report.md")
+                .find("the edge alignment's points from " + dir / "edges.lhmap"),
+            std::string::npos);
 }
 
 // The bad-input matrix: every kind of input file missing, empty, truncated and garbage, wrong image

@@ -112,6 +112,14 @@ TEST(LHMapFile, VersionOneStillReadsAndFilesWithoutSourceIndicesRoundTrip) {
   empty.selection = "random";
   WriteLHMap(dir / "empty.lhmap", empty);
   EXPECT_EQ(ReadLHMap(dir / "empty.lhmap").points.size(), 0u);
+  // As an edge layer an empty file is an error naming it; a filled one reads as a map.
+  try {
+    ReadEdgeLayer(dir / "empty.lhmap");
+    ADD_FAILURE() << "an empty edge layer was accepted";
+  } catch (const FileError& e) {
+    EXPECT_NE(std::string(e.what()).find(dir / "empty.lhmap"), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(ReadEdgeLayer(dir / "bare.lhmap").size(), m.points.size());
 }
 
 TEST(LHMapFile, BadInputIsNamed) {

@@ -1,7 +1,9 @@
 // Projection, z-buffer, occlusion filter, crop, PCD files and map building.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <array>
+#include <cmath>
 #include <filesystem>
 #include <opencv2/imgcodecs.hpp>
 #include <random>
@@ -389,6 +391,54 @@ TEST(MapIndex, CropAndProjectionAreTheSameOnOneThreadAndOnSeveral) {
   EXPECT_EQ(depth[0].occupied, depth[1].occupied);
   EXPECT_EQ(cv::norm(depth[0].depth_m, depth[1].depth_m, cv::NORM_INF), 0.0);
   EXPECT_EQ(cv::norm(depth[0].index, depth[1].index, cv::NORM_INF), 0.0);
+}
+
+// IntensityContrast: the largest intensity difference within the radius, as its literal
+// definition over every pair gives it, on one thread and on several; the two sides of a
+// reflectance edge and nothing away from it.
+TEST(IntensityContrast, MatchesEveryPairAndMarksBothSidesOfAnEdge) {
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<float> coordinate(-3.0f, 3.0f), reflectance(0.0f, 1.0f);
+  PointMap cloud;
+  for (int k = 0; k < 3000; ++k) {
+    cloud.points.push_back({coordinate(rng), coordinate(rng), coordinate(rng) * 0.1f});
+    cloud.intensity.push_back(reflectance(rng));
+  }
+  constexpr double kRadius = 0.3;
+  const int threads_before = ParallelThreads();
+  SetParallelThreads(3);
+  const std::vector<float> contrast = IntensityContrast(cloud, kRadius);
+  SetParallelThreads(1);
+  EXPECT_EQ(IntensityContrast(cloud, kRadius), contrast);
+  SetParallelThreads(threads_before);
+  ASSERT_EQ(contrast.size(), cloud.size());
+  for (size_t i = 0; i < cloud.size(); ++i) {
+    float expected = 0.0f;
+    for (size_t j = 0; j < cloud.size(); ++j) {
+      if ((cloud.points[j] - cloud.points[i]).squaredNorm() <= kRadius * kRadius) {
+        expected = std::max(expected, std::abs(cloud.intensity[j] - cloud.intensity[i]));
+      }
+    }
+    ASSERT_EQ(contrast[i], expected) << i;
+  }
+  // A plane at 0.1 m spacing, dark for x < 1 m and bright beyond: only the points within the
+  // nearest column on each side of x = 1 m sees the step.
+  PointMap plane;
+  for (int ix = 0; ix < 20; ++ix) {
+    for (int iy = 0; iy < 20; ++iy) {
+      plane.points.push_back({0.05f + 0.1f * ix, 0.05f + 0.1f * iy, 0.0f});
+      plane.intensity.push_back(ix < 10 ? 0.2f : 0.8f);
+    }
+  }
+  const std::vector<float> step = IntensityContrast(plane, 0.15);
+  for (size_t i = 0; i < plane.size(); ++i) {
+    const bool near_edge = std::abs(plane.points[i].x() - 1.0f) < 0.1f;
+    EXPECT_NEAR(step[i], near_edge ? 0.6f : 0.0f, 1e-6) << plane.points[i].transpose();
+  }
+  plane.intensity.clear();  // no intensity: no contrast
+  EXPECT_EQ(IntensityContrast(plane, 0.15), std::vector<float>(plane.size(), 0.0f));
+  EXPECT_THROW(IntensityContrast(plane, 0.0), std::invalid_argument);
+  EXPECT_THROW(IntensityContrast(plane, std::nan("")), std::invalid_argument);
 }
 
 TEST(Pcd, RoundTripAndBadFiles) {

@@ -20,13 +20,7 @@ torch::Tensor Chw(const cv::Mat& m) { return ImageToChw(m).unsqueeze(0); }
 TEST(LHMapNet, SelectsTopNAmongPointsVisibleInBothViewsAndLearns) {
   test::TempDir dir;
   test::SimulateTiny(dir.path(), 2);
-  SampleOptions so;
-  so.input_height = 64;
-  so.input_width = 192;
-  so.resize_scale = 0.3;
-  so.max_t_m = 0.5;
-  so.max_r_deg = 2.0;
-  const SequenceSamples samples(dir.path(), "00", "", so);
+  const SequenceSamples samples(dir.path(), "00", "", test::TinySampleOptions(0.5, 2.0));
   std::mt19937_64 rng(5);
   const MappingSample m = samples.BuildMapping(1, rng);
   const int visible = cv::countNonZero(m.both_visible);

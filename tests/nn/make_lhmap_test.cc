@@ -15,13 +15,7 @@ namespace {
 TEST(MakeLHMap, RandomAndNetworkSelectionsAreSubsetsOfTheMapAndRoundTrip) {
   test::TempDir dir;
   test::SimulateTiny(dir.path(), 3);
-  SampleOptions s;
-  s.input_height = 64;
-  s.input_width = 192;
-  s.resize_scale = 0.3;
-  s.max_t_m = 0.0;
-  s.max_r_deg = 0.0;
-  const SequenceSamples samples(dir.path(), "00", "", s);
+  const SequenceSamples samples(dir.path(), "00", "", test::TinySampleOptions(0.0, 0.0));
   MakeLHMapOptions o;
   o.select = "random";
   o.points_per_frame = 300;
@@ -86,6 +80,52 @@ TEST(MakeLHMap, RandomAndNetworkSelectionsAreSubsetsOfTheMapAndRoundTrip) {
   test::WriteText(dir / "bad.lhmap", "not an lhmap");
   EXPECT_THROW(ReadLHMap(dir / "bad.lhmap"), FileError);
   EXPECT_THROW(ReadLHMap(dir / "none.lhmap"), FileError);
+}
+
+// select edges: the visible points whose intensity steps by more than edge_intensity_step within
+// edge_radius_m, every one of them, and cut to a budget the strongest steps first.
+TEST(MakeLHMap, AnEdgeLayerKeepsTheVisiblePointsOnReflectanceEdges) {
+  test::TempDir dir;
+  test::SimulateTiny(dir.path(), 3);
+  const SequenceSamples samples(dir.path(), "00", "", test::TinySampleOptions(0.0, 0.0));
+  MakeLHMapOptions o;
+  o.select = "random";  // every visible point: the union the edge layer is drawn from
+  o.points_per_frame = 1000000;
+  const LHMapFile visible =
+      MakeLHMap(samples, "", LHMapNetOptions(), test::TinyPoseNetOptions(), o, false);
+  o.select = "edges";
+  const LHMapFile edges =
+      MakeLHMap(samples, "", LHMapNetOptions(), test::TinyPoseNetOptions(), o, false);
+  EXPECT_EQ(edges.selection, "edges");
+  EXPECT_EQ(edges.points_per_frame, 0u);
+  const std::vector<float> contrast = IntensityContrast(samples.map(), o.edge_radius_m);
+  size_t expected = 0;
+  for (uint32_t i : visible.source_index) expected += contrast[i] > o.edge_intensity_step;
+  ASSERT_GT(expected, 50u);                    // the tiny world has reflectance edges
+  EXPECT_LT(expected, visible.points.size());  // and points away from them
+  ASSERT_EQ(edges.points.size(), expected);
+  EXPECT_TRUE(std::includes(visible.source_index.begin(), visible.source_index.end(),
+                            edges.source_index.begin(), edges.source_index.end()));
+  float weakest = 1.0f;
+  for (uint32_t i : edges.source_index) weakest = std::min(weakest, contrast[i]);
+  EXPECT_GT(weakest, o.edge_intensity_step);
+  // Cut to a budget: the strongest steps.
+  o.max_points = static_cast<int>(expected / 2);
+  const LHMapFile cut =
+      MakeLHMap(samples, "", LHMapNetOptions(), test::TinyPoseNetOptions(), o, false);
+  ASSERT_EQ(cut.points.size(), expected / 2);
+  float weakest_kept = 1.0f, strongest_dropped = 0.0f;
+  for (uint32_t i : edges.source_index) {
+    if (std::binary_search(cut.source_index.begin(), cut.source_index.end(), i)) {
+      weakest_kept = std::min(weakest_kept, contrast[i]);
+    } else {
+      strongest_dropped = std::max(strongest_dropped, contrast[i]);
+    }
+  }
+  EXPECT_GE(weakest_kept, strongest_dropped);
+  o.edge_radius_m = 0.0;
+  EXPECT_THROW(MakeLHMap(samples, "", LHMapNetOptions(), test::TinyPoseNetOptions(), o, false),
+               std::invalid_argument);
 }
 
 // The budget's cut: by rank alone it keeps the hottest cluster; spread over cubes it takes each

@@ -3,6 +3,7 @@
 
 #include "lhmap/nn/lhmap_net.h"
 #include "lhmap/nn/pose_net.h"
+#include "lhmap/nn/training_data.h"
 
 namespace lhmap::test {
 
@@ -20,6 +21,18 @@ inline nn::PoseNetOptions TinyPoseNetOptions() {
   o.flow_decoder = "latent";
   o.match_refine_displacement = 0;
   o.match_coarse_displacement = 0;
+  return o;
+}
+
+/// Samples of the tiny simulated sequence (test::SimulateTiny, images at 0.3 of its camera) at
+/// TinyPoseNetOptions' input size, started up to max_t_m / max_r_deg off (0: at the truth).
+inline nn::SampleOptions TinySampleOptions(double max_t_m, double max_r_deg) {
+  nn::SampleOptions o;
+  o.input_height = 64;
+  o.input_width = 192;
+  o.resize_scale = 0.3;
+  o.max_t_m = max_t_m;
+  o.max_r_deg = max_r_deg;
   return o;
 }
 

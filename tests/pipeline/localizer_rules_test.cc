@@ -4,6 +4,7 @@
 // the ASan/UBSan tree as well.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <memory>
 #include <opencv2/imgcodecs.hpp>
@@ -92,9 +93,16 @@ class LocalizerRulesTest : public ::testing::Test {
 
   LocalizationResult Run(const LocalizerOptions& o, const std::vector<test::ScriptedStep>& script,
                          const Rigid3d& prior, bool has_coarse_level = true) {
+    return RunOn(*map_, nullptr, o, script, prior, has_coarse_level);
+  }
+  // On `map`, with `edge_layer` (may be null) as the edge alignment's points.
+  LocalizationResult RunOn(const PointMap& map, const PointMap* edge_layer,
+                           const LocalizerOptions& o, const std::vector<test::ScriptedStep>& script,
+                           const Rigid3d& prior, bool has_coarse_level = true) {
     log_ = std::make_shared<test::FakeNetworkLog>();
-    Localizer loc(o, test::FakeNetworks(Camera(), script, log_, has_coarse_level), *map_,
+    Localizer loc(o, test::FakeNetworks(Camera(), script, log_, has_coarse_level), map,
                   CamFromVelo());
+    if (edge_layer != nullptr) loc.SetEdgeMap(*edge_layer);
     return loc.Localize(Image(), Camera(), prior);
   }
 
@@ -274,6 +282,33 @@ TEST_F(LocalizerRulesTest, EdgeAlignmentFollowsOnlyALastSolveThatPassedTheInlier
   // Disabled: never.
   o.edge_alignment.enabled = false;
   EXPECT_FALSE(Run(o, {ToTruth(prior), clean}, prior).passes[2].edge_alignment_ran);
+}
+
+// Localizer::SetEdgeMap: the edge alignment takes its points from the edge layer, not from the
+// projected map, and the passes are the same with or without it.
+TEST_F(LocalizerRulesTest, AnEdgeLayerGivesTheEdgeAlignmentItsPoints) {
+  const Rigid3d prior = Shift(0.2, 0.0, 0.3);
+  LocalizerOptions o = Options();
+  o.edge_alignment.enabled = true;
+  o.min_inlier_ratio = 0.5;
+  const std::vector<test::ScriptedStep> script = {ToTruth(prior), test::ScriptedStep()};
+  PointMap uniform = *map_;  // the same points without a reflectance edge
+  std::fill(uniform.intensity.begin(), uniform.intensity.end(), 0.5f);
+  const LocalizationResult plain = RunOn(uniform, nullptr, o, script, prior);
+  ASSERT_TRUE(plain.passes.back().edge_alignment_ran) << plain.reason;
+  EXPECT_EQ(plain.passes.back().edge_points, 0);
+  const LocalizationResult layered = RunOn(uniform, map_, o, script, prior);
+  ASSERT_TRUE(layered.passes.back().edge_alignment_ran) << layered.reason;
+  EXPECT_GT(layered.passes.back().edge_points, 0);
+  EXPECT_LT(TranslationDistance(layered.passes.back().before_edge_alignment,
+                                plain.passes.back().before_edge_alignment),
+            kExact);
+  const LocalizationResult hidden = RunOn(*map_, &uniform, o, script, prior);
+  ASSERT_TRUE(hidden.passes.back().edge_alignment_ran) << hidden.reason;
+  EXPECT_EQ(hidden.passes.back().edge_points, 0);
+  log_ = std::make_shared<test::FakeNetworkLog>();
+  Localizer loc(o, test::FakeNetworks(Camera(), script, log_, true), *map_, CamFromVelo());
+  EXPECT_THROW(loc.SetEdgeMap(PointMap()), std::invalid_argument);
 }
 
 // localizer.hold_low_inlier_passes: a pass whose solve too few correspondences agree with keeps

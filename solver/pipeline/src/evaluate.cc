@@ -86,9 +86,10 @@ void Summarize(int passes, EvalRun* run) {
 
 // One mode on one map over the perturbations' frames.
 EvalRun RunMode(const std::string& name, LocalizerMode mode, const std::string& map_path,
-                const PointMap& points, const std::vector<FramePerturbation>& list,
-                const EvalOptions& eval, const LocalizerOptions& localizer,
-                const PoseNetworkSource& networks, const KittiSequence& sequence, bool progress) {
+                const PointMap& points, const PointMap* edge_map,
+                const std::vector<FramePerturbation>& list, const EvalOptions& eval,
+                const LocalizerOptions& localizer, const PoseNetworkSource& networks,
+                const KittiSequence& sequence, bool progress) {
   EvalRun run;
   run.name = name;
   run.mode = mode;
@@ -96,6 +97,7 @@ EvalRun RunMode(const std::string& name, LocalizerMode mode, const std::string& 
   LocalizerOptions o = localizer;
   o.mode = mode;
   Localizer loc(o, networks, points, sequence.calibration().Cam2FromVelo());
+  if (edge_map != nullptr) loc.SetEdgeMap(*edge_map);
   run.map_points = loc.map_size();
   run.frames = LocalizeFrames(loc, sequence, list, name, progress, eval.grey_images);
   Summarize(localizer.passes, &run);
@@ -183,7 +185,10 @@ std::string ReportIntro(const EvalOptions& eval, const EvalReport& report, size_
          report.perturbations_source + "). Map: " + eval.map + " (" +
          std::to_string(report.runs.front().map_points) + " points, " +
          std::to_string(report.runs.front().map_points * 16) +
-         " bytes as float32 x y z intensity). Failure: translation error above 4 m (CMRNet++) or "
+         " bytes as float32 x y z intensity)" +
+         (eval.edge_map.empty() ? std::string()
+                                : "; the edge alignment's points from " + eval.edge_map) +
+         ". Failure: translation error above 4 m (CMRNet++) or "
          "3 m (the paper). Times per frame, all " +
          std::to_string(passes) + " passes, median / p95." +
          (eval.grey_images
@@ -233,10 +238,13 @@ EvalReport Evaluate(const EvalOptions& eval, const LocalizerOptions& localizer,
       PreparePerturbations(eval, sequence, report.perturbations_path);
 
   // Every mode on the map (read once; every run's Localizer gets its own copy).
+  // The edge layer, when given, serves the edge alignment on that map (not on the full map).
   const PointMap map = ReadLocalizationMap(eval.map);
+  const PointMap edge_map = eval.edge_map.empty() ? PointMap() : ReadEdgeLayer(eval.edge_map);
+  const PointMap* edges = eval.edge_map.empty() ? nullptr : &edge_map;
   for (const LocalizerMode mode : eval.modes) {
-    report.runs.push_back(RunMode(EnumToString(mode), mode, eval.map, map, perturbations, eval,
-                                  localizer, networks, sequence, progress));
+    report.runs.push_back(RunMode(EnumToString(mode), mode, eval.map, map, edges, perturbations,
+                                  eval, localizer, networks, sequence, progress));
   }
   // Hybrid on the full map every full_map_frame_step-th frame, and the first run on the same ones.
   if (!eval.full_map.empty()) {
@@ -245,8 +253,8 @@ EvalReport Evaluate(const EvalOptions& eval, const LocalizerOptions& localizer,
       subset.push_back(perturbations[i]);
     }
     report.runs.push_back(RunMode("hybrid (full map)", LocalizerMode::kHybrid, eval.full_map,
-                                  ReadLocalizationMap(eval.full_map), subset, eval, localizer,
-                                  networks, sequence, progress));
+                                  ReadLocalizationMap(eval.full_map), nullptr, subset, eval,
+                                  localizer, networks, sequence, progress));
     report.runs.push_back(
         SameFramesRun(report.runs.front(), eval.full_map_frame_step, localizer.passes));
   }

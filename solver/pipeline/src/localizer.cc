@@ -142,6 +142,14 @@ Localizer::Localizer(const LocalizerOptions& options, const PoseNetworkSource& n
 
 Localizer::~Localizer() = default;
 
+void Localizer::SetEdgeMap(PointMap edge_map) {
+  if (edge_map.size() == 0) {
+    throw std::invalid_argument("Localizer::SetEdgeMap: the edge map holds no points");
+  }
+  edge_map_ = std::move(edge_map);
+  edge_index_ = std::make_unique<MapIndex>(edge_map_);
+}
+
 LocalizationResult Localizer::Localize(const cv::Mat& image_bgr, const PinholeCamera& camera,
                                        const Rigid3d& cam_from_map_prior) {
   // Check the input: a wrong image is an error, a non-finite prior a result.
@@ -409,17 +417,21 @@ void Localizer::AlignToEdges(const cv::Mat& image_bgr, const PinholeCamera& came
                              const LastSolve& last, Frame* frame, Rigid3d* estimate,
                              LocalizationResult* result) const {
   const auto t0 = std::chrono::steady_clock::now();
-  // The map around the solve's pose, at full resolution, with its LiDAR intensity.
-  index_->Crop(cam_from_velo_.Inverse() * *estimate, cam_from_velo_, options_.crop,
-               &frame->points_in_cam, &frame->map_ids);
+  // The map (or its edge layer) around the solve's pose, at full resolution, with its LiDAR
+  // intensity.
+  const bool layer = edge_index_ != nullptr;
+  const PointMap& edges = layer ? edge_map_ : map_;
+  const MapIndex& index = layer ? *edge_index_ : *index_;
+  index.Crop(cam_from_velo_.Inverse() * *estimate, cam_from_velo_, options_.crop,
+             &frame->points_in_cam, &frame->map_ids);
   std::vector<Eigen::Vector3f> local_points;
   std::vector<float> local_intensity;
   local_points.reserve(frame->map_ids.size());
   local_intensity.reserve(frame->map_ids.size());
-  const bool has_intensity = map_.intensity.size() == map_.points.size();
+  const bool has_intensity = edges.intensity.size() == edges.points.size();
   for (uint32_t id : frame->map_ids) {
-    local_points.push_back(map_.points[id]);
-    local_intensity.push_back(has_intensity ? map_.intensity[id] : 0.0f);
+    local_points.push_back(edges.points[id]);
+    local_intensity.push_back(has_intensity ? edges.intensity[id] : 0.0f);
   }
   cv::Mat grey;
   cv::cvtColor(image_bgr, grey, cv::COLOR_BGR2GRAY);

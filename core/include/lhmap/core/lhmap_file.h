@@ -15,7 +15,7 @@ struct LHMapFile {
   std::vector<uint32_t> source_index;  // index of each point in the source map
   uint64_t source_points = 0;          // size of the source map
   uint32_t points_per_frame = 0;       // N
-  std::string selection;               // "network" or "random"
+  std::string selection;               // "network", "random" or "edges" (an edge layer)
 };
 
 /// The grid a written LHMap's coordinates are rounded to: 5 mm (at most 2.5 mm off per axis, far
@@ -40,5 +40,8 @@ LHMapFile ReadLHMap(const std::string& path);
 /// The map a localizer projects: an LHMap file (.lhmap) or a PCD (a full voxel map or the LHMap's
 /// PCD), told apart by the extension. Throws FileError naming the file.
 PointMap ReadLocalizationMap(const std::string& path);
+/// An edge layer (or any map) for the edge alignment, as ReadLocalizationMap reads it; one without
+/// points is a FileError naming the file.
+PointMap ReadEdgeLayer(const std::string& path);
 
 }  // namespace lhmap

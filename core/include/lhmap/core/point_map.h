@@ -48,6 +48,12 @@ int64_t CubeKey(int x, int y, int z);
 /// The key of the cube of edge `cell_m` that holds `p` (cube indices floor(p / cell_m)).
 int64_t CubeKeyOf(const Eigen::Vector3f& p, double cell_m);
 
+/// Per point, the largest difference of LiDAR intensity to another point of the map within
+/// `radius_m` (0 for a point without neighbours or without intensity): a point well above the
+/// edge alignment's intensity step lies on a reflectance edge (an edge layer, docs/maps.md).
+/// Throws std::invalid_argument for a radius that is not positive and finite.
+std::vector<float> IntensityContrast(const PointMap& map, double radius_m);
+
 /// A voxel-hash index over a map: points reordered by cell, so that a crop visits only the cells
 /// its box overlaps.
 class MapIndex {

@@ -1,5 +1,7 @@
 // Building an LHMap: per frame, the N map points the LHMap network rates hottest (or N random
-// visible ones, the paper's Table IV baseline); their union is the LHMap (docs/network.md).
+// visible ones, the paper's Table IV baseline); their union is the LHMap (docs/network.md). Or an
+// edge layer: the visible points on the map's reflectance edges, for the edge alignment beside an
+// LHMap (docs/maps.md).
 #pragma once
 
 #include <string>
@@ -11,7 +13,7 @@
 namespace lhmap::nn {
 
 struct MakeLHMapOptions {
-  std::string select = "network";  // network | random
+  std::string select = "network";  // network | random | edges
   int points_per_frame = 5000;
   int frame_step = 1;
   int seed = 1;  // random selection
@@ -24,6 +26,11 @@ struct MakeLHMapOptions {
   /// gives its second, and so on, so that the budget covers the map as evenly as the union does.
   /// 0: one ranking over the whole union.
   double spread_cell_m = 0.0;
+  /// select edges: the points visible in some frame whose intensity differs from a neighbour's
+  /// within edge_radius_m by more than edge_intensity_step (IntensityContrast), ranked by that
+  /// difference for the cut (points_per_frame is not used).
+  double edge_radius_m = 0.2;
+  double edge_intensity_step = 0.15;  // edge_alignment.intensity_step
 
   template <typename Visitor>
   void VisitFields(Visitor& v) {
@@ -33,6 +40,8 @@ struct MakeLHMapOptions {
     v("seed", seed);
     v("max_points", max_points);
     v("spread_cell_m", spread_cell_m);
+    v("edge_radius_m", edge_radius_m);
+    v("edge_intensity_step", edge_intensity_step);
   }
   void Check() const;
 };

@@ -20,6 +20,7 @@ struct EvalOptions {
   std::string poses;     // ground truth: a KITTI poses file ("": the dataset's poses/XX.txt)
   std::string map;       // .lhmap or .pcd
   std::string full_map;  // optional: also hybrid on this map (the "no loss" check)
+  std::string edge_map;  // optional: the edge alignment's points on `map` (an edge layer)
   int first_frame = 0, frame_count = -1, frame_step = 1;
   int full_map_frame_step = 4;  // every k-th evaluated frame for the full-map comparison
   uint64_t seed = 1;
@@ -39,6 +40,7 @@ struct EvalOptions {
     v("poses", poses);
     v("map", map);
     v("full_map", full_map);
+    v("edge_map", edge_map);
     v("first_frame", first_frame);
     v("frame_count", frame_count);
     v("frame_step", frame_step);

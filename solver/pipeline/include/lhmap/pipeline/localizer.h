@@ -207,8 +207,15 @@ class Localizer {
   LocalizationResult Localize(const cv::Mat& image_bgr, const PinholeCamera& camera,
                               const Rigid3d& cam_from_map_prior);
 
+  /// The points the edge alignment pulls onto the image's edges, in place of the projected map's:
+  /// an edge layer (`make-lhmap --select edges`, docs/maps.md) kept beside an LHMap whose points
+  /// were chosen for the network. Without one the edge alignment uses the map.
+  void SetEdgeMap(PointMap edge_map);
+
   const LocalizerOptions& options() const { return options_; }
   size_t map_size() const { return map_.size(); }
+  /// The edge layer's points (0 without one).
+  size_t edge_map_size() const { return edge_map_.size(); }
   /// The networks loaded: one per distinct checkpoint in options.models.
   size_t network_count() const { return networks_.size(); }
 
@@ -244,6 +251,8 @@ class Localizer {
   std::vector<size_t> network_of_pass_;                 // per pass: its index in networks_
   PointMap map_;
   std::unique_ptr<MapIndex> index_;
+  PointMap edge_map_;                     // SetEdgeMap: empty without one
+  std::unique_ptr<MapIndex> edge_index_;  // over edge_map_
   Rigid3d cam_from_velo_;
 };
 
