@@ -384,17 +384,20 @@ TEST_F(LocalizerRulesTest, TheForwardSearchStartsItsPassWhereTheFlowIsShortest) 
   o.forward_search.before_pass = 3;
   constexpr int kStarts = 17, kBest = 12;  // offset (12 - 8) x 0.25 = 1.0 m
   constexpr double kBestOffset = 1.0;
-  // Calls: pass 1 (to the truth), pass 2 (stay), the scan's 17, pass 3 (stay).
+  // Calls: pass 1 (to the truth), pass 2 (stay), the scan's 17; pass 3 takes the scan's output
+  // at its pick (there the flow says stay) instead of running the network again.
   std::vector<test::ScriptedStep> script = {ToTruth(prior), test::ScriptedStep()};
   for (int k = 0; k < kStarts; ++k) {
     test::ScriptedStep scan;
     scan.flow_correction = Shift(0.0, 0.0, 0.3 * (k - kBest));  // longer flows away from kBest
     script.push_back(scan);
   }
-  script.push_back(test::ScriptedStep());
+  test::ScriptedStep never;  // a 20th call would take the estimate 5 m away
+  never.flow_correction = never.mlp_correction = Shift(5.0, 0.0, 0.0);
+  script.push_back(never);
   const LocalizationResult r = Run(o, script, prior);
   ASSERT_EQ(r.passes.size(), 3u) << r.reason;
-  ASSERT_EQ(log_->calls.size(), 3u + kStarts);
+  ASSERT_EQ(log_->calls.size(), 2u + kStarts);
   for (int k = 0; k < kStarts; ++k) EXPECT_TRUE(log_->calls[2 + k].query.flow);
   EXPECT_FALSE(r.passes[1].forward_searched);
   EXPECT_TRUE(r.passes[2].forward_searched);

@@ -177,8 +177,11 @@ LocalizationResult Localizer::Localize(const cv::Mat& image_bgr, const PinholeCa
     double shift_m = 0.0;
     const bool search =
         options_.mode != LocalizerMode::kMlp && pass + 1 == options_.forward_search.before_pass;
-    if (search) estimate = SearchForward(pass, estimate, &frame, &shift_m, &search_times);
-    PassOutcome outcome = RunPass(pass, estimate, &frame);
+    std::optional<PoseNetworkOutput> picked;  // the network's output at the search's pick
+    if (search) {
+      estimate = SearchForward(pass, estimate, &frame, &shift_m, &search_times, &picked);
+    }
+    PassOutcome outcome = RunPass(pass, estimate, &frame, picked ? &*picked : nullptr);
     if (pass == 0) outcome.pr.times.preprocess_s += frame.image_s;
     outcome.pr.times += search_times;
     // Choose between two starts: pass 1's solve and its MLP pose (localizer.two_hypotheses).
@@ -248,13 +251,16 @@ PoseQuery Localizer::QueryOfPass(int pass) const {
 }
 
 Rigid3d Localizer::SearchForward(int pass, const Rigid3d& from, Frame* frame, double* shift_m,
-                                 StageTimes* times) {
+                                 StageTimes* times, std::optional<PoseNetworkOutput>* picked) {
   // The network's flow from each start of the scan, as the pass would query it; its median length
-  // over the projected pixels is the start's score (a start with too few of them has none).
+  // over the projected pixels is the start's score (a start with too few of them has none). Where
+  // the pass queries the flow itself, each start's output is kept for the pass to reuse.
   const std::vector<double> offsets = ForwardSearchOffsets(options_.forward_search);
   PoseQuery query = QueryOfPass(pass);
+  const bool reusable = query.flow;
   query.flow = true;
   std::vector<double> scores(offsets.size(), std::numeric_limits<double>::infinity());
+  std::vector<std::optional<PoseNetworkOutput>> outputs(offsets.size());
   for (size_t k = 0; k < offsets.size(); ++k) {
     auto t0 = std::chrono::steady_clock::now();
     const Rigid3d start = ForwardShift(offsets[k]) * from;
@@ -263,18 +269,21 @@ Rigid3d Localizer::SearchForward(int pass, const Rigid3d& from, Frame* frame, do
     times->preprocess_s += SecondsSince(t0);
     if (static_cast<int>(depth.occupied.size()) < options_.min_projected_points) continue;
     t0 = std::chrono::steady_clock::now();
-    const PoseNetworkOutput out = networks_[network_of_pass_[pass]]->Run(depth_input, query);
+    PoseNetworkOutput out = networks_[network_of_pass_[pass]]->Run(depth_input, query);
     times->network_s += SecondsSince(t0);
     scores[k] = MedianFlowLength(out.flow_x_px, out.flow_y_px, depth.occupied);
+    if (reusable) outputs[k] = std::move(out);
   }
   // The lowest smoothed score; none finite (no map near any start): the estimate stays.
   const int centre = static_cast<int>(offsets.size() / 2);
   const int best = SmoothedArgmin(scores, options_.forward_search.smoothing, centre);
   *shift_m = best < 0 ? 0.0 : offsets[best];
+  if (best >= 0) *picked = std::move(outputs[best]);
   return ForwardShift(*shift_m) * from;
 }
 
-Localizer::PassOutcome Localizer::RunPass(int pass, const Rigid3d& from, Frame* frame) {
+Localizer::PassOutcome Localizer::RunPass(int pass, const Rigid3d& from, Frame* frame,
+                                          const PoseNetworkOutput* ran) {
   PassOutcome r;
   PassResult& pr = r.pr;
   // Pre-processing: the local map at the estimate, projected for the network.
@@ -293,10 +302,11 @@ Localizer::PassOutcome Localizer::RunPass(int pass, const Rigid3d& from, Frame* 
     return r;
   }
 
-  // The network. A pass that takes the MLP pose skips the flow.
+  // The network (unless it already ran here). A pass that takes the MLP pose skips the flow.
   t0 = std::chrono::steady_clock::now();
   const PoseQuery query = QueryOfPass(pass);
-  const PoseNetworkOutput out = networks_[network_of_pass_[pass]]->Run(depth_input, query);
+  const PoseNetworkOutput out =
+      ran != nullptr ? *ran : networks_[network_of_pass_[pass]]->Run(depth_input, query);
   pr.mlp_cam_from_map = out.correction * from;
   pr.times.network_s = SecondsSince(t0);
 

@@ -8,6 +8,7 @@
 #include <array>
 #include <memory>
 #include <opencv2/core.hpp>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -231,9 +232,14 @@ class Localizer {
   const DepthImage& ProjectAt(const Rigid3d& cam_from_map, Frame* frame,
                               cv::Mat* depth_input) const;
   PoseQuery QueryOfPass(int pass) const;
-  PassOutcome RunPass(int pass, const Rigid3d& from, Frame* frame);
+  /// One pass from `from`; `ran` (may be null): the network's output at `from` for this pass's
+  /// query, already run (the forward search's pick), so that the network is not run again.
+  PassOutcome RunPass(int pass, const Rigid3d& from, Frame* frame,
+                      const PoseNetworkOutput* ran = nullptr);
+  /// The pass's start moved along the camera's forward axis (forward_search); `picked` receives
+  /// the network's output at that start when the scan ran the pass's own query there.
   Rigid3d SearchForward(int pass, const Rigid3d& from, Frame* frame, double* shift_m,
-                        StageTimes* times);
+                        StageTimes* times, std::optional<PoseNetworkOutput>* picked);
   void SolvePass(int pass, const Rigid3d& from, const DepthImage& depth,
                  const PoseNetworkOutput& out, Frame* frame, PassOutcome* outcome) const;
   PassOutcome ChooseBetweenStarts(int pass, PassOutcome from_solve, const Rigid3d& mlp_start,
