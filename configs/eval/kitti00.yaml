@@ -28,7 +28,7 @@ forward_search:
   # Before pass 3 the estimate moves along the camera's forward axis to where the network's flow
   # is shortest (docs/localizer.md, "The forward search"): the fine-tuned network hardly corrects
   # that axis on real frames. Chosen on the raw drive's validation block from +-2 m: pass 3
-  # 0.762 -> 0.512 m (0.625 m in a rerun on another machine; docs/real_frames.md); from starts
+  # 0.762 -> 0.512 m (0.625 m with OpenBLAS's AVX2 kernels; docs/real_frames.md); from starts
   # within ~1 m it gains nothing (turn it off: before_pass 0), and it costs 17 network runs
   # (~210-280 ms a frame on 2 cores).
   before_pass: 3
