@@ -215,8 +215,6 @@ class Localizer {
 
   const LocalizerOptions& options() const { return options_; }
   size_t map_size() const { return map_.size(); }
-  /// The edge layer's points (0 without one).
-  size_t edge_map_size() const { return edge_map_.size(); }
   /// The networks loaded: one per distinct checkpoint in options.models.
   size_t network_count() const { return networks_.size(); }
 
