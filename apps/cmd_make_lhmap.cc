@@ -96,7 +96,8 @@ void RegisterMakeLHMap(CLI::App& app) {
   CLI::App* sub = app.add_subcommand(
       "make-lhmap",
       "Keep the N hottest map points per frame (LHMap network) or N random visible ones "
-      "(--select random, the paper's baseline); write their union as an LHMap file plus a PCD");
+      "(--select random, the paper's baseline); write their union as an LHMap file plus a PCD. "
+      "--select edges writes an edge layer instead");
   args->config.Register(sub, "network.*, lhmap.*, samples.*, make_lhmap.* keys");
   sub->add_option("--dataset", args->dataset, "KITTI dataset root")->required();
   sub->add_option("--sequence,-s", args->sequence, "Sequence name")->capture_default_str();
@@ -113,7 +114,8 @@ void RegisterMakeLHMap(CLI::App& app) {
   sub->add_option("--points-per-frame", args->points_per_frame, "N")->capture_default_str();
   sub->add_option("--max-points", args->max_points,
                   "Cut the union to this many points (a budget; 0: no cut): the hottest summed "
-                  "over the frames, or a random subset with --select random")
+                  "over the frames, a random subset with --select random, the strongest intensity "
+                  "steps with --select edges")
       ->capture_default_str();
   sub->add_option("--out", args->out, "LHMap file to write (and OUT.pcd)")->required();
   sub->add_flag("--quiet", args->quiet, "No progress bar");
