@@ -90,3 +90,13 @@ add_test(NAME install_and_find_package
                  -DSOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR}/consumer
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run_consumer_test.cmake)
 set_tests_properties(install_and_find_package PROPERTIES TIMEOUT 300)
+
+# scripts/compare_runs.sh (an analysis script in python3, which PCL's VTK pulls in on Debian).
+find_program(LHMAP_PYTHON3 python3)
+if(LHMAP_PYTHON3)
+  add_test(NAME compare_runs_script
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/scripts/compare_runs_test.sh
+                   ${PROJECT_SOURCE_DIR}/scripts/compare_runs.sh)
+else()
+  message(STATUS "no python3: the compare_runs_script test is left out")
+endif()
