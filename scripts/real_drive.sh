@@ -6,14 +6,15 @@
 # protocol's +-2 m / +-10 deg and with configs/eval/kitti_tracking.yaml from a tracking prior
 # (+-0.3 m / +-1.5 deg), once per perturbation seed, and prints the medians pooled over the seeds.
 # Outputs under out/real/. Environment: DRIVE (default ../shared/data/kitti-raw-0009), SEQ (90),
-# OUT (out/real), SEEDS ("1 2 3").
+# OUT (out/real), SEEDS ("1 2 3 4 5 6 7 8 9": 135 runs a config; 3 seeds left medians that moved by
+# ~0.1 m between seed sets, docs/real_frames.md).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 BUILD_DIR=${BUILD_DIR:-build}
 DRIVE=${DRIVE:-../shared/data/kitti-raw-0009}
 SEQ=${SEQ:-90}
 OUT=${OUT:-out/real}
-SEEDS=${SEEDS:-1 2 3}
+SEEDS=${SEEDS:-1 2 3 4 5 6 7 8 9}
 [[ -d "$DRIVE/sequences/$SEQ" ]] || { echo "real_drive.sh: no sequence $SEQ under $DRIVE" >&2; exit 1; }
 bash scripts/build.sh
 LHMAP="$BUILD_DIR/apps/lhmap"
