@@ -22,8 +22,12 @@ int64_t CubeKey(int x, int y, int z) {
          ((static_cast<int64_t>(z) & 0x1FFFFF) << 42);
 }
 
+Eigen::Vector3i CubeOf(const Eigen::Vector3f& p, double cell_m) {
+  return (p.cast<double>() / cell_m).array().floor().cast<int>();
+}
+
 int64_t CubeKeyOf(const Eigen::Vector3f& p, double cell_m) {
-  const Eigen::Vector3i c = (p.cast<double>() / cell_m).array().floor().cast<int>();
+  const Eigen::Vector3i c = CubeOf(p, cell_m);
   return CubeKey(c.x(), c.y(), c.z());
 }
 
@@ -43,7 +47,7 @@ std::vector<float> IntensityContrast(const PointMap& map, double radius_m) {
   ForEachBlock(static_cast<int64_t>(map.size()), 4096, [&](int64_t, int64_t begin, int64_t end) {
     for (int64_t i = begin; i < end; ++i) {
       const Eigen::Vector3f& p = map.points[i];
-      const Eigen::Vector3i c = (p.cast<double>() / radius_m).array().floor().cast<int>();
+      const Eigen::Vector3i c = CubeOf(p, radius_m);
       float best = 0.0f;
       for (int dx = -1; dx <= 1; ++dx) {
         for (int dy = -1; dy <= 1; ++dy) {
@@ -69,7 +73,7 @@ MapIndex::MapIndex(const PointMap& map, double cell_m) : cell_m_(cell_m) {
   min_cell_ = Eigen::Vector3i::Constant(std::numeric_limits<int>::max());
   max_cell_ = Eigen::Vector3i::Constant(std::numeric_limits<int>::min());
   for (size_t i = 0; i < n; ++i) {
-    const Eigen::Vector3i c = (map.points[i].cast<double>() / cell_m).array().floor().cast<int>();
+    const Eigen::Vector3i c = CubeOf(map.points[i], cell_m);
     keys[i] = CubeKey(c.x(), c.y(), c.z());
     min_cell_ = min_cell_.cwiseMin(c);
     max_cell_ = max_cell_.cwiseMax(c);

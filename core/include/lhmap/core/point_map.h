@@ -45,7 +45,9 @@ struct CropOptions {
 
 /// The hash key of cube (x, y, z): 21 bits per axis (an index beyond +-2^20 wraps).
 int64_t CubeKey(int x, int y, int z);
-/// The key of the cube of edge `cell_m` that holds `p` (cube indices floor(p / cell_m)).
+/// The indices floor(p / cell_m) of the cube of edge `cell_m` that holds `p`.
+Eigen::Vector3i CubeOf(const Eigen::Vector3f& p, double cell_m);
+/// The key of the cube of edge `cell_m` that holds `p` (CubeKey of CubeOf).
 int64_t CubeKeyOf(const Eigen::Vector3f& p, double cell_m);
 
 /// Per point, the largest difference of LiDAR intensity to another point of the map within
