@@ -1,7 +1,7 @@
 # `lhmap localize` on real KITTI frames (docs/real_frames.md): configs/localize.yaml's settings with
 # the model fine-tuned on real frames and the localizer settings of configs/eval/kitti.yaml, for a
 # start within the protocol's +-2 m / +-10 deg. From a close start (a tracking prior within about
-# +-0.3 m / +-1.5 deg) add --set localizer.held_pass_takes_mlp=false (configs/eval/kitti_tracking.yaml).
+# +-0.3 m / +-1.5 deg) use configs/localize_kitti_tracking.yaml instead.
 localizer:
   mode: hybrid
   passes: 3

@@ -1,7 +1,9 @@
 # The localizer on real KITTI frames from a tracking prior (docs/real_frames.md): a start within
 # about +-0.3 m / +-1.5 deg, as a SLAM back-end's prediction gives it. As configs/eval/kitti.yaml,
-# except that a pass whose flow solve fails the inlier check keeps its start instead of taking the
-# network's direct pose: that pose is good to about 1 m on real frames, worse than such a start.
+# except that a pass whose flow solve fails the inlier check does not take the network's direct
+# pose whole: it keeps its start's camera centre (the network's is ~0.35 m off from such a start,
+# worse than the start) and turns halfway to the network's orientation (~1.0 deg off, better than
+# the start's 1.5 deg). No forward search (it makes a close start worse).
 # scripts/real_drive.sh runs it on the raw drive's validation block.
 eval:
   dataset: ../shared/data/kitti-raw-0009
@@ -23,6 +25,11 @@ localizer:
   resize_scale: 0.5
   hold_low_inlier_passes: true
   held_pass_takes_mlp: false
+  # Chosen on the raw drive's validation block (9 seeds, 135 runs; docs/training.md, "A held pass's
+  # orientation from the network"): pass 3 1.31 -> 0.74 deg, the translation unchanged (0.295 ->
+  # 0.301 m, interval of the difference [-0.014, +0.019] m).
+  held_pass_mlp_share_t: 0.0
+  held_pass_mlp_share_r: 0.5
   # The prior's own bound: +-0.3 m per axis is at most sqrt(3) x 0.3 = 0.52 m from the truth, so an
   # estimate further than that from the prior is one the prior rules out, and is not flagged
   # successful (set from the protocol's bound, not tuned).

@@ -69,6 +69,7 @@ TEST(Cli, EveryShippedConfigLoads) {
   const std::vector<std::pair<std::string, std::string>> top_level = {
       {"localize.yaml", localize},
       {"localize_kitti.yaml", localize},
+      {"localize_kitti_tracking.yaml", localize},
       {"refiner.yaml", localize},
       {"posegraph_demo.yaml", "posegraph-demo"},
       {"make_lhmap.yaml", "make-lhmap --dataset unused --out unused"}};

@@ -353,6 +353,54 @@ TEST_F(LocalizerRulesTest, ALowInlierPassHoldsItsStartWhenAsked) {
   EXPECT_NE(took.reason.find("took its MLP pose"), std::string::npos) << took.reason;
 }
 
+// localizer.held_pass_mlp_share_t / _r: a held pass moves its camera centre and its orientation
+// separately part of the way from its start to its MLP pose.
+TEST_F(LocalizerRulesTest, AHeldPassMovesItsStartTowardsItsMlpPoseByTheShares) {
+  const Rigid3d prior = Shift(0.2, 0.0, 0.3);
+  test::ScriptedStep noisy;
+  noisy.outlier_fraction = 0.75;
+  noisy.flow_correction = Shift(0.0, 0.0, -1.0);
+  noisy.mlp_correction = Shift(0.3, 0.0, 0.0) * Yaw(2.0);
+  LocalizerOptions o = Options();
+  o.min_inlier_ratio = 0.5;
+  o.hold_low_inlier_passes = true;
+  const std::vector<test::ScriptedStep> script = {ToTruth(prior), test::ScriptedStep(), noisy};
+  auto centre = [](const Rigid3d& cam_from_map) { return cam_from_map.Inverse().translation; };
+  constexpr double kAngle = 1e-9;  // rad: the same slerp
+
+  o.held_pass_mlp_share_r = 0.5;  // half the orientation, none of the centre
+  const LocalizationResult half = Run(o, script, prior);
+  ASSERT_EQ(half.passes.size(), 3u) << half.reason;
+  ASSERT_TRUE(half.passes[2].held);
+  const Rigid3d& start = half.passes[1].cam_from_map;
+  const Rigid3d& mlp = half.passes[2].mlp_cam_from_map;
+  EXPECT_GT(RotationAngle(start, mlp), 1.9 * M_PI / 180.0);
+  EXPECT_LT((centre(half.cam_from_map) - centre(start)).norm(), kExact);
+  EXPECT_NEAR(RotationAngle(half.cam_from_map, start), 0.5 * RotationAngle(start, mlp), kAngle);
+  EXPECT_NEAR(RotationAngle(half.cam_from_map, mlp), 0.5 * RotationAngle(start, mlp), kAngle);
+  EXPECT_NE(half.reason.find("moved its start towards its MLP pose"), std::string::npos)
+      << half.reason;
+
+  o.held_pass_mlp_share_r = 0.0;  // all of the centre, none of the orientation
+  o.held_pass_mlp_share_t = 1.0;
+  const LocalizationResult centred = Run(o, script, prior);
+  ASSERT_TRUE(centred.passes[2].held) << centred.reason;
+  EXPECT_LT((centre(centred.cam_from_map) - centre(centred.passes[2].mlp_cam_from_map)).norm(),
+            kExact);
+  EXPECT_LT(RotationAngle(centred.cam_from_map, centred.passes[1].cam_from_map), kAngle);
+
+  o.held_pass_mlp_share_r = 1.0;  // both whole: the MLP pose, as held_pass_takes_mlp gives it
+  const LocalizationResult whole = Run(o, script, prior);
+  EXPECT_LT(TranslationDistance(whole.cam_from_map, whole.passes[2].mlp_cam_from_map), kExact);
+  EXPECT_LT(RotationAngle(whole.cam_from_map, whole.passes[2].mlp_cam_from_map), kAngle);
+
+  o.held_pass_takes_mlp = true;  // the two ways are exclusive
+  EXPECT_THROW(o.Check(), std::invalid_argument);
+  o.held_pass_takes_mlp = false;
+  o.held_pass_mlp_share_t = 1.5;
+  EXPECT_THROW(o.Check(), std::invalid_argument);
+}
+
 // localizer.flag_max_distance_from_prior_m: a good solve that ends further from the prior than
 // the bound is not flagged successful (its pose is kept); within it, or with the check off, it is.
 TEST_F(LocalizerRulesTest, AnEstimateFarFromThePriorIsNotFlaggedWhenAsked) {

@@ -36,6 +36,16 @@ Rigid3d ForwardShift(double metres) {
   return Rigid3d(Eigen::Quaterniond::Identity(), Eigen::Vector3d(0.0, 0.0, -metres));
 }
 
+// The pose share_t of the way from `from`'s camera centre to `to`'s and share_r of the way
+// (slerp) from its orientation to `to`'s.
+Rigid3d TowardsPose(const Rigid3d& from, const Rigid3d& to, double share_t, double share_r) {
+  const Eigen::Vector3d centre_from = from.Inverse().translation;
+  const Eigen::Vector3d centre_to = to.Inverse().translation;
+  const Eigen::Vector3d centre = centre_from + share_t * (centre_to - centre_from);
+  const Eigen::Quaterniond rotation = from.rotation.slerp(share_r, to.rotation).normalized();
+  return Rigid3d(rotation, -(rotation * centre));
+}
+
 }  // namespace
 
 void LocalizerOptions::Check() const {
@@ -67,6 +77,13 @@ void LocalizerOptions::Check() const {
   CheckInRange("localizer.min_projected_points", min_projected_points, 6, 100000000);
   CheckInRange("localizer.max_pass_step_m", max_pass_step_m, 0.01, 1e4);
   CheckInRange("localizer.min_inlier_ratio", min_inlier_ratio, 0.0, 1.0);
+  CheckInRange("localizer.held_pass_mlp_share_t", held_pass_mlp_share_t, 0.0, 1.0);
+  CheckInRange("localizer.held_pass_mlp_share_r", held_pass_mlp_share_r, 0.0, 1.0);
+  if (held_pass_takes_mlp && (held_pass_mlp_share_t > 0.0 || held_pass_mlp_share_r > 0.0)) {
+    throw std::invalid_argument(
+        "localizer.held_pass_mlp_share_t / _r blend a held pass's start with its MLP pose; with "
+        "localizer.held_pass_takes_mlp the pass takes the MLP pose whole: set one or the other");
+  }
   CheckInRange("localizer.flag_max_distance_from_prior_m", flag_max_distance_from_prior_m, 0.0,
                1e4);
   crop.Check();
@@ -362,7 +379,10 @@ void Localizer::SolvePass(int pass, const Rigid3d& from, const DepthImage& depth
     pr.held = options_.hold_low_inlier_passes &&
               pr.inliers < options_.min_inlier_ratio * std::max(1, pr.correspondences);
     if (pr.held) {
-      outcome->next = options_.held_pass_takes_mlp ? pr.mlp_cam_from_map : from;
+      outcome->next = options_.held_pass_takes_mlp
+                          ? pr.mlp_cam_from_map
+                          : TowardsPose(from, pr.mlp_cam_from_map, options_.held_pass_mlp_share_t,
+                                        options_.held_pass_mlp_share_r);
       outcome->covariance_valid = false;  // the solve's, not the start's
     }
   }
@@ -484,6 +504,9 @@ void Localizer::Finish(const Rigid3d& estimate, const Rigid3d& prior, const Last
                       : options_.held_pass_takes_mlp
                           ? " correspondences agree with the last pass's solve; the pass took its "
                             "MLP pose (localizer.held_pass_takes_mlp)"
+                      : options_.held_pass_mlp_share_t > 0.0 || options_.held_pass_mlp_share_r > 0.0
+                          ? " correspondences agree with the last pass's solve; the pass moved its "
+                            "start towards its MLP pose (localizer.held_pass_mlp_share_t / _r)"
                           : " correspondences agree with the last pass's solve; the pass kept its "
                             "start (localizer.hold_low_inlier_passes)");
     return;

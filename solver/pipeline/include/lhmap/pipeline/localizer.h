@@ -79,6 +79,13 @@ struct LocalizerOptions {
   /// With hold_low_inlier_passes: such a pass takes its MLP pose (the network's direct pose)
   /// instead of its start, for a network whose pose is better than its flow (docs/real_frames.md).
   bool held_pass_takes_mlp = false;
+  /// With hold_low_inlier_passes and without held_pass_takes_mlp: a held pass moves from its
+  /// start this share of the way to its MLP pose, the camera centre by held_pass_mlp_share_t and
+  /// the orientation (slerp) by held_pass_mlp_share_r, each in [0, 1] (0: it keeps its start; 1:
+  /// the MLP pose's); for a start better than the network's pose in one and worse in the other,
+  /// as a tracking prior on real frames (configs/eval/kitti_tracking.yaml, docs/real_frames.md).
+  double held_pass_mlp_share_t = 0.0;
+  double held_pass_mlp_share_r = 0.0;
   /// > 0: the success flag also needs the final estimate within this distance of the prior it
   /// started from (status kFarFromPrior otherwise): for a tracking prior, the prior's own bound
   /// (e.g. sqrt(3) x its per-axis bound), so that an estimate the prior rules out is not flagged
@@ -116,6 +123,8 @@ struct LocalizerOptions {
     v("min_inlier_ratio", min_inlier_ratio);
     v("hold_low_inlier_passes", hold_low_inlier_passes);
     v("held_pass_takes_mlp", held_pass_takes_mlp);
+    v("held_pass_mlp_share_t", held_pass_mlp_share_t);
+    v("held_pass_mlp_share_r", held_pass_mlp_share_r);
     v("flag_max_distance_from_prior_m", flag_max_distance_from_prior_m);
   }
   void Check() const;

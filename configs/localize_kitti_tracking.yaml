@@ -1,0 +1,22 @@
+# `lhmap localize` on real KITTI frames from a tracking prior (docs/real_frames.md): a start within
+# about +-0.3 m / +-1.5 deg, as a SLAM back-end's prediction gives it. The localizer settings of
+# configs/eval/kitti_tracking.yaml: the model fine-tuned on real frames, no forward search, and a
+# pass whose flow solve fails the inlier check keeps its start's camera centre (the network's
+# direct pose is good to ~0.35 m there, worse than such a start) and turns halfway to the network's
+# orientation (~1.0 deg off, better than such a start). For the protocol's +-2 m / +-10 deg use
+# configs/localize_kitti.yaml.
+localizer:
+  mode: hybrid
+  passes: 3
+  models: [models/posenet_kitti.ckpt]
+  resize_scale: 0.5
+  hold_low_inlier_passes: true
+  held_pass_takes_mlp: false
+  held_pass_mlp_share_t: 0.0
+  held_pass_mlp_share_r: 0.5
+  # The prior's own bound for +-0.3 m per axis (sqrt(3) x 0.3 m): set it to your prior's.
+  flag_max_distance_from_prior_m: 0.52
+network:
+  preset: cpu
+torch:
+  num_threads: 2
