@@ -518,7 +518,9 @@ TEST_F(NnTest, AppendedImageDescriptorsGiveTheSameOutputs) {
   auto expect_same = [](const torch::Tensor& a, const torch::Tensor& b, const char* what,
                         int request) {
     ASSERT_EQ(a.defined(), b.defined()) << what << ", request " << request;
-    if (a.defined()) EXPECT_TRUE(a.equal(b)) << what << ", request " << request;
+    if (a.defined()) {
+      EXPECT_TRUE(a.equal(b)) << what << ", request " << request;
+    }
   };
   std::vector<FlowRequest> requests(4);
   requests[1].from_coarse = true;
