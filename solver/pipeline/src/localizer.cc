@@ -37,8 +37,9 @@ Rigid3d ForwardShift(double metres) {
 }
 
 // The pose share_t of the way from `from`'s camera centre to `to`'s and share_r of the way
-// (slerp) from its orientation to `to`'s.
+// (slerp) from its orientation to `to`'s; `from` itself, bit for bit, when both shares are 0.
 Rigid3d TowardsPose(const Rigid3d& from, const Rigid3d& to, double share_t, double share_r) {
+  if (share_t == 0.0 && share_r == 0.0) return from;
   const Eigen::Vector3d centre_from = from.Inverse().translation;
   const Eigen::Vector3d centre_to = to.Inverse().translation;
   const Eigen::Vector3d centre = centre_from + share_t * (centre_to - centre_from);
