@@ -17,8 +17,12 @@ localizer:
   passes: 3
   models: [models/posenet_kitti.ckpt]   # fine-tuned on real frames (docs/training.md)
   resize_scale: 0.5
-  hold_low_inlier_passes: true   # the real-frame settings of configs/eval/kitti.yaml
-  held_pass_takes_mlp: true
+  hold_low_inlier_passes: true   # the real-frame settings of configs/eval/kitti.yaml, except:
+  # a held pass keeps its start, which at this range is better than the network's pose (~0.35 m,
+  # ~1 deg off on real frames). Chosen on the raw drive's validation block at the same ranges
+  # (docs/training.md, "A held pass's orientation from the network"): 0.467 -> 0.306 m, 0.89 ->
+  # 0.54 deg after pass 3 against taking the network's pose.
+  held_pass_takes_mlp: false
 network:
   preset: cpu
 torch:

@@ -17,8 +17,14 @@ localizer:
   passes: 3
   models: [models/posenet_kitti.ckpt]   # fine-tuned on real frames (docs/training.md)
   resize_scale: 0.5
-  hold_low_inlier_passes: true   # the real-frame settings of configs/eval/kitti.yaml
-  held_pass_takes_mlp: true
+  hold_low_inlier_passes: true   # the real-frame settings of configs/eval/kitti.yaml, except:
+  # a held pass keeps its start's camera centre and turns halfway to the network's orientation,
+  # as configs/eval/kitti_tracking.yaml. Chosen on the raw drive's validation block at the same
+  # ranges (docs/training.md, "A held pass's orientation from the network"): 0.93 -> 0.74 deg after
+  # pass 3 against taking the network's pose, the translation not measurably different (0.528 ->
+  # 0.551 m, interval [-0.028, +0.062] m).
+  held_pass_takes_mlp: false
+  held_pass_mlp_share_r: 0.5
 network:
   preset: cpu
 torch:
