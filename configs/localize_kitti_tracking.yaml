@@ -14,7 +14,7 @@ localizer:
   held_pass_takes_mlp: false
   held_pass_mlp_share_t: 0.0
   # The network's orientation is ~1.0 deg off on real frames: for a prior whose orientation is
-  # better than that (e.g. within +-0.3 deg), set the share to 0.
+  # better than that (e.g. within +-0.5 deg per axis, where 0 was measured better), set it to 0.
   held_pass_mlp_share_r: 0.5
   # The prior's own bound for +-0.3 m per axis (sqrt(3) x 0.3 m): set it to your prior's.
   flag_max_distance_from_prior_m: 0.52
