@@ -47,6 +47,20 @@ Rigid3d TowardsPose(const Rigid3d& from, const Rigid3d& to, double share_t, doub
   return Rigid3d(rotation, -(rotation * centre));
 }
 
+// Whether a held pass moves its start towards its MLP pose (localizer.held_pass_mlp_share_t / _r).
+bool BlendsHeldPasses(const LocalizerOptions& o) {
+  return o.held_pass_mlp_share_t > 0.0 || o.held_pass_mlp_share_r > 0.0;
+}
+
+// What a held pass did with its pose, for the status reason.
+const char* HeldPassOutcome(const LocalizerOptions& o) {
+  if (o.held_pass_takes_mlp) return "took its MLP pose (localizer.held_pass_takes_mlp)";
+  if (BlendsHeldPasses(o)) {
+    return "moved its start towards its MLP pose (localizer.held_pass_mlp_share_t / _r)";
+  }
+  return "kept its start (localizer.hold_low_inlier_passes)";
+}
+
 }  // namespace
 
 void LocalizerOptions::Check() const {
@@ -80,7 +94,7 @@ void LocalizerOptions::Check() const {
   CheckInRange("localizer.min_inlier_ratio", min_inlier_ratio, 0.0, 1.0);
   CheckInRange("localizer.held_pass_mlp_share_t", held_pass_mlp_share_t, 0.0, 1.0);
   CheckInRange("localizer.held_pass_mlp_share_r", held_pass_mlp_share_r, 0.0, 1.0);
-  if (held_pass_takes_mlp && (held_pass_mlp_share_t > 0.0 || held_pass_mlp_share_r > 0.0)) {
+  if (held_pass_takes_mlp && BlendsHeldPasses(*this)) {
     throw std::invalid_argument(
         "localizer.held_pass_mlp_share_t / _r blend a held pass's start with its MLP pose; with "
         "localizer.held_pass_takes_mlp the pass takes the MLP pose whole: set one or the other");
@@ -500,16 +514,11 @@ void Localizer::Finish(const Rigid3d& estimate, const Rigid3d& prior, const Last
     result->status = LocalizationStatus::kLowInliers;
     result->reason = "only " + std::to_string(last.inliers) + " of " +
                      std::to_string(last.correspondences) +
-                     (!held ? " correspondences agree with the final pose "
-                              "(localizer.min_inlier_ratio)"
-                      : options_.held_pass_takes_mlp
-                          ? " correspondences agree with the last pass's solve; the pass took its "
-                            "MLP pose (localizer.held_pass_takes_mlp)"
-                      : options_.held_pass_mlp_share_t > 0.0 || options_.held_pass_mlp_share_r > 0.0
-                          ? " correspondences agree with the last pass's solve; the pass moved its "
-                            "start towards its MLP pose (localizer.held_pass_mlp_share_t / _r)"
-                          : " correspondences agree with the last pass's solve; the pass kept its "
-                            "start (localizer.hold_low_inlier_passes)");
+                     (held ? std::string(" correspondences agree with the last pass's solve; "
+                                         "the pass ") +
+                                 HeldPassOutcome(options_)
+                           : std::string(" correspondences agree with the final pose "
+                                         "(localizer.min_inlier_ratio)"));
     return;
   }
   const double max_from_prior_m = options_.flag_max_distance_from_prior_m;
