@@ -6,6 +6,7 @@ add_executable(lhmap
   main.cc
   cli_common.cc
   cmd_build_map.cc
+  cmd_calibrate_ground.cc
   cmd_dataset_info.cc
   cmd_localize.cc
   cmd_make_lhmap.cc

@@ -32,6 +32,7 @@ void RegisterSimulate(CLI::App& app);
 void RegisterOverlay(CLI::App& app);
 void RegisterBuildMap(CLI::App& app);
 void RegisterRefinePoses(CLI::App& app);
+void RegisterCalibrateGround(CLI::App& app);
 void RegisterTrain(CLI::App& app);
 void RegisterMakeLHMap(CLI::App& app);
 void RegisterLocalize(CLI::App& app);

@@ -17,6 +17,7 @@ int main(int argc, char** argv) {
   lhmap::cli::RegisterSimulate(app);
   lhmap::cli::RegisterBuildMap(app);
   lhmap::cli::RegisterRefinePoses(app);
+  lhmap::cli::RegisterCalibrateGround(app);
   lhmap::cli::RegisterOverlay(app);
   lhmap::cli::RegisterTrain(app);
   lhmap::cli::RegisterMakeLHMap(app);

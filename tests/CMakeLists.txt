@@ -57,13 +57,14 @@ lhmap_add_test_binary(pipeline_tests
   pipeline/evaluate_test.cc
   pipeline/fake_network.cc
   pipeline/forward_search_test.cc
+  pipeline/ground_test.cc
   pipeline/localizer_rules_test.cc
 )
 target_link_libraries(pipeline_tests PRIVATE lhmap_pipeline opencv_imgproc opencv_imgcodecs)
 
 if(LHMAP_WITH_TORCH)
   lhmap_add_test_binary(cli_tests apps/cli_test.cc)
-  target_link_libraries(cli_tests PRIVATE nlohmann_json::nlohmann_json)
+  target_link_libraries(cli_tests PRIVATE lhmap_pipeline nlohmann_json::nlohmann_json)
   target_compile_definitions(cli_tests PRIVATE LHMAP_CLI_PATH="$<TARGET_FILE:lhmap>")
   add_dependencies(cli_tests lhmap)
 

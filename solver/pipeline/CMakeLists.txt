@@ -5,6 +5,7 @@ add_library(lhmap_pipeline
   src/figures.cc
   src/forward_search.cc
   src/frames.cc
+  src/ground.cc
   src/localizer.cc
   src/localizer_config.cc
   src/report.cc

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <array>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <nlohmann/json.hpp>
@@ -11,10 +12,12 @@
 #include <sstream>
 #include <string>
 
+#include "lhmap/core/config.h"
 #include "lhmap/core/io.h"
 #include "lhmap/core/kitti.h"
 #include "lhmap/core/lhmap_file.h"
 #include "lhmap/core/point_map.h"
+#include "lhmap/pipeline/ground.h"
 #include "test_util.h"
 
 namespace lhmap {
@@ -344,6 +347,36 @@ TEST(Cli, RefinePosesWritesKittiPosesAndTheOverlap) {
   EXPECT_NE(r.out.find("point-to-plane overlap of scans 1 frames apart"), std::string::npos)
       << r.out;
   EXPECT_EQ(ReadKittiPoses(dir / "refined.txt").size(), 3u);
+}
+
+// calibrate-ground end to end on three simulated frames (the simulator's LiDAR rides 1.73 m above
+// a flat road): the written `ground` section loads back, a frame range beyond the sequence is one
+// error line.
+TEST(Cli, CalibrateGroundWritesTheRigsGroundSection) {
+  test::TempDir dir;
+  const std::string tiny = std::string(LHMAP_SOURCE_DIR) + "/configs/sim/tiny.yaml";
+  ASSERT_EQ(
+      RunCli("simulate --config " + tiny + " --set sim.frames=[3] --quiet --out " + dir.path())
+          .exit_code,
+      0);
+  ASSERT_EQ(
+      RunCli("build-map --dataset " + dir.path() + " --quiet --out " + dir / "map.pcd").exit_code,
+      0);
+  const std::string common =
+      "calibrate-ground --dataset " + dir.path() + " --map " + dir / "map.pcd";
+  CliRun r = RunCli(common + " --out " + dir / "ground.yaml");
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  EXPECT_NE(r.out.find("road plane below camera 2 on 3 of 3 frames"), std::string::npos) << r.out;
+  Config written = Config::FromFile(dir / "ground.yaml");
+  pipeline::GroundOptions g;
+  written.Load("ground", &g);
+  EXPECT_TRUE(g.enabled);
+  EXPECT_NEAR(g.height_m, 1.65, 0.1);  // the camera ~8 cm below the LiDAR
+  EXPECT_LT(std::acos(-g.CameraUp().y()) * 180.0 / M_PI, 2.0);
+  r = RunCli(common + " --last-frame 7 --out " + dir / "x.yaml");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.out.find("has frames 0 to 2"), std::string::npos) << r.out;
+  EXPECT_FALSE(std::filesystem::exists(dir / "x.yaml"));
 }
 
 // CMRNet's LiDAR-SLAM CSV (map_from_velo rows) and a KITTI poses file that describe the same

@@ -119,6 +119,32 @@ TEST(LocalizerConfigTest, TheForwardSearchSectionIsReadAndWritten) {
   }
 }
 
+TEST(LocalizerConfigTest, TheGroundSectionIsReadAndWritten) {
+  Config config = Config::FromString(
+      "ground: {enabled: true, camera_up: [-0.02, -1.0, 0.0], height_m: 1.68}\n", "g.yaml");
+  LocalizerOptions o;
+  LoadLocalizerSections(config, &o);
+  EXPECT_TRUE(o.ground.enabled);
+  EXPECT_EQ(o.ground.camera_up, (std::vector<double>{-0.02, -1.0, 0.0}));
+  EXPECT_EQ(o.ground.height_m, 1.68);
+  EXPECT_FALSE(o.ground.after_every_pass);  // absent: the default
+  Config effective;
+  StoreLocalizerSections(o, &effective);
+  LocalizerOptions again;
+  LoadLocalizerSections(effective, &again);
+  EXPECT_EQ(again.ground.camera_up, o.ground.camera_up);
+  EXPECT_EQ(again.ground.height_m, 1.68);
+  Config bad = Config::FromString("ground:\n  camera_up: [0, 0, 0]\n", "bad.yaml");
+  try {
+    LoadLocalizerSections(bad, &o);  // the section's own check, or the localizer's
+    o.Check();
+    FAIL() << "no error";
+  } catch (const std::exception& error) {
+    EXPECT_NE(std::string(error.what()).find("ground.camera_up"), std::string::npos)
+        << error.what();
+  }
+}
+
 // A whole run on a small fixture: the files a user gets, parsable, and the same errors again from
 // the perturbation file it wrote.
 TEST(EvaluateTest, WritesParsableReportsThatItsPerturbationFileReproduces) {

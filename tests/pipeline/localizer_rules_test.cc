@@ -422,6 +422,47 @@ TEST_F(LocalizerRulesTest, AnEstimateFarFromThePriorIsNotFlaggedWhenAsked) {
   EXPECT_THROW(o.Check(), std::invalid_argument);
 }
 
+// ground: the final estimate (or, with after_every_pass, each pass's) is turned and lifted onto
+// the street's road, 1.6 m below the true camera; its forward error stays; no road, no snap.
+TEST_F(LocalizerRulesTest, TheGroundStepSetsHeightAndTiltFromTheRoadBelow) {
+  const Rigid3d pitch(
+      Eigen::Quaterniond(Eigen::AngleAxisd(1.0 * M_PI / 180.0, Eigen::Vector3d::UnitX())),
+      Eigen::Vector3d::Zero());
+  const Rigid3d prior = Shift(0.0, 0.12, 0.3) * pitch;  // 0.12 m low, 1 deg pitch, 0.3 m forward
+  LocalizerOptions o = Options(LocalizerMode::kMlp);    // the network says "stay"
+  o.ground.enabled = true;
+  o.ground.camera_up = {0.0, -1.0, 0.0};
+  o.ground.height_m = 1.6;
+  o.ground.after_every_pass = false;
+  const LocalizationResult r = Run(o, {test::ScriptedStep()}, prior);
+  ASSERT_TRUE(r.success) << r.reason;
+  ASSERT_EQ(r.passes.size(), 3u);
+  EXPECT_FALSE(r.passes[0].ground_ran);
+  EXPECT_TRUE(r.passes[2].ground_snapped);
+  EXPECT_GE(r.passes[2].ground_inliers, o.ground.min_inliers);
+  EXPECT_LT(TranslationDistance(r.passes[2].before_ground, prior), kExact);
+  const Rigid3d map_from_cam = r.cam_from_map.Inverse();
+  EXPECT_NEAR(map_from_cam.translation.y(), 0.0, 0.005);  // the truth's height
+  EXPECT_NEAR(map_from_cam.translation.z(), prior.Inverse().translation.z(), 0.01);
+  EXPECT_LT(r.cam_from_map.rotation.angularDistance(Eigen::Quaterniond::Identity()) * 180 / M_PI,
+            0.05);
+  // The covariance: the prior's, with the height's variance cut to about sigma_height_m^2.
+  EXPECT_LT(r.covariance(4, 4), 2.0 * o.ground.sigma_height_m * o.ground.sigma_height_m);
+  EXPECT_NEAR(r.covariance(5, 5), o.prior_sigma_t_m * o.prior_sigma_t_m, 1e-9);
+  // after_every_pass: every pass snaps, to the same place.
+  o.ground.after_every_pass = true;
+  const LocalizationResult every = Run(o, {test::ScriptedStep()}, prior);
+  ASSERT_TRUE(every.success) << every.reason;
+  for (const PassResult& p : every.passes) EXPECT_TRUE(p.ground_snapped);
+  EXPECT_LT(TranslationDistance(every.cam_from_map, r.cam_from_map), 0.005);
+  // No road in the window (a rig 5 m above its road): the estimate is kept.
+  o.ground.height_m = 5.0;
+  const LocalizationResult none = Run(o, {test::ScriptedStep()}, prior);
+  EXPECT_TRUE(none.passes[2].ground_ran);
+  EXPECT_FALSE(none.passes[2].ground_snapped);
+  EXPECT_LT(TranslationDistance(none.cam_from_map, prior), kExact);
+}
+
 // forward_search.before_pass 3: before pass 3 the network's flow is queried from each start of the
 // scan (17 from -2 to 2 m), and pass 3 starts from the one whose flow is shortest (the camera
 // advanced by its offset); a flow that says "stay" everywhere keeps the estimate; MLP mode skips

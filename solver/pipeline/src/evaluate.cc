@@ -82,6 +82,14 @@ void Summarize(int passes, EvalRun* run) {
   run->edge_alignment_ms = {Quantile(edge_ms, 0.5), Quantile(edge_ms, 0.95)};
   run->before_edge_alignment = ComputePassStats(run->frames, passes, true);
   run->edge_aligned_rate = aligned / static_cast<double>(run->frames.size());
+  int ground_ran = 0, snapped = 0;
+  for (const FrameRun& f : run->frames) {
+    if (f.result.passes.empty() || !f.result.passes.back().ground_ran) continue;
+    ++ground_ran;
+    snapped += f.result.passes.back().ground_snapped;
+  }
+  run->has_ground = ground_ran > 0;
+  run->ground_snapped_rate = snapped / static_cast<double>(run->frames.size());
 }
 
 // One mode on one map over the perturbations' frames.

@@ -106,6 +106,7 @@ void LocalizerOptions::Check() const {
   refiner.Check();
   edge_alignment.Check();
   forward_search.Check();
+  ground.Check();
   if (forward_search.before_pass > passes) {
     throw std::invalid_argument(
         "forward_search.before_pass (" + std::to_string(forward_search.before_pass) +
@@ -170,6 +171,7 @@ Localizer::Localizer(const LocalizerOptions& options, const PoseNetworkSource& n
     loaded.push_back(path);
   }
   index_ = std::make_unique<MapIndex>(map_);
+  ground_crop_ = GroundCrop(options_.ground, cam_from_velo_);
 }
 
 Localizer::~Localizer() = default;
@@ -227,11 +229,19 @@ LocalizationResult Localizer::Localize(const cv::Mat& image_bgr, const PinholeCa
     if (!AcceptPass(pass, outcome, estimate, &last, &result)) break;
     if (WantsSecondStart(pass, outcome.pr)) second_start = outcome.pr.mlp_cam_from_map;
     estimate = outcome.next;
+    // ground.after_every_pass: the next pass starts from the estimate snapped to the road.
+    if (options_.ground.enabled && options_.ground.after_every_pass && pass + 1 < options_.passes) {
+      SnapToRoad(&frame, &estimate, &result.passes.back(), &result);
+    }
   }
   // Align to the image's edges: a last solve that passed the inlier check, at full resolution.
   if (result.reason.empty() && options_.mode != LocalizerMode::kMlp && last.solved &&
       last.EnoughInliers(options_.min_inlier_ratio) && options_.edge_alignment.enabled) {
     AlignToEdges(image_bgr, camera, last, &frame, &estimate, &result);
+  }
+  // The ground: the final estimate snapped to the road below it.
+  if (result.reason.empty() && options_.ground.enabled) {
+    SnapToRoad(&frame, &estimate, &result.passes.back(), &result);
   }
   // Finish: the covariance, the status and the success flag.
   Finish(estimate, cam_from_map_prior, last, &result);
@@ -495,6 +505,23 @@ void Localizer::AlignToEdges(const cv::Mat& image_bgr, const PinholeCamera& came
   result->times.solver_s += seconds;
 }
 
+void Localizer::SnapToRoad(Frame* frame, Rigid3d* estimate, PassResult* pass,
+                           LocalizationResult* result) const {
+  const auto t0 = std::chrono::steady_clock::now();
+  index_->Crop(cam_from_velo_.Inverse() * *estimate, cam_from_velo_, ground_crop_,
+               &frame->points_in_cam, nullptr);
+  const std::optional<GroundPlane> plane = FitGroundPlane(options_.ground, frame->points_in_cam);
+  pass->ground_ran = true;
+  pass->ground_snapped = plane.has_value();
+  pass->ground_inliers = plane ? plane->inliers : 0;
+  pass->before_ground = *estimate;
+  if (plane) *estimate = SnapToGround(options_.ground, *plane, *estimate);
+  pass->cam_from_map = *estimate;
+  const double seconds = SecondsSince(t0);
+  pass->times.solver_s += seconds;
+  result->times.solver_s += seconds;
+}
+
 void Localizer::Finish(const Rigid3d& estimate, const Rigid3d& prior, const LastSolve& last,
                        LocalizationResult* result) const {
   result->cam_from_map = estimate;
@@ -505,6 +532,9 @@ void Localizer::Finish(const Rigid3d& estimate, const Rigid3d& prior, const Last
   result->covariance = mlp || !last.solved || !options_.refiner.compute_covariance || held
                            ? Matrix6d(PriorSigmas(options_).cwiseAbs2().asDiagonal())
                            : last.covariance;
+  if (!result->passes.empty() && result->passes.back().ground_snapped) {
+    result->covariance = AddGroundInformation(options_.ground, result->covariance);
+  }
   if (!mlp && !last.solved) {
     result->status = LocalizationStatus::kSolveFailed;
     result->reason = "the last pass's solve failed; the estimate is the network's pose alone";

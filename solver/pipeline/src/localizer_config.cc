@@ -9,6 +9,7 @@ void LoadLocalizerSections(Config& config, LocalizerOptions* options) {
   config.Load("refiner", &options->refiner);
   config.Load("edge_alignment", &options->edge_alignment);
   config.Load("forward_search", &options->forward_search);
+  config.Load("ground", &options->ground);
 }
 
 void StoreLocalizerSections(const LocalizerOptions& options, Config* config) {
@@ -18,6 +19,7 @@ void StoreLocalizerSections(const LocalizerOptions& options, Config* config) {
   config->Store("refiner", options.refiner);
   config->Store("edge_alignment", options.edge_alignment);
   config->Store("forward_search", options.forward_search);
+  config->Store("ground", options.ground);
 }
 
 }  // namespace lhmap::pipeline

@@ -55,7 +55,8 @@ std::string TimingTable(const std::vector<EvalRun>& runs) {
   return timing;
 }
 
-// A sentence per run with edge alignment, below the timing table.
+// A sentence per run with edge alignment, and one per run with the ground step, below the timing
+// table.
 std::string EdgeNote(const std::vector<EvalRun>& runs) {
   std::string note;
   for (const EvalRun& run : runs) {
@@ -65,6 +66,13 @@ std::string EdgeNote(const std::vector<EvalRun>& runs) {
             Format("%.1f", run.edge_alignment_ms.median) + " / " +
             Format("%.1f", run.edge_alignment_ms.p95) + " ms; it moved the estimate in " +
             Format("%.1f%%", 100 * run.edge_aligned_rate) + " of the frames.";
+  }
+  for (const EvalRun& run : runs) {
+    if (!run.has_ground || IsSameFramesRun(run)) continue;
+    note += std::string(note.empty() ? "" : " ") + run.name +
+            ": the ground step set height, pitch and roll from the road below the final estimate "
+            "in " +
+            Format("%.1f%%", 100 * run.ground_snapped_rate) + " of the frames.";
   }
   return note;
 }
@@ -170,6 +178,7 @@ nlohmann::ordered_json RunJson(const EvalRun& run) {
   nlohmann::ordered_json& iterations = j["iterations"] = nlohmann::ordered_json::array();
   for (const PassStats& s : run.passes) iterations.push_back(PassStatsJson(s));
   if (run.has_edge_alignment) j["before_edge_alignment"] = PassStatsJson(run.before_edge_alignment);
+  if (run.has_ground) j["ground_snapped_rate"] = run.ground_snapped_rate;
   return j;
 }
 

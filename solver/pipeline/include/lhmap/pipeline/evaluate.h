@@ -71,6 +71,10 @@ struct EvalRun {
   PassStats before_edge_alignment;
   double edge_aligned_rate = 0;
   Quantiles edge_alignment_ms;  // per frame where it ran (in solver_ms)
+  /// With the ground step (ground.enabled): the share of frames whose final estimate it snapped
+  /// to a road plane (the others had none below them).
+  bool has_ground = false;
+  double ground_snapped_rate = 0;
   Quantiles preprocess_ms, network_ms, solver_ms, total_ms;  // per frame, all passes
   double success_rate = 0;
   std::vector<FrameRun> frames;
@@ -83,7 +87,8 @@ struct EvalReport {
   std::string perturbations_source;
   std::string table_markdown, timing_markdown;  // what the report shows
   std::string axes_markdown;                    // initial and last pass, per axis
-  std::string edge_note;  // edge alignment's time and share of frames moved, per run ("" without)
+  std::string edge_note;  // edge alignment's time and share of frames moved, and the ground step's
+                          // share of frames snapped, per run ("" without either)
 };
 
 /// The whole protocol: perturbation file (drawn and written, or read), every mode on the map (and

@@ -19,6 +19,7 @@
 #include "lhmap/core/pose_network.h"
 #include "lhmap/core/projection.h"
 #include "lhmap/pipeline/forward_search.h"
+#include "lhmap/pipeline/ground.h"
 #include "lhmap/solver/edge_align.h"
 #include "lhmap/solver/refine.h"
 
@@ -36,9 +37,10 @@ inline constexpr std::array<std::pair<LocalizerMode, const char*>, 3> EnumNames(
            {LocalizerMode::kHybrid, "hybrid"}}};
 }
 
-/// YAML section `localizer`; the crop, projection, refiner, edge_alignment and forward_search
-/// options come from the sections of those names (crop and projection must match what the network
-/// was trained with: the defaults). LoadLocalizerSections (localizer_config.h) reads all six.
+/// YAML section `localizer`; the crop, projection, refiner, edge_alignment, forward_search and
+/// ground options come from the sections of those names (crop and projection must match what the
+/// network was trained with: the defaults). LoadLocalizerSections (localizer_config.h) reads all
+/// seven.
 struct LocalizerOptions {
   LocalizerMode mode = LocalizerMode::kHybrid;
   int passes = 3;
@@ -100,6 +102,9 @@ struct LocalizerOptions {
   /// Before one pass: the estimate moved along the camera's forward axis to where the network's
   /// flow is smallest (forward_search.h; off by default).
   ForwardSearchOptions forward_search;
+  /// After passes (ground.after_every_pass) and after the last: the estimate's height, pitch and
+  /// roll set from the road below it in the map (ground.h; off by default).
+  GroundOptions ground;
 
   template <typename Visitor>
   void VisitFields(Visitor& v) {
@@ -172,6 +177,12 @@ struct PassResult {
   int edge_points = 0;
   double edge_alignment_s = 0.0;  // counted in times.solver_s
   Rigid3d before_edge_alignment;
+  /// ground.enabled, after this pass: whether a road plane was found (then the estimate was snapped
+  /// to it and cam_from_map is the snapped pose), its inliers, and the pose before the snap.
+  bool ground_ran = false;
+  bool ground_snapped = false;
+  int ground_inliers = 0;
+  Rigid3d before_ground;
   StageTimes times;  // both starts' time with 2
 };
 
@@ -193,7 +204,8 @@ struct LocalizationResult {
   std::string reason;  // why success is false, or "" on success
   Rigid3d cam_from_map;
   /// 6x6 covariance in the tangent of docs/conventions.md ([rotation rad, translation m], a left
-  /// increment); from Ceres for ceres/hybrid, the prior's for mlp.
+  /// increment); from Ceres for ceres/hybrid, the prior's for mlp (and for a held last pass), with
+  /// the ground's information added where the last pass was snapped to the road.
   Matrix6d covariance = Matrix6d::Zero();
   std::vector<PassResult> passes;
   StageTimes times;  // all passes
@@ -256,6 +268,9 @@ class Localizer {
   bool WantsSecondStart(int pass, const PassResult& pass_result) const;
   void AlignToEdges(const cv::Mat& image_bgr, const PinholeCamera& camera, const LastSolve& last,
                     Frame* frame, Rigid3d* estimate, LocalizationResult* result) const;
+  /// ground: the estimate snapped to the road plane below it, recorded in `pass`.
+  void SnapToRoad(Frame* frame, Rigid3d* estimate, PassResult* pass,
+                  LocalizationResult* result) const;
   void Finish(const Rigid3d& estimate, const Rigid3d& prior, const LastSolve& last,
               LocalizationResult* result) const;
 
@@ -267,6 +282,7 @@ class Localizer {
   PointMap edge_map_;                     // SetEdgeMap: empty without one
   std::unique_ptr<MapIndex> edge_index_;  // over edge_map_
   Rigid3d cam_from_velo_;
+  CropOptions ground_crop_;  // GroundCrop of options_.ground
 };
 
 }  // namespace lhmap::pipeline
