@@ -32,3 +32,9 @@ endif()
 add_executable(edge_alignment_at_truth edge_alignment_at_truth.cc)
 target_link_libraries(edge_alignment_at_truth PRIVATE lhmap_solver CLI11::CLI11 opencv_imgproc)
 lhmap_target_warnings(edge_alignment_at_truth)
+
+# Not only a timing: how far the ground step moves a pose that starts at the truth, and its time
+# per frame (docs/real_frames.md).
+add_executable(ground_at_truth ground_at_truth.cc)
+target_link_libraries(ground_at_truth PRIVATE lhmap_pipeline CLI11::CLI11)
+lhmap_target_warnings(ground_at_truth)

@@ -18,6 +18,20 @@ localizer:
   held_pass_mlp_share_r: 0.5
   # The prior's own bound for +-0.3 m per axis (sqrt(3) x 0.3 m): set it to your prior's.
   flag_max_distance_from_prior_m: 0.52
+# The road below the camera (docs/localizer.md, "The ground step"): after the last pass the
+# estimate's height, pitch and roll are set from the road plane in the map below it. The rig's
+# values are the raw drive's camera 2 (2011_09_26), measured by `lhmap calibrate-ground` on frames
+# 0-35 (the training block) of its refined poses and LHMap; after the last pass only, as chosen on
+# the validation block (docs/training.md, "The ground step"). For another rig or calibration day
+# run calibrate-ground on a sequence of it with known poses (for KITTI-00: sequence 01 or 02, same
+# day) and use its values.
+ground:
+  enabled: true
+  after_every_pass: false
+  camera_up: [-0.019980, -0.999800, -0.001076]
+  height_m: 1.6802
+  sigma_height_m: 0.0041
+  sigma_tilt_deg: 0.188
 network:
   preset: cpu
 torch:

@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # The shipped model on the 51 real KITTI frames of ../shared/data/kitti-raw-0009 (docs/real_frames.md):
 # refines the drive's drifting GPS/IMU poses by LiDAR registration, builds the map from the refined
-# poses, makes a random LHMap, and evaluates the validation block (frames 36-50; the model was
-# fine-tuned on frames 0-35, scripts/real_finetune.sh) with configs/eval/kitti.yaml from the
+# poses, makes a random LHMap, measures the rig's height and tilt above the road on the training
+# block (calibrate-ground: the configs' ground values), and evaluates the validation block (frames
+# 36-50; the model was fine-tuned on frames 0-35, scripts/real_finetune.sh) with configs/eval/kitti.yaml from the
 # protocol's +-2 m / +-10 deg and with configs/eval/kitti_tracking.yaml from a tracking prior
 # (+-0.3 m / +-1.5 deg), once per perturbation seed, and prints the medians pooled over the seeds.
 # Outputs under out/real/. Environment: DRIVE (default ../shared/data/kitti-raw-0009), SEQ (90),
@@ -36,6 +37,10 @@ if [[ ! -f "$OUT/map.lhmap" ]]; then
   "$LHMAP" make-lhmap --dataset "$DRIVE" --sequence "$SEQ" --poses "$OUT/poses_refined.txt" \
     --map "$OUT/map.pcd" --select random --points-per-frame 1500 --out "$OUT/map.lhmap"
 fi
+# The rig's height and tilt above the road on the training block, where the ground sections of
+# configs/eval/kitti*.yaml took their values from (docs/localizer.md, "The ground step").
+"$LHMAP" calibrate-ground --dataset "$DRIVE" --sequence "$SEQ" --poses "$OUT/poses_refined.txt" \
+  --map "$OUT/map.lhmap" --first-frame 0 --last-frame 35 --out "$OUT/ground.yaml"
 
 # pooled_medians FILES: per pass, the median translation and rotation error over every row of the
 # errors CSVs FILES names (the seeds' runs pooled) and how many end beyond 3 m; then how many frames
