@@ -44,10 +44,10 @@ localizer:
 ground:
   enabled: true
   after_every_pass: false
-  camera_up: [-0.019980, -0.999800, -0.001076]
-  height_m: 1.6802
-  sigma_height_m: 0.0041
-  sigma_tilt_deg: 0.188
+  camera_up: [-0.019683, -0.999806, -0.001145]
+  height_m: 1.6803
+  sigma_height_m: 0.0043
+  sigma_tilt_deg: 0.192
 network:
   preset: cpu
 torch:

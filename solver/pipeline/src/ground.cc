@@ -3,6 +3,7 @@
 #include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 #include <cmath>
+#include <cstdint>
 #include <random>
 #include <stdexcept>
 
@@ -102,15 +103,19 @@ std::optional<GroundPlane> FitGroundPlane(const GroundOptions& options,
   // RANSAC over 3-point samples whose plane is within max_tilt_deg of camera_up.
   const Eigen::Vector3d up = options.CameraUp();
   const double min_cos = std::cos(options.max_tilt_deg * kDegToRad);
+  // mt19937's output is the same everywhere (a distribution's is not): the same points give the
+  // same plane under any standard library.
   std::mt19937 rng(kRansacSeed);
-  std::uniform_int_distribution<size_t> pick(0, points.size() - 1);
+  auto pick = [&rng, n = static_cast<uint64_t>(points.size())] {
+    return static_cast<size_t>(static_cast<uint64_t>(rng()) % n);
+  };
   Eigen::Vector3d best_normal = Eigen::Vector3d::Zero();
   double best_offset = 0.0;
   int best_count = 0;
   for (int it = 0; it < options.ransac_iterations; ++it) {
-    const Eigen::Vector3d& a = points[pick(rng)];
-    const Eigen::Vector3d& b = points[pick(rng)];
-    const Eigen::Vector3d& c = points[pick(rng)];
+    const Eigen::Vector3d& a = points[pick()];
+    const Eigen::Vector3d& b = points[pick()];
+    const Eigen::Vector3d& c = points[pick()];
     Eigen::Vector3d n = (b - a).cross(c - a);
     if (n.norm() < 1e-9) continue;
     n.normalize();
