@@ -1,7 +1,8 @@
 // The online localizer (docs/localizer.md): per pass, crop and project the LHMap at the current
 // estimate, run the pose network (MLP pose, per-pixel flow and heat), turn flow and heat into
 // weighted 3D-2D correspondences and refine them in Ceres with the MLP pose as prior; after the
-// last pass, align the estimate to the image's edges. The network is seen only through
+// last pass, align the estimate to the image's edges and (section `ground`) set its height, pitch
+// and roll from the road below it in the map. The network is seen only through
 // lhmap/core/pose_network.h: no LibTorch types and no file I/O here.
 #pragma once
 
