@@ -10,7 +10,6 @@
 //     --poses out/real/poses_refined.txt --map out/real/map.lhmap
 //     --config configs/eval/kitti.yaml --first-frame 36
 #include <CLI/CLI.hpp>
-#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <iostream>
@@ -21,14 +20,11 @@
 #include "lhmap/core/lhmap_file.h"
 #include "lhmap/core/point_map.h"
 #include "lhmap/pipeline/ground.h"
+#include "lhmap/pipeline/statistics.h"
 
 namespace {
 
-double Quantile(std::vector<double> v, double q) {
-  if (v.empty()) return 0.0;
-  std::sort(v.begin(), v.end());
-  return v[static_cast<size_t>(q * (v.size() - 1) + 0.5)];
-}
+using lhmap::pipeline::Quantile;
 
 struct Args {
   std::string dataset, sequence = "00", poses, map, config;

@@ -354,11 +354,7 @@ TEST(Cli, RefinePosesWritesKittiPosesAndTheOverlap) {
 // error line.
 TEST(Cli, CalibrateGroundWritesTheRigsGroundSection) {
   test::TempDir dir;
-  const std::string tiny = std::string(LHMAP_SOURCE_DIR) + "/configs/sim/tiny.yaml";
-  ASSERT_EQ(
-      RunCli("simulate --config " + tiny + " --set sim.frames=[3] --quiet --out " + dir.path())
-          .exit_code,
-      0);
+  test::SimulateTiny(dir.path(), 3);
   ASSERT_EQ(
       RunCli("build-map --dataset " + dir.path() + " --quiet --out " + dir / "map.pcd").exit_code,
       0);

@@ -16,14 +16,6 @@ constexpr double kDegToRad = M_PI / 180.0;
 // The RANSAC's generator seed: fixed, so that an estimate's plane does not change between runs.
 constexpr unsigned kRansacSeed = 20261224u;
 
-// Two unit vectors that complete `up` to a right-handed orthonormal basis.
-void Tangents(const Eigen::Vector3d& up, Eigen::Vector3d* a, Eigen::Vector3d* b) {
-  const Eigen::Vector3d seed =
-      std::abs(up.x()) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitZ();
-  *a = up.cross(seed).normalized();
-  *b = up.cross(*a);
-}
-
 // The points inside the radius around the camera's foot point and the window below the camera.
 std::vector<Eigen::Vector3d> Candidates(const GroundOptions& o,
                                         const std::vector<Eigen::Vector3f>& points_in_cam) {
@@ -156,8 +148,7 @@ Rigid3d SnapToGround(const GroundOptions& options, const GroundPlane& plane,
 
 Matrix6d AddGroundInformation(const GroundOptions& options, const Matrix6d& covariance) {
   const Eigen::Vector3d up = options.CameraUp();
-  Eigen::Vector3d a, b;
-  Tangents(up, &a, &b);
+  const Eigen::Vector3d a = up.unitOrthogonal(), b = up.cross(a);
   // Rows: the two tilts (rotation about axes across the normal) and the height (translation
   // along it), each over its sigma.
   Eigen::Matrix<double, 3, 6> h = Eigen::Matrix<double, 3, 6>::Zero();
@@ -177,30 +168,27 @@ CropOptions GroundCrop(const GroundOptions& options, const Rigid3d& cam_from_vel
   // The bounding box, in the LiDAR frame, of the cylinder below the camera that Candidates keeps,
   // with a margin for an estimate tilted by up to max_tilt_deg plus 5 degrees.
   const Eigen::Vector3d up = options.CameraUp();
-  Eigen::Vector3d a, b;
-  Tangents(up, &a, &b);
+  const Eigen::Vector3d a = up.unitOrthogonal(), b = up.cross(a);
   const double margin = options.radius_m * std::sin((options.max_tilt_deg + 5.0) * kDegToRad) + 0.5;
   const Rigid3d velo_from_cam = cam_from_velo.Inverse();
-  Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e18), hi = Eigen::Vector3d::Constant(-1e18);
+  Eigen::AlignedBox3d box;
   for (const double sa : {-1.0, 1.0}) {
     for (const double sb : {-1.0, 1.0}) {
       for (const double sh : {-1.0, 1.0}) {
         const Eigen::Vector3d corner = sa * (options.radius_m + margin) * a +
                                        sb * (options.radius_m + margin) * b -
                                        (options.height_m + sh * (options.window_m + margin)) * up;
-        const Eigen::Vector3d v = velo_from_cam * corner;
-        lo = lo.cwiseMin(v);
-        hi = hi.cwiseMax(v);
+        box.extend(velo_from_cam * corner);
       }
     }
   }
   CropOptions crop;
-  crop.x_min_m = lo.x();
-  crop.x_max_m = hi.x();
-  crop.y_min_m = lo.y();
-  crop.y_max_m = hi.y();
-  crop.z_min_m = lo.z();
-  crop.z_max_m = hi.z();
+  crop.x_min_m = box.min().x();
+  crop.x_max_m = box.max().x();
+  crop.y_min_m = box.min().y();
+  crop.y_max_m = box.max().y();
+  crop.z_min_m = box.min().z();
+  crop.z_max_m = box.max().z();
   return crop;
 }
 
