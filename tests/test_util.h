@@ -5,6 +5,7 @@
 
 #include <filesystem>
 #include <random>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -49,6 +50,17 @@ struct KittiFixtureOptions {
 std::vector<Rigid3d> WriteKittiFixture(const std::string& root, const KittiFixtureOptions& options);
 
 void WriteText(const std::string& path, const std::string& text);
+
+/// The message of the std::invalid_argument an options struct's Check() throws, "" if it passes.
+template <typename Options>
+std::string CheckError(const Options& options) {
+  try {
+    options.Check();
+  } catch (const std::invalid_argument& e) {
+    return e.what();
+  }
+  return "";
+}
 
 /// configs/sim/tiny.yaml, optionally with another number of frames.
 SimOptions TinySimOptions(int frames = -1);

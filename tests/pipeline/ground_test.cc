@@ -10,6 +10,8 @@
 #include <random>
 #include <stdexcept>
 
+#include "test_util.h"
+
 namespace lhmap::pipeline {
 namespace {
 
@@ -232,26 +234,18 @@ TEST(GroundTest, CalibrationRecoversTheRigFromKnownPoses) {
 }
 
 TEST(GroundTest, BadOptionsNameTheirKey) {
-  auto message = [](const GroundOptions& o) {
-    try {
-      o.Check();
-    } catch (const std::invalid_argument& e) {
-      return std::string(e.what());
-    }
-    return std::string();
-  };
   GroundOptions o;
   o.camera_up = {0.0, 0.0};
-  EXPECT_NE(message(o).find("ground.camera_up"), std::string::npos);
+  EXPECT_NE(test::CheckError(o).find("ground.camera_up"), std::string::npos);
   o.camera_up = {0.0, 0.0, 0.0};
-  EXPECT_NE(message(o).find("ground.camera_up"), std::string::npos);
+  EXPECT_NE(test::CheckError(o).find("ground.camera_up"), std::string::npos);
   o = GroundOptions();
   o.radius_m = 0.0;
-  EXPECT_NE(message(o).find("ground.radius_m"), std::string::npos);
+  EXPECT_NE(test::CheckError(o).find("ground.radius_m"), std::string::npos);
   o = GroundOptions();
   o.sigma_height_m = -1.0;
-  EXPECT_NE(message(o).find("ground.sigma_height_m"), std::string::npos);
-  EXPECT_EQ(message(GroundOptions()), "");
+  EXPECT_NE(test::CheckError(o).find("ground.sigma_height_m"), std::string::npos);
+  EXPECT_EQ(test::CheckError(GroundOptions()), "");
 }
 
 }  // namespace

@@ -20,6 +20,7 @@
 #include "lhmap/core/parallel.h"
 #include "lhmap/solver/pose_manifold.h"
 #include "lhmap/solver/synthetic.h"
+#include "test_util.h"
 
 namespace lhmap {
 namespace {
@@ -460,33 +461,25 @@ TEST(EdgeDistanceField, EqualsTheCappedExactTransform) {
 }
 
 TEST(EdgeAlignOptions, CheckNamesTheKey) {
-  auto message = [](const EdgeAlignOptions& o) {
-    try {
-      o.Check();
-    } catch (const std::invalid_argument& e) {
-      return std::string(e.what());
-    }
-    return std::string();
-  };
   EdgeAlignOptions o;
-  EXPECT_EQ(message(o), "");
+  EXPECT_EQ(test::CheckError(o), "");
   o.blur_sigmas_px.clear();
-  EXPECT_NE(message(o).find("edge_alignment.blur_sigmas_px"), std::string::npos);
+  EXPECT_NE(test::CheckError(o).find("edge_alignment.blur_sigmas_px"), std::string::npos);
   o = EdgeAlignOptions();
   o.occlusion_window_px = 4;
-  EXPECT_NE(message(o).find("odd"), std::string::npos);
+  EXPECT_NE(test::CheckError(o).find("odd"), std::string::npos);
   o = EdgeAlignOptions();
   o.pair_reach_v_px = -1;
-  EXPECT_NE(message(o).find("edge_alignment.pair_reach_v_px"), std::string::npos);
+  EXPECT_NE(test::CheckError(o).find("edge_alignment.pair_reach_v_px"), std::string::npos);
   o = EdgeAlignOptions();
   o.pixel_sigma_px = 0.0;
-  EXPECT_NE(message(o).find("edge_alignment.pixel_sigma_px"), std::string::npos);
+  EXPECT_NE(test::CheckError(o).find("edge_alignment.pixel_sigma_px"), std::string::npos);
   o = EdgeAlignOptions();
   o.max_points = 10;
-  EXPECT_NE(message(o).find("edge_alignment.max_points"), std::string::npos);
+  EXPECT_NE(test::CheckError(o).find("edge_alignment.max_points"), std::string::npos);
   o = EdgeAlignOptions();
   o.canny_high = 10.0;
-  EXPECT_NE(message(o).find("edge_alignment.canny_high"), std::string::npos);
+  EXPECT_NE(test::CheckError(o).find("edge_alignment.canny_high"), std::string::npos);
 }
 
 }  // namespace

@@ -8,6 +8,7 @@
 #include <stdexcept>
 
 #include "lhmap/core/config.h"
+#include "lhmap/pipeline/statistics.h"
 
 namespace lhmap::pipeline {
 namespace {
@@ -202,6 +203,7 @@ GroundCalibration CalibrationRound(const GroundOptions& options, const MapIndex&
   std::vector<Eigen::Vector3f> points;
   std::vector<Eigen::Vector3d> normals;
   std::vector<double> heights;
+  Eigen::Vector3d normal_sum = Eigen::Vector3d::Zero();
   GroundCalibration c;
   for (const Rigid3d& pose : cam_from_map) {
     index.Crop(cam_from_velo.Inverse() * pose, cam_from_velo, crop, &points, nullptr);
@@ -211,18 +213,13 @@ GroundCalibration CalibrationRound(const GroundOptions& options, const MapIndex&
       continue;
     }
     normals.push_back(plane->normal);
+    normal_sum += plane->normal;
     heights.push_back(plane->distance_m);
   }
   c.frames = static_cast<int>(normals.size());
   if (c.frames == 0) return c;
-  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
-  double height_sum = 0.0;
-  for (int i = 0; i < c.frames; ++i) {
-    sum += normals[i];
-    height_sum += heights[i];
-  }
-  c.camera_up = sum.normalized();
-  c.height_m = height_sum / c.frames;
+  c.camera_up = normal_sum.normalized();
+  c.height_m = Mean(heights);
   double var_h = 0.0, var_tilt = 0.0;
   for (int i = 0; i < c.frames; ++i) {
     var_h += (heights[i] - c.height_m) * (heights[i] - c.height_m);
