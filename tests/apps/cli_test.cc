@@ -430,7 +430,7 @@ TEST(Cli, LocalizeAndEvaluateWithTheShippedModel) {
   const std::string errors = ReadTextFile(dir / "errors.csv");
   EXPECT_EQ(errors.rfind("frame,pass,translation_error_m,rotation_error_deg,success,"
                          "mlp_translation_error_m,mlp_rotation_error_deg,correspondences,inliers,"
-                         "held,forward_shift_m,reason\n",
+                         "held,forward_shift_m,ground_snapped,reason\n",
                          0),
             0u);
   EXPECT_EQ(std::count(errors.begin(), errors.end(), '\n'), 5);  // header, initial, 3 passes
@@ -438,16 +438,18 @@ TEST(Cli, LocalizeAndEvaluateWithTheShippedModel) {
   ASSERT_EQ(error_rows.size(), 5u);
   EXPECT_EQ(error_rows[1].rfind("1,0,", 0), 0u)
       << error_rows[1];  // the initial pose: the pass's columns empty
-  EXPECT_NE(error_rows[1].find(",,,,,"), std::string::npos) << error_rows[1];
+  EXPECT_NE(error_rows[1].find(",,,,,,,"), std::string::npos) << error_rows[1];
   for (size_t i = 2; i < error_rows.size(); ++i) {
-    // Every pass: its MLP error, counts and held flag; no forward search here (forward_shift_m).
-    EXPECT_EQ(std::count(error_rows[i].begin(), error_rows[i].end(), ','), 11) << error_rows[i];
+    // Every pass: its MLP error, counts and held flag; no forward search here (forward_shift_m)
+    // and no ground step (ground_snapped).
+    EXPECT_EQ(std::count(error_rows[i].begin(), error_rows[i].end(), ','), 12) << error_rows[i];
     std::vector<std::string> fields;
     std::stringstream row(error_rows[i]);
     for (std::string field; std::getline(row, field, ',');) fields.push_back(field);
-    ASSERT_GE(fields.size(), 11u) << error_rows[i];
+    ASSERT_GE(fields.size(), 12u) << error_rows[i];
     for (size_t c = 0; c < 10; ++c) EXPECT_FALSE(fields[c].empty()) << c << ": " << error_rows[i];
     EXPECT_TRUE(fields[10].empty()) << error_rows[i];
+    EXPECT_TRUE(fields[11].empty()) << error_rows[i];
   }
 
   // evaluate on two frames, MLP only, then the same perturbations again.

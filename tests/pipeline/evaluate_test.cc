@@ -5,12 +5,14 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <nlohmann/json.hpp>
 
 #include "fake_network.h"
 #include "lhmap/core/io.h"
 #include "lhmap/core/perturbation.h"
+#include "lhmap/pipeline/frames.h"
 #include "lhmap/pipeline/localizer_config.h"
 #include "lhmap/pipeline/statistics.h"
 #include "test_util.h"
@@ -54,6 +56,49 @@ TEST(PassStatsTest, PerAxisMediansOfKnownErrors) {
   EXPECT_NEAR(after.median_abs_t_m[0], 0.0, kTol);
   EXPECT_NEAR(after.median_abs_r_deg[2], 0.2, 1e-7);
   EXPECT_NEAR(after.median_abs_r_deg[1], 0.0, kTol);
+}
+
+// A CSV row's fields, empty ones (a trailing one too) kept.
+std::vector<std::string> SplitCsvFields(const std::string& row) {
+  std::vector<std::string> fields(1);
+  for (const char c : row) {
+    if (c == ',') {
+      fields.emplace_back();
+    } else {
+      fields.back() += c;
+    }
+  }
+  return fields;
+}
+
+// The errors CSV's ground_snapped column: empty where the ground step did not run after the
+// pass, 1 where it snapped the estimate, 0 where it found no road plane.
+TEST(ErrorsCsvTest, TheGroundColumnSaysWhereTheGroundStepRan) {
+  test::TempDir dir;
+  std::vector<FrameRun> runs;
+  for (const bool snapped : {true, false}) {
+    FrameRun r;
+    r.frame = runs.size();
+    PassResult held, last;
+    last.ground_ran = true;
+    last.ground_snapped = snapped;
+    r.result.passes = {held, last};
+    runs.push_back(r);
+  }
+  WriteErrorsCsv(dir / "errors.csv", runs);
+  const std::vector<std::string> rows = SplitLines(ReadTextFile(dir / "errors.csv"));
+  ASSERT_EQ(rows.size(), 7u);  // the header, then per frame the initial pose and two passes
+  const std::vector<std::string> header = SplitCsvFields(rows[0]);
+  const auto column = std::find(header.begin(), header.end(), "ground_snapped") - header.begin();
+  ASSERT_LT(column, static_cast<std::ptrdiff_t>(header.size())) << rows[0];
+  // Frame 0: the initial pose, pass 1 (no ground step), pass 2 (snapped); frame 1 the same, its
+  // pass 2 with no plane.
+  const std::vector<std::string> expected = {"", "", "1", "", "", "0"};
+  for (size_t i = 0; i < expected.size(); ++i) {
+    const std::vector<std::string> fields = SplitCsvFields(rows[i + 1]);
+    ASSERT_EQ(fields.size(), header.size()) << rows[i + 1];
+    EXPECT_EQ(fields[column], expected[i]) << rows[i + 1];
+  }
 }
 
 TEST(LocalizerConfigTest, ModesAreReadAndWrittenByName) {

@@ -64,7 +64,7 @@ void WriteEstimatedPoses(const std::string& path, const KittiSequence& sequence,
 void WriteErrorsCsv(const std::string& path, const std::vector<FrameRun>& runs) {
   std::string csv =
       "frame,pass,translation_error_m,rotation_error_deg,success,mlp_translation_error_m,"
-      "mlp_rotation_error_deg,correspondences,inliers,held,forward_shift_m,reason\n";
+      "mlp_rotation_error_deg,correspondences,inliers,held,forward_shift_m,ground_snapped,reason\n";
   for (const FrameRun& r : runs) {
     std::string reason = r.result.reason;
     std::replace(reason.begin(), reason.end(), ',', ';');
@@ -75,7 +75,7 @@ void WriteErrorsCsv(const std::string& path, const std::vector<FrameRun>& runs) 
                     e.rotation_deg, r.result.success ? 1 : 0);
       csv += buf;
       if (pass == 0) {  // the initial pose: no network, no solve
-        csv += ",,,,,,";
+        csv += ",,,,,,,";
       } else {
         const PassResult& p = r.result.passes[pass - 1];
         const PoseError mlp = ComputePoseError(p.mlp_cam_from_map, r.gt_cam_from_map);
@@ -86,6 +86,8 @@ void WriteErrorsCsv(const std::string& path, const std::vector<FrameRun>& runs) 
           std::snprintf(buf, sizeof(buf), "%.3f", p.forward_shift_m);
           csv += buf;
         }
+        csv += ",";
+        if (p.ground_ran) csv += p.ground_snapped ? "1" : "0";
         csv += ",";
       }
       csv += reason + "\n";

@@ -35,8 +35,10 @@ void WriteEstimatedPoses(const std::string& path, const KittiSequence& sequence,
                          const std::vector<FrameRun>& runs);
 /// Per frame and pass: frame,pass,translation_error_m,rotation_error_deg,success,
 /// mlp_translation_error_m,mlp_rotation_error_deg,correspondences,inliers,held,forward_shift_m,
-/// reason (pass 0 is the initial pose and leaves the pass's columns empty; forward_shift_m only on
-/// the pass the forward search ran before; success and reason are the frame's).
+/// ground_snapped,reason (pass 0 is the initial pose and leaves the pass's columns empty;
+/// forward_shift_m only on the pass the forward search ran before; ground_snapped only on a pass
+/// the ground step ran after: 1 where it set the estimate's height and tilt, 0 where it found no
+/// road plane; success and reason are the frame's).
 /// Written atomically.
 void WriteErrorsCsv(const std::string& path, const std::vector<FrameRun>& runs);
 
