@@ -137,6 +137,28 @@ TEST(LocalizerConfigTest, ModesAreReadAndWrittenByName) {
   EXPECT_THROW(bad_list.Load("eval", &e), ConfigError);
 }
 
+// Each `lhmap localize` config holds the localizer settings of the evaluation config that measured
+// them, so that a user's localize run gets what the evaluation reports: the sections the localizer
+// reads, loaded from each file, write back the same.
+TEST(LocalizerConfigTest, TheLocalizeConfigsHoldTheirEvaluationsSettings) {
+  const std::string configs = std::string(LHMAP_SOURCE_DIR) + "/configs/";
+  const std::vector<std::pair<std::string, std::string>> pairs = {
+      {"localize_kitti.yaml", "eval/kitti.yaml"},
+      {"localize_kitti_tracking.yaml", "eval/kitti_tracking.yaml"},
+      {"localize.yaml", "eval/demo.yaml"}};
+  auto localizer_yaml = [&](const std::string& name) {
+    Config config = Config::FromFile(configs + name);
+    LocalizerOptions o;
+    LoadLocalizerSections(config, &o);
+    Config sections;
+    StoreLocalizerSections(o, &sections);
+    return sections.ToYaml();
+  };
+  for (const auto& [localize, eval] : pairs) {
+    EXPECT_EQ(localizer_yaml(localize), localizer_yaml(eval)) << localize << " against " << eval;
+  }
+}
+
 // The forward_search section is one of the localizer's: read, written back, and a bad value named.
 TEST(LocalizerConfigTest, TheForwardSearchSectionIsReadAndWritten) {
   Config config = Config::FromString(
