@@ -9,12 +9,7 @@
 # TRAIN_CONFIG.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-BUILD_DIR=${BUILD_DIR:-build}
-DRIVE=${DRIVE:-../shared/data/kitti-raw-0009}
-REAL=${REAL:-out/real}
-SPLIT=${SPLIT:-data/real_split}
 TRAIN_CONFIG=${TRAIN_CONFIG:-configs/train/kitti_finetune.yaml}
-LHMAP="$BUILD_DIR/apps/lhmap"
 # shellcheck source=scripts/lib/real_split.sh
 source scripts/lib/real_split.sh
 

@@ -4,7 +4,13 @@
 # validation block (frames 36-50, sequence 92), laid out as KITTI odometry sequences of links
 # under $SPLIT with the poses refined by scripts/real_drive.sh ($REAL/poses_refined.txt), and the
 # training block's own voxel map and random LHMap (its 36 scans only) under $SPLIT/maps.
-# Needs DRIVE, REAL, SPLIT and LHMAP set.
+# Environment (defaults here): BUILD_DIR (build), DRIVE (../shared/data/kitti-raw-0009), REAL
+# (out/real), SPLIT (data/real_split); LHMAP is the built lhmap.
+BUILD_DIR=${BUILD_DIR:-build}
+DRIVE=${DRIVE:-../shared/data/kitti-raw-0009}
+REAL=${REAL:-out/real}
+SPLIT=${SPLIT:-data/real_split}
+LHMAP="$BUILD_DIR/apps/lhmap"
 
 # make_block SEQ FIRST LAST: frames FIRST..LAST of sequence 90 as sequence SEQ (links, renumbered).
 make_block() {
