@@ -79,6 +79,18 @@ void WriteText(const std::string& path, const std::string& text) {
   out << text;
 }
 
+std::vector<std::string> SplitCsvFields(const std::string& row) {
+  std::vector<std::string> fields(1);
+  for (const char c : row) {
+    if (c == ',') {
+      fields.emplace_back();
+    } else {
+      fields.back() += c;
+    }
+  }
+  return fields;
+}
+
 std::vector<Rigid3d> WriteKittiFixture(const std::string& root, const KittiFixtureOptions& o) {
   const fs::path seq = fs::path(root) / "sequences" / o.sequence;
   fs::create_directories(seq / "image_2");

@@ -51,6 +51,9 @@ std::vector<Rigid3d> WriteKittiFixture(const std::string& root, const KittiFixtu
 
 void WriteText(const std::string& path, const std::string& text);
 
+/// A CSV row's fields split at its commas, empty ones (a trailing one too) kept.
+std::vector<std::string> SplitCsvFields(const std::string& row);
+
 /// The message of the std::invalid_argument an options struct's Check() throws, "" if it passes.
 template <typename Options>
 std::string CheckError(const Options& options) {

@@ -9,7 +9,6 @@
 #include <filesystem>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
-#include <sstream>
 #include <string>
 
 #include "lhmap/core/config.h"
@@ -443,9 +442,7 @@ TEST(Cli, LocalizeAndEvaluateWithTheShippedModel) {
     // Every pass: its MLP error, counts and held flag; no forward search here (forward_shift_m)
     // and no ground step (ground_snapped).
     EXPECT_EQ(std::count(error_rows[i].begin(), error_rows[i].end(), ','), 12) << error_rows[i];
-    std::vector<std::string> fields;
-    std::stringstream row(error_rows[i]);
-    for (std::string field; std::getline(row, field, ',');) fields.push_back(field);
+    const std::vector<std::string> fields = test::SplitCsvFields(error_rows[i]);
     ASSERT_GE(fields.size(), 12u) << error_rows[i];
     for (size_t c = 0; c < 10; ++c) EXPECT_FALSE(fields[c].empty()) << c << ": " << error_rows[i];
     EXPECT_TRUE(fields[10].empty()) << error_rows[i];

@@ -58,19 +58,6 @@ TEST(PassStatsTest, PerAxisMediansOfKnownErrors) {
   EXPECT_NEAR(after.median_abs_r_deg[1], 0.0, kTol);
 }
 
-// A CSV row's fields, empty ones (a trailing one too) kept.
-std::vector<std::string> SplitCsvFields(const std::string& row) {
-  std::vector<std::string> fields(1);
-  for (const char c : row) {
-    if (c == ',') {
-      fields.emplace_back();
-    } else {
-      fields.back() += c;
-    }
-  }
-  return fields;
-}
-
 // The errors CSV's ground_snapped column: empty where the ground step did not run after the
 // pass, 1 where it snapped the estimate, 0 where it found no road plane.
 TEST(ErrorsCsvTest, TheGroundColumnSaysWhereTheGroundStepRan) {
@@ -79,23 +66,23 @@ TEST(ErrorsCsvTest, TheGroundColumnSaysWhereTheGroundStepRan) {
   for (const bool snapped : {true, false}) {
     FrameRun r;
     r.frame = runs.size();
-    PassResult held, last;
+    PassResult first, last;
     last.ground_ran = true;
     last.ground_snapped = snapped;
-    r.result.passes = {held, last};
+    r.result.passes = {first, last};
     runs.push_back(r);
   }
   WriteErrorsCsv(dir / "errors.csv", runs);
   const std::vector<std::string> rows = SplitLines(ReadTextFile(dir / "errors.csv"));
   ASSERT_EQ(rows.size(), 7u);  // the header, then per frame the initial pose and two passes
-  const std::vector<std::string> header = SplitCsvFields(rows[0]);
+  const std::vector<std::string> header = test::SplitCsvFields(rows[0]);
   const auto column = std::find(header.begin(), header.end(), "ground_snapped") - header.begin();
   ASSERT_LT(column, static_cast<std::ptrdiff_t>(header.size())) << rows[0];
   // Frame 0: the initial pose, pass 1 (no ground step), pass 2 (snapped); frame 1 the same, its
   // pass 2 with no plane.
   const std::vector<std::string> expected = {"", "", "1", "", "", "0"};
   for (size_t i = 0; i < expected.size(); ++i) {
-    const std::vector<std::string> fields = SplitCsvFields(rows[i + 1]);
+    const std::vector<std::string> fields = test::SplitCsvFields(rows[i + 1]);
     ASSERT_EQ(fields.size(), header.size()) << rows[i + 1];
     EXPECT_EQ(fields[column], expected[i]) << rows[i + 1];
   }
