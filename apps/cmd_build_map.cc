@@ -43,10 +43,10 @@ void RegisterBuildMap(CLI::App& app) {
   auto args = std::make_shared<BuildMapArgs>();
   CLI::App* sub = app.add_subcommand(
       "build-map",
-      "Build the global LiDAR map of a sequence: scans into the map frame with their poses and Tr, "
-      "ego box removed, voxel grid per scan and over the map, statistical outlier removal; writes "
+      "Build the global LiDAR map of a sequence: scans (de-skewed with map.deskew) into the map "
+      "frame with their poses and Tr, ego box removed, voxel grid per scan and over the map, statistical outlier removal; writes "
       "a binary PCD (x y z intensity) (docs/maps.md)");
-  args->config.Register(sub, "map.* keys of configs/map.yaml");
+  args->config.Register(sub, "map.* keys (docs/maps.md; map.deskew=true for KITTI raw drives)");
   sub->add_option("--dataset", args->dataset, "KITTI dataset root")->required();
   sub->add_option("--sequence,-s", args->sequence, "Sequence name")->capture_default_str();
   sub->add_option(

@@ -8,7 +8,8 @@
 # (+-0.3 m / +-1.5 deg), once per perturbation seed, and prints the medians pooled over the seeds.
 # Outputs under out/real/. Environment: DRIVE (default ../shared/data/kitti-raw-0009), SEQ (90),
 # OUT (out/real), SEEDS ("1 2 3 4 5 6 7 8 9": 135 runs a config; 3 seeds left medians that moved by
-# ~0.1 m between seed sets, docs/real_frames.md).
+# ~0.1 m between seed sets, docs/real_frames.md), DESKEW (false: true de-skews the drive's sweeps
+# in refine-poses and build-map, docs/maps.md, "De-skewing scans").
 set -euo pipefail
 cd "$(dirname "$0")/.."
 BUILD_DIR=${BUILD_DIR:-build}
@@ -16,6 +17,7 @@ DRIVE=${DRIVE:-../shared/data/kitti-raw-0009}
 SEQ=${SEQ:-90}
 OUT=${OUT:-out/real}
 SEEDS=${SEEDS:-1 2 3 4 5 6 7 8 9}
+DESKEW=${DESKEW:-false}
 [[ -d "$DRIVE/sequences/$SEQ" ]] || { echo "real_drive.sh: no sequence $SEQ under $DRIVE" >&2; exit 1; }
 bash scripts/build.sh
 LHMAP="$BUILD_DIR/apps/lhmap"
@@ -25,13 +27,14 @@ mkdir -p "$OUT"
 
 echo "== 1/4 Refine the GPS/IMU poses by LiDAR registration =="
 if [[ ! -f "$OUT/poses_refined.txt" ]]; then
-  "$LHMAP" refine-poses --dataset "$DRIVE" --sequence "$SEQ" --out "$OUT/poses_refined.txt"
+  "$LHMAP" refine-poses --dataset "$DRIVE" --sequence "$SEQ" --set refine_poses.deskew="$DESKEW" \
+    --set overlap.deskew="$DESKEW" --out "$OUT/poses_refined.txt"
 fi
 
 echo "== 2/4 Build the map from the refined poses, and a random LHMap =="
 if [[ ! -f "$OUT/map.pcd" ]]; then
   "$LHMAP" build-map --dataset "$DRIVE" --sequence "$SEQ" --poses "$OUT/poses_refined.txt" \
-    --out "$OUT/map.pcd"
+    --set map.deskew="$DESKEW" --out "$OUT/map.pcd"
 fi
 if [[ ! -f "$OUT/map.lhmap" ]]; then
   "$LHMAP" make-lhmap --dataset "$DRIVE" --sequence "$SEQ" --poses "$OUT/poses_refined.txt" \

@@ -43,7 +43,7 @@ target_link_libraries(solver_tests PRIVATE opencv_imgproc)
 # Pose refinement: GICP and NDT over simulated scans take ~30 s each here and ~7 min under ASan
 # (PCL's registration templates are instantiated, and instrumented, in our translation unit), so
 # the sanitizer tree runs only its error checks.
-add_executable(mapping_tests mapping/refine_poses_test.cc)
+add_executable(mapping_tests mapping/deskew_test.cc mapping/refine_poses_test.cc)
 target_link_libraries(mapping_tests PRIVATE lhmap_test_util lhmap_mapping GTest::gtest_main)
 lhmap_target_warnings(mapping_tests)
 if(LHMAP_SANITIZE)

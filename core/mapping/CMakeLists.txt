@@ -1,6 +1,7 @@
 # lhmap::mapping — the global LiDAR map of a KITTI-format sequence (docs/maps.md). Only this
 # target includes PCL.
 add_library(lhmap_mapping
+  src/deskew.cc
   src/map_build.cc
   src/refine_poses.cc
 )

@@ -5,11 +5,13 @@
 # under $SPLIT with the poses refined by scripts/real_drive.sh ($REAL/poses_refined.txt), and the
 # training block's own voxel map and random LHMap (its 36 scans only) under $SPLIT/maps.
 # Environment (defaults here): BUILD_DIR (build), DRIVE (../shared/data/kitti-raw-0009), REAL
-# (out/real), SPLIT (data/real_split); LHMAP is the built lhmap.
+# (out/real), SPLIT (data/real_split), DESKEW (false: build-map's map.deskew, the raw drive's
+# sweeps de-skewed, docs/maps.md); LHMAP is the built lhmap.
 BUILD_DIR=${BUILD_DIR:-build}
 DRIVE=${DRIVE:-../shared/data/kitti-raw-0009}
 REAL=${REAL:-out/real}
 SPLIT=${SPLIT:-data/real_split}
+DESKEW=${DESKEW:-false}
 LHMAP="$BUILD_DIR/apps/lhmap"
 
 # make_block SEQ FIRST LAST: frames FIRST..LAST of sequence 90 as sequence SEQ (links, renumbered).
@@ -40,7 +42,8 @@ make_real_split() {
   make_block 92 36 50
   mkdir -p "$SPLIT/maps"
   if [[ ! -f "$SPLIT/maps/91.lhmap" ]]; then
-    "$LHMAP" build-map --dataset "$SPLIT" --sequence 91 --out "$SPLIT/maps/91.pcd"
+    "$LHMAP" build-map --dataset "$SPLIT" --sequence 91 --set map.deskew="$DESKEW" \
+      --out "$SPLIT/maps/91.pcd"
     "$LHMAP" make-lhmap --dataset "$SPLIT" --sequence 91 --map "$SPLIT/maps/91.pcd" \
       --select random --points-per-frame 1500 --out "$SPLIT/maps/91.lhmap"
   fi

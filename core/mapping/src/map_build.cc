@@ -8,10 +8,12 @@
 #include <chrono>
 #include <cmath>
 #include <filesystem>
+#include <optional>
 #include <unordered_map>
 
 #include "lhmap/core/config.h"
 #include "lhmap/core/progress.h"
+#include "lhmap/mapping/deskew.h"
 
 namespace lhmap {
 namespace {
@@ -99,14 +101,24 @@ PointMap BuildMap(const KittiSequence& seq, const MapBuildOptions& o, bool progr
                                     : std::min(o.last_frame, static_cast<int>(seq.size()) - 1);
   TiledMap tiles(o.map_voxel_m);
   const size_t total = last >= o.first_frame ? (last - o.first_frame) / o.frame_step + 1 : 0;
+  std::vector<Rigid3d> map_from_velo;
+  if (o.deskew) {
+    for (size_t f = 0; f < seq.size(); ++f) map_from_velo.push_back(seq.MapFromVelo(f));
+  }
   ProgressBar bar("build-map " + seq.sequence(), total, progress);
   for (int f = o.first_frame; f <= last; f += o.frame_step) {
     const LidarScan scan = seq.ReadScan(f);
+    std::optional<SweepDeskew> deskew;
+    if (o.deskew) deskew.emplace(SweepMotionAt(map_from_velo, seq.times(), f));
     Cloud::Ptr cloud(new Cloud);
     cloud->reserve(scan.size());
     for (size_t i = 0; i < scan.size(); ++i) {
-      const Eigen::Vector3f& p = scan.points[i];
-      if (std::abs(p.x()) < o.ego_box_half_x_m && std::abs(p.y()) < o.ego_box_half_y_m) continue;
+      const Eigen::Vector3f& raw = scan.points[i];
+      // The ego box is the car's body, which moves with the sensor: cut before de-skewing.
+      if (std::abs(raw.x()) < o.ego_box_half_x_m && std::abs(raw.y()) < o.ego_box_half_y_m) {
+        continue;
+      }
+      const Eigen::Vector3f p = deskew ? (*deskew)(raw) : raw;
       pcl::PointXYZI q;
       q.x = p.x();
       q.y = p.y();

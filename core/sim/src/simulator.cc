@@ -145,12 +145,39 @@ struct SequenceSimulator::Impl {
     return image;
   }
 
+  // The LiDAR's pose `offset_s` after the frame's time: between the frame's pose and its
+  // neighbour's on that side (at an end of the sequence, the other neighbour's step continued).
+  Rigid3d WorldFromVeloAt(size_t frame, double offset_s) const {
+    const Rigid3d here = world_from_vehicle[frame] * vehicle_from_velo;
+    const size_t n = world_from_vehicle.size();
+    if (n < 2 || offset_s == 0.0) return here;
+    const auto step_to = [&](size_t other) {
+      return here.Inverse() * world_from_vehicle[other] * vehicle_from_velo;
+    };
+    const bool later = offset_s > 0.0;
+    const Rigid3d here_from_neighbour =
+        later ? (frame + 1 < n ? step_to(frame + 1) : step_to(frame - 1).Inverse())
+              : (frame > 0 ? step_to(frame - 1) : step_to(frame + 1).Inverse());
+    const double alpha = std::abs(offset_s) * options.trajectory.frame_rate_hz;
+    return here * Interpolate(Rigid3d(), here_from_neighbour, alpha);
+  }
+
   LidarScan ScanFrame(size_t frame) const {
     const FrameScene scene = Scene(frame);
     const SimLidarOptions& l = options.lidar;
-    const Rigid3d world_from_velo = world_from_vehicle[frame] * vehicle_from_velo;
-    const Eigen::Matrix3f rot = world_from_velo.rotation.toRotationMatrix().cast<float>();
-    const Eigen::Vector3f origin = world_from_velo.translation.cast<float>();
+    // The sensor's pose per azimuth step: one for the whole scan, or (sweep_motion) its own.
+    std::vector<Eigen::Matrix3f> rots(l.sweep_motion ? l.azimuth_steps : 1);
+    std::vector<Eigen::Vector3f> origins(rots.size());
+    for (size_t k = 0; k < rots.size(); ++k) {
+      // Azimuth pi - 2 pi k / steps runs clockwise from behind; forward (k = steps / 2) is the
+      // frame's time, one turn is one frame interval.
+      const double offset_s = l.sweep_motion ? (static_cast<double>(k) / l.azimuth_steps - 0.5) /
+                                                   options.trajectory.frame_rate_hz
+                                             : 0.0;
+      const Rigid3d world_from_velo = WorldFromVeloAt(frame, offset_s);
+      rots[k] = world_from_velo.rotation.toRotationMatrix().cast<float>();
+      origins[k] = world_from_velo.translation.cast<float>();
+    }
     std::vector<std::vector<std::pair<Eigen::Vector3f, float>>> rows(l.beams);
     ParallelRows(l.beams, options.render.threads, [&](int b) {
       const double elevation =
@@ -162,7 +189,9 @@ struct SequenceSimulator::Impl {
         const Eigen::Vector3f d_velo(static_cast<float>(std::cos(elevation) * std::cos(azimuth)),
                                      static_cast<float>(std::cos(elevation) * std::sin(azimuth)),
                                      static_cast<float>(std::sin(elevation)));
-        const Eigen::Vector3f dir = rot * d_velo;
+        const size_t pose = l.sweep_motion ? static_cast<size_t>(k) : 0;
+        const Eigen::Vector3f& origin = origins[pose];
+        const Eigen::Vector3f dir = rots[pose] * d_velo;
         const Hit hit = scene.Intersect(origin, dir, static_cast<float>(l.max_range_m));
         if (!hit.valid || hit.t < l.min_range_m) continue;
         const uint64_t key = Hash64(seed, frame, static_cast<uint64_t>(b) * 100000u + k, 3);

@@ -17,6 +17,8 @@ struct MapBuildOptions {
   int first_frame = 0;
   int last_frame = -1;  // -1: to the end
   int frame_step = 1;
+  bool deskew = false;  // de-skew each sweep with the poses' motion (KITTI raw drives;
+                        // lhmap/mapping/deskew.h)
 
   template <typename Visitor>
   void VisitFields(Visitor& v) {
@@ -29,6 +31,7 @@ struct MapBuildOptions {
     v("first_frame", first_frame);
     v("last_frame", last_frame);
     v("frame_step", frame_step);
+    v("deskew", deskew);
   }
   void Check() const;
 };
@@ -38,9 +41,10 @@ struct MapBuildStats {
   double seconds = 0.0;
 };
 
-/// Every scan into the map frame with its pose and Tr, ego box removed, voxelized per scan and
-/// over the whole map, then statistical outlier removal. Scans are streamed and the map is
-/// re-voxelized per tile as it grows, so memory stays bounded by the map, not the raw scans.
+/// Every scan into the map frame with its pose and Tr (de-skewed first with `deskew`), ego box
+/// removed, voxelized per scan and over the whole map, then statistical outlier removal. Scans are
+/// streamed and the map is re-voxelized per tile as it grows, so memory stays bounded by the map,
+/// not the raw scans.
 PointMap BuildMap(const KittiSequence& sequence, const MapBuildOptions& options, bool progress,
                   MapBuildStats* stats = nullptr);
 

@@ -37,6 +37,8 @@ struct PoseRefinementOptions {
   double ndt_resolution_m = 1.0;    // ndt: the voxel of its normal distributions
   double max_correction_m = 2.0;    // a registration that moves its seed further is rejected
   double max_correction_deg = 5.0;  // (the seed is kept and counted)
+  bool deskew = false;  // de-skew each sweep with the given poses' motion (KITTI raw drives;
+                        // lhmap/mapping/deskew.h)
 
   template <typename Visitor>
   void VisitFields(Visitor& v) {
@@ -52,6 +54,7 @@ struct PoseRefinementOptions {
     v("ndt_resolution_m", ndt_resolution_m);
     v("max_correction_m", max_correction_m);
     v("max_correction_deg", max_correction_deg);
+    v("deskew", deskew);
   }
   void Check() const;
 };
@@ -64,6 +67,7 @@ struct OverlapOptions {
   int plane_neighbours = 10;     // a point's plane: its nearest neighbours in the other scan
   double max_neighbour_m = 0.5;  // all within this distance, else the point is left out
   double max_flatness = 0.1;  // and flat: smallest / middle eigenvalue of their scatter below this
+  bool deskew = false;        // each scan de-skewed with the measured poses' own motion first
 
   template <typename Visitor>
   void VisitFields(Visitor& v) {
@@ -73,6 +77,7 @@ struct OverlapOptions {
     v("plane_neighbours", plane_neighbours);
     v("max_neighbour_m", max_neighbour_m);
     v("max_flatness", max_flatness);
+    v("deskew", deskew);
   }
   void Check() const;
 };

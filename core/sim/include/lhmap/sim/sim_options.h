@@ -91,6 +91,10 @@ struct SimLidarOptions {
   double range_noise_m = 0.02;  // Gaussian, per return
   double dropout = 0.03;        // random loss of returns (materials add their own)
   double reflectance_noise = 0.03;
+  // Each ray cast from where the sensor is at its own time in the sweep (clockwise from behind,
+  // facing forward at the frame's time, as KITTI's raw scans: lhmap/mapping/deskew.h) instead of
+  // the whole scan at one instant; such scans need map.deskew.
+  bool sweep_motion = false;
 
   template <typename Visitor>
   void VisitFields(Visitor& v) {
@@ -103,6 +107,7 @@ struct SimLidarOptions {
     v("range_noise_m", range_noise_m);
     v("dropout", dropout);
     v("reflectance_noise", reflectance_noise);
+    v("sweep_motion", sweep_motion);
   }
   void Check() const;
 };
