@@ -17,7 +17,7 @@ namespace {
 
 struct ProjectArgs {
   ConfigArgs config;
-  std::string dataset, sequence = "00", perturb, out, map;
+  std::string dataset, sequence = "00", perturb, out, map, poses;
   size_t frame = 0;
   uint64_t seed = 1;
   bool score = false;
@@ -38,7 +38,7 @@ FrameProjection ProjectFrame(const ProjectArgs& args) {
   config.Load("projection", &projection);
   config.Load("crop", &crop);
   config.RejectUnusedSections();
-  const KittiSequence seq(args.dataset, args.sequence);
+  const KittiSequence seq(args.dataset, args.sequence, args.poses);
   FrameProjection out;
   out.image = seq.ReadImage(args.frame);
   if (!args.perturb.empty()) {
@@ -86,7 +86,7 @@ void RunProject(const ProjectArgs& args) {
 }
 
 void AddCommon(CLI::App* sub, ProjectArgs* args) {
-  args->config.Register(sub, "projection.* and crop.* keys of configs/projection.yaml");
+  args->config.Register(sub, "projection.* and crop.* keys (docs/maps.md, docs/config.md)");
   sub->add_option("--dataset", args->dataset, "KITTI dataset root")->required();
   sub->add_option("--sequence,-s", args->sequence, "Sequence name")->capture_default_str();
   sub->add_option("--frame", args->frame, "Frame index")->capture_default_str();
@@ -96,6 +96,9 @@ void AddCommon(CLI::App* sub, ProjectArgs* args) {
   sub->add_option("--map", args->map,
                   "Project this map (PCD from build-map), cropped around the pose, instead of the "
                   "frame's own scan");
+  sub->add_option("--poses", args->poses,
+                  "Poses instead of the dataset's poses/XX.txt: KITTI or CMRNet CSV (e.g. "
+                  "refine-poses')");
 }
 
 }  // namespace

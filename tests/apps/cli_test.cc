@@ -177,6 +177,17 @@ TEST(Cli, SimulateBuildMapProjectOverlay) {
   EXPECT_EQ(cv::imread(dir / "overlay.png").cols, 620);
   r = RunCli("overlay --dataset " + dir.path() + " --frame 0 --score");  // the frame's own scan
   EXPECT_EQ(r.exit_code, 0) << r.out;
+  // --poses replaces the dataset's poses: the same file gives the same score, a missing one is
+  // named.
+  const std::string score = r.out.substr(r.out.find("alignment_score "));
+  r = RunCli("overlay --dataset " + dir.path() + " --frame 0 --score --poses " +
+             dir / "poses/00.txt");
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  EXPECT_NE(r.out.find(score), std::string::npos) << r.out;
+  r = RunCli("overlay --dataset " + dir.path() + " --frame 0 --score --poses " +
+             dir / "missing.txt");
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.out.find("missing.txt"), std::string::npos) << r.out;
 }
 
 TEST(Cli, TrainWritesCheckpointAndLogs) {
