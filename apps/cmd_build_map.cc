@@ -44,7 +44,8 @@ void RegisterBuildMap(CLI::App& app) {
   CLI::App* sub = app.add_subcommand(
       "build-map",
       "Build the global LiDAR map of a sequence: scans (de-skewed with map.deskew) into the map "
-      "frame with their poses and Tr, ego box removed, voxel grid per scan and over the map, statistical outlier removal; writes "
+      "frame with their poses and Tr, ego box removed, voxel grid per scan and over the map, "
+      "statistical outlier removal; writes "
       "a binary PCD (x y z intensity) (docs/maps.md)");
   args->config.Register(sub, "map.* keys (docs/maps.md; map.deskew=true for KITTI raw drives)");
   sub->add_option("--dataset", args->dataset, "KITTI dataset root")->required();
