@@ -29,7 +29,11 @@ double MedianInterval(const std::vector<double>& times_s) {
 SweepMotion SweepMotionAt(const std::vector<Rigid3d>& map_from_velo,
                           const std::vector<double>& times_s, size_t index) {
   const size_t n = map_from_velo.size();
-  if (n < 2) throw std::invalid_argument("de-skewing needs at least two frames' poses");
+  if (n < 2) {
+    throw std::invalid_argument(
+        "de-skewing needs the poses of at least two frames (map.deskew, refine_poses.deskew, "
+        "overlap.deskew)");
+  }
   if (times_s.size() != n) {
     throw std::invalid_argument("de-skewing: " + std::to_string(n) + " poses but " +
                                 std::to_string(times_s.size()) + " frame times");
@@ -40,8 +44,8 @@ SweepMotion SweepMotionAt(const std::vector<Rigid3d>& map_from_velo,
   }
   for (size_t i = 1; i < n; ++i) {
     if (!(times_s[i] > times_s[i - 1])) {
-      throw std::invalid_argument("de-skewing: the frame times do not increase at frame " +
-                                  std::to_string(i));
+      throw std::invalid_argument(
+          "de-skewing: the frame times (times.txt) do not increase at frame " + std::to_string(i));
     }
   }
   const Rigid3d velo_from_map = map_from_velo[index].Inverse();
