@@ -18,6 +18,7 @@ add_library(lhmap_core
   src/point_map.cc
   src/progress.cc
   src/projection.cc
+  src/sequence_motion.cc
 )
 add_library(lhmap::core ALIAS lhmap_core)
 set_target_properties(lhmap_core PROPERTIES EXPORT_NAME core OUTPUT_NAME lhmap_core)

@@ -28,6 +28,7 @@ lhmap_add_test_binary(core_tests
   core/perturbation_test.cc
   core/progress_test.cc
   core/random_test.cc
+  core/sequence_motion_test.cc
   core/simulator_test.cc
 )
 target_link_libraries(core_tests PRIVATE lhmap_mapping opencv_imgproc)

@@ -51,7 +51,7 @@ TEST(DeskewTest, TheSweepTurnsClockwiseAndFacesForwardAtTheFramesTime) {
 TEST(DeskewTest, ASweepAlongABendComesBackToTheFramesTime) {
   const std::vector<double> times = {0.0, kPeriodS, 2.0 * kPeriodS};
   const std::vector<Rigid3d> map_from_velo = {ArcPose(-kPeriodS), ArcPose(0.0), ArcPose(kPeriodS)};
-  const SweepDeskew deskew(SweepMotionAt(map_from_velo, times, 1));
+  const SweepDeskew deskew(SequenceMotion(map_from_velo, times).At(1));
   const Rigid3d velo_from_map = ArcPose(0.0).Inverse();
   double worst_raw = 0.0, worst = 0.0;
   for (int k = 0; k < 720; ++k) {
@@ -71,8 +71,9 @@ TEST(DeskewTest, ASweepAlongABendComesBackToTheFramesTime) {
 TEST(DeskewTest, AtTheSequencesEndsTheOtherNeighboursStepContinues) {
   const std::vector<double> times = {0.0, kPeriodS, 2.0 * kPeriodS};
   const std::vector<Rigid3d> poses = {ArcPose(0.0), ArcPose(kPeriodS), ArcPose(2.0 * kPeriodS)};
-  const SweepMotion first = SweepMotionAt(poses, times, 0);
-  const SweepMotion last = SweepMotionAt(poses, times, 2);
+  const SequenceMotion motion(poses, times);
+  const SweepMotion first = motion.At(0);
+  const SweepMotion last = motion.At(2);
   const Rigid3d step = poses[0].Inverse() * poses[1];
   EXPECT_LT(TranslationDistance(first.velo_from_later_velo, step), 1e-9);
   EXPECT_LT(TranslationDistance(first.velo_from_earlier_velo, step.Inverse()), 1e-9);
@@ -85,10 +86,10 @@ TEST(DeskewTest, AtTheSequencesEndsTheOtherNeighboursStepContinues) {
 
 TEST(DeskewTest, BadInputIsAClearError) {
   const std::vector<Rigid3d> two(2);
-  EXPECT_THROW(SweepMotionAt(std::vector<Rigid3d>(1), {0.0}, 0), std::invalid_argument);
-  EXPECT_THROW(SweepMotionAt(two, {0.0, 0.1, 0.2}, 0), std::invalid_argument);
-  EXPECT_THROW(SweepMotionAt(two, {0.0, 0.1}, 2), std::invalid_argument);
-  EXPECT_THROW(SweepMotionAt(two, {0.1, 0.1}, 0), std::invalid_argument);
+  EXPECT_THROW(SequenceMotion(std::vector<Rigid3d>(1), {0.0}), std::invalid_argument);
+  EXPECT_THROW(SequenceMotion(two, {0.0, 0.1, 0.2}), std::invalid_argument);
+  EXPECT_THROW(SequenceMotion(two, {0.0, 0.1}).At(2), std::invalid_argument);
+  EXPECT_THROW(SequenceMotion(two, {0.1, 0.1}), std::invalid_argument);
   SweepMotion m;
   m.sweep_period_s = 0.0;
   EXPECT_THROW(SweepDeskew{m}, std::invalid_argument);

@@ -101,15 +101,17 @@ PointMap BuildMap(const KittiSequence& seq, const MapBuildOptions& o, bool progr
                                     : std::min(o.last_frame, static_cast<int>(seq.size()) - 1);
   TiledMap tiles(o.map_voxel_m);
   const size_t total = last >= o.first_frame ? (last - o.first_frame) / o.frame_step + 1 : 0;
-  std::vector<Rigid3d> map_from_velo;
+  std::optional<SequenceMotion> motion;
   if (o.deskew) {
+    std::vector<Rigid3d> map_from_velo;
     for (size_t f = 0; f < seq.size(); ++f) map_from_velo.push_back(seq.MapFromVelo(f));
+    motion.emplace(std::move(map_from_velo), seq.times());
   }
   ProgressBar bar("build-map " + seq.sequence(), total, progress);
   for (int f = o.first_frame; f <= last; f += o.frame_step) {
     const LidarScan scan = seq.ReadScan(f);
     std::optional<SweepDeskew> deskew;
-    if (o.deskew) deskew.emplace(SweepMotionAt(map_from_velo, seq.times(), f));
+    if (motion) deskew.emplace(motion->At(f));
     Cloud::Ptr cloud(new Cloud);
     cloud->reserve(scan.size());
     for (size_t i = 0; i < scan.size(); ++i) {

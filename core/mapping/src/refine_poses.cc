@@ -60,12 +60,12 @@ Cloud::Ptr Transformed(const Cloud& in, const Rigid3d& to_from_in) {
   return out;
 }
 
-// Scans in their LiDAR frame, range-filtered (then de-skewed with `deskew_with`'s motion, one
-// map_from_velo per frame, when given) and voxelized, read once and kept while in use.
+// Scans in their LiDAR frame, range-filtered (then de-skewed with `deskew_with`'s motion, the
+// sequence's map_from_velo and times, when given) and voxelized, read once and kept while in use.
 class ScanCache {
  public:
   ScanCache(const KittiSequence& sequence, double min_range_m, double max_range_m, double voxel_m,
-            const std::vector<Rigid3d>* deskew_with = nullptr)
+            const SequenceMotion* deskew_with = nullptr)
       : sequence_(sequence),
         min_r_(min_range_m),
         max_r_(max_range_m),
@@ -76,8 +76,7 @@ class ScanCache {
     auto it = scans_.find(frame);
     if (it != scans_.end()) return it->second;
     std::optional<SweepDeskew> deskew;
-    if (deskew_with_ != nullptr)
-      deskew.emplace(SweepMotionAt(*deskew_with_, sequence_.times(), frame));
+    if (deskew_with_ != nullptr) deskew.emplace(deskew_with_->At(frame));
     Cloud::Ptr raw(new Cloud);
     for (const Eigen::Vector3f& p : sequence_.ReadScan(frame).points) {
       const float r = p.norm();
@@ -97,7 +96,7 @@ class ScanCache {
  private:
   const KittiSequence& sequence_;
   double min_r_, max_r_, voxel_m_;
-  const std::vector<Rigid3d>* deskew_with_;
+  const SequenceMotion* deskew_with_;
   std::map<size_t, Cloud::ConstPtr> scans_;
 };
 
@@ -223,8 +222,9 @@ double MedianPointToPlaneOverlap(const KittiSequence& sequence,
   options.Check();
   CheckPoseCount(sequence, map_from_cam0);
   const std::vector<Rigid3d> map_from_velo = MapFromVelo(sequence, map_from_cam0);
-  ScanCache cache(sequence, 3.0, options.max_range_m, options.voxel_m,
-                  options.deskew ? &map_from_velo : nullptr);
+  std::optional<SequenceMotion> motion;
+  if (options.deskew) motion.emplace(map_from_velo, sequence.times());
+  ScanCache cache(sequence, 3.0, options.max_range_m, options.voxel_m, motion ? &*motion : nullptr);
   std::vector<double> distances;
   const size_t gap = static_cast<size_t>(options.frame_gap);
   for (size_t i = 0; i + gap < sequence.size(); ++i) {
@@ -248,8 +248,10 @@ PoseRefinementResult RefinePoses(const KittiSequence& sequence,
   std::vector<Rigid3d> refined = given;
   PoseRefinementResult result;
   const size_t n = sequence.size(), k = static_cast<size_t>(options.neighbours);
+  std::optional<SequenceMotion> motion;  // the given poses' motion de-skews every scan once
+  if (options.deskew) motion.emplace(given, sequence.times());
   ScanCache scans(sequence, options.min_range_m, options.max_range_m, options.scan_voxel_m,
-                  options.deskew ? &given : nullptr);
+                  motion ? &*motion : nullptr);
   auto register_frame = [&](size_t i, const std::vector<size_t>& neighbours, const Rigid3d& seed) {
     const Cloud::ConstPtr source = scans.Get(i);  // the cached scan itself, not a copy
     const Cloud::Ptr map = LocalMap(&scans, refined, neighbours, options.map_voxel_m);

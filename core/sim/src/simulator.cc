@@ -7,12 +7,14 @@
 #include <fstream>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <optional>
 #include <stdexcept>
 #include <thread>
 
 #include "lhmap/core/config.h"
 #include "lhmap/core/image_io.h"
 #include "lhmap/core/progress.h"
+#include "lhmap/core/sequence_motion.h"
 #include "ray_scene.h"
 #include "sim_world.h"
 #include "trajectory.h"
@@ -62,6 +64,7 @@ struct SequenceSimulator::Impl {
   PinholeCamera camera2;
   Rigid3d vehicle_from_cam0, cam0_from_cam2, vehicle_from_velo;
   std::vector<Rigid3d> world_from_vehicle, map_from_cam0;
+  std::optional<SequenceMotion> velo_motion;  // sweep_motion with two frames or more
 
   ~Impl() {
     static_scene.reset();
@@ -145,21 +148,10 @@ struct SequenceSimulator::Impl {
     return image;
   }
 
-  // The LiDAR's pose `offset_s` after the frame's time: between the frame's pose and its
-  // neighbour's on that side (at an end of the sequence, the other neighbour's step continued).
+  // The LiDAR's pose `offset_s` after the frame's time (SequenceMotion::MapFromVeloAt).
   Rigid3d WorldFromVeloAt(size_t frame, double offset_s) const {
-    const Rigid3d here = world_from_vehicle[frame] * vehicle_from_velo;
-    const size_t n = world_from_vehicle.size();
-    if (n < 2 || offset_s == 0.0) return here;
-    const auto step_to = [&](size_t other) {
-      return here.Inverse() * world_from_vehicle[other] * vehicle_from_velo;
-    };
-    const bool later = offset_s > 0.0;
-    const Rigid3d here_from_neighbour =
-        later ? (frame + 1 < n ? step_to(frame + 1) : step_to(frame - 1).Inverse())
-              : (frame > 0 ? step_to(frame - 1) : step_to(frame + 1).Inverse());
-    const double alpha = std::abs(offset_s) * options.trajectory.frame_rate_hz;
-    return here * Interpolate(Rigid3d(), here_from_neighbour, alpha);
+    if (!velo_motion) return world_from_vehicle[frame] * vehicle_from_velo;
+    return velo_motion->MapFromVeloAt(frame, offset_s);
   }
 
   LidarScan ScanFrame(size_t frame) const {
@@ -263,6 +255,15 @@ SequenceSimulator::SequenceSimulator(const SimOptions& options, size_t index)
   const Rigid3d cam0_first_from_world = (s.world_from_vehicle[0] * s.vehicle_from_cam0).Inverse();
   for (const Rigid3d& world_from_vehicle : s.world_from_vehicle) {
     s.map_from_cam0.push_back(cam0_first_from_world * world_from_vehicle * s.vehicle_from_cam0);
+  }
+  if (options.lidar.sweep_motion && s.world_from_vehicle.size() >= 2) {
+    std::vector<Rigid3d> world_from_velo;
+    std::vector<double> times_s;
+    for (size_t f = 0; f < s.world_from_vehicle.size(); ++f) {
+      world_from_velo.push_back(s.world_from_vehicle[f] * s.vehicle_from_velo);
+      times_s.push_back(s.Time(f));
+    }
+    s.velo_motion.emplace(std::move(world_from_velo), std::move(times_s));
   }
 }
 

@@ -17,26 +17,9 @@
 
 #include "lhmap/core/geometry.h"
 #include "lhmap/core/kitti.h"
+#include "lhmap/core/sequence_motion.h"
 
 namespace lhmap {
-
-/// The sensor's motion around one frame: where the LiDAR was at the frames before and after,
-/// seen from this frame's LiDAR frame, and how long before and after (seconds, > 0).
-struct SweepMotion {
-  Rigid3d velo_from_earlier_velo;
-  Rigid3d velo_from_later_velo;
-  double earlier_dt_s = 0.1;
-  double later_dt_s = 0.1;
-  double sweep_period_s = 0.1;  // one turn of the scanner
-};
-
-/// The motion of frame `index` from one map_from_velo per frame and the frames' times: its
-/// neighbours index - 1 and index + 1; at either end of the sequence the one neighbour's motion
-/// continued at constant velocity. The sweep period is the median interval between frames.
-/// Throws std::invalid_argument for fewer than two frames, a pose count other than the times',
-/// an index past the end, or times that do not increase.
-SweepMotion SweepMotionAt(const std::vector<Rigid3d>& map_from_velo,
-                          const std::vector<double>& times_s, size_t index);
 
 /// Moves points measured during a sweep into the LiDAR frame at the frame's time: a point at
 /// time offset s is moved by the sensor's pose at s, interpolated (slerp and linear, constant
@@ -59,9 +42,8 @@ class SweepDeskew {
 /// Every point of `scan` de-skewed (reflectances unchanged).
 LidarScan DeskewScan(const LidarScan& scan, const SweepDeskew& deskew);
 
-/// The sequence's scan `index`, de-skewed with the motion of `map_from_velo` (one per frame) and
-/// the sequence's times.
-LidarScan ReadDeskewedScan(const KittiSequence& sequence, const std::vector<Rigid3d>& map_from_velo,
+/// The sequence's scan `index`, de-skewed with `motion` (the sequence's poses and times).
+LidarScan ReadDeskewedScan(const KittiSequence& sequence, const SequenceMotion& motion,
                            size_t index);
 
 }  // namespace lhmap
