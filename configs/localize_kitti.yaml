@@ -1,14 +1,19 @@
 # `lhmap localize` on real KITTI frames (docs/real_frames.md): configs/localize.yaml's settings with
-# the model fine-tuned on real frames and the localizer settings of configs/eval/kitti.yaml, for a
-# start within the protocol's +-2 m / +-10 deg. From a close start (a tracking prior within about
-# +-0.3 m / +-1.5 deg) use configs/localize_kitti_tracking.yaml instead.
+# the model fine-tuned on real frames, for a start within the protocol's +-2 m / +-10 deg
+# (configs/eval/kitti.yaml and the KITTI-00 configs include these settings and measure them). From
+# a close start (a tracking prior within about +-0.3 m / +-1.5 deg) use
+# configs/localize_kitti_tracking.yaml instead.
 localizer:
   mode: hybrid
   passes: 3
   models: [models/posenet_kitti.ckpt]
   resize_scale: 0.5
-  hold_low_inlier_passes: true   # a pass whose flow solve fails the inlier check ...
-  held_pass_takes_mlp: true      # ... takes the network's direct pose
+  # A pass whose flow solve fails the inlier check takes the network's direct pose instead of the
+  # solve's: on real frames the fine-tuned network's pose is good to about 1 m and 1 deg, its flow
+  # agrees with a pose on a quarter of the frames (docs/real_frames.md; chosen on the raw drive's
+  # validation block: 0.81 m against 1.81 m keeping the start and 1.08 m with min_inlier_ratio 0.1).
+  hold_low_inlier_passes: true
+  held_pass_takes_mlp: true
 forward_search:
   # Before pass 3 the estimate moves along the camera's forward axis to where the network's flow
   # is shortest (docs/localizer.md, "The forward search"): the fine-tuned network hardly corrects

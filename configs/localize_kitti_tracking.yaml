@@ -1,6 +1,6 @@
 # `lhmap localize` on real KITTI frames from a tracking prior (docs/real_frames.md): a start within
-# about +-0.3 m / +-1.5 deg, as a SLAM back-end's prediction gives it. The localizer settings of
-# configs/eval/kitti_tracking.yaml: the model fine-tuned on real frames, no forward search, and a
+# about +-0.3 m / +-1.5 deg, as a SLAM back-end's prediction gives it. configs/eval/kitti_tracking.yaml
+# includes these settings and measures them: the model fine-tuned on real frames, no forward search, and a
 # pass whose flow solve fails the inlier check keeps its start's camera centre (the network's
 # direct pose is good to ~0.35 m there, worse than such a start) and turns halfway to the network's
 # orientation (~1.0 deg off, better than such a start). For the protocol's +-2 m / +-10 deg use
@@ -12,11 +12,16 @@ localizer:
   resize_scale: 0.5
   hold_low_inlier_passes: true
   held_pass_takes_mlp: false
+  # Chosen on the raw drive's validation block (9 seeds, 135 runs; docs/training.md, "A held pass's
+  # orientation from the network"): pass 3 1.31 -> 0.74 deg, the translation unchanged (0.295 ->
+  # 0.301 m, interval of the difference [-0.014, +0.019] m).
   held_pass_mlp_share_t: 0.0
   # The network's orientation is ~1.0 deg off on real frames: for a prior whose orientation is
   # better than that (e.g. within +-0.5 deg per axis, where 0 was measured better), set it to 0.
   held_pass_mlp_share_r: 0.5
-  # The prior's own bound for +-0.3 m per axis (sqrt(3) x 0.3 m): set it to your prior's.
+  # The prior's own bound: +-0.3 m per axis is at most sqrt(3) x 0.3 = 0.52 m from the truth, so an
+  # estimate further than that from the prior is one the prior rules out, and is not flagged
+  # successful (set from the protocol's bound, not tuned). Set it to your prior's.
   flag_max_distance_from_prior_m: 0.52
 # The road below the camera (docs/localizer.md, "The ground step"): after the last pass the
 # estimate's height, pitch and roll are set from the road plane in the map below it. The rig's

@@ -1,6 +1,7 @@
 # The README's main job: the paper's protocol on the simulated demo test sequence
 # (configs/sim/demo.yaml, never trained on) with the shipped model. Paths as scripts/demo.sh
-# writes them.
+# writes them. The localizer's settings are configs/localize.yaml's, what `lhmap localize` runs.
+include: ../localize.yaml
 eval:
   dataset: out/demo/dataset
   sequence: "00"
@@ -17,15 +18,3 @@ eval:
   overlays: 3
   report: markdown
   out_dir: out/demo/eval
-localizer:
-  mode: hybrid
-  passes: 3
-  models: [models/posenet_cpu.ckpt]
-  unrefined_passes: 1   # pass 1's flow without the 1/4 level (chosen on val04: docs/training.md)
-  resize_scale: 0.5
-  prior_sigma_t_m: 0.3
-  prior_sigma_r_deg: 1.0
-network:
-  preset: cpu
-torch:
-  num_threads: 2

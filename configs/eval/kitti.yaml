@@ -4,6 +4,9 @@
 # poses refined by `lhmap refine-poses`), on its validation block (frames 36-50; frames 0-35
 # trained the model); for KITTI-00 set eval.dataset, eval.sequence, eval.map, eval.first_frame=0
 # (and eval.poses for other ground truth). From a tracking prior: configs/eval/kitti_tracking.yaml.
+# The localizer's settings, the forward search and the ground step with their reasons are
+# configs/localize_kitti.yaml's, what `lhmap localize` runs on real frames.
+include: ../localize_kitti.yaml
 eval:
   dataset: ../shared/data/kitti-raw-0009
   sequence: "90"
@@ -17,43 +20,3 @@ eval:
   overlays: 3
   report: markdown
   out_dir: out/real/eval
-localizer:
-  mode: hybrid
-  passes: 3
-  models: [models/posenet_kitti.ckpt]
-  resize_scale: 0.5
-  # A pass whose flow solve fails the inlier check takes the network's direct pose instead of the
-  # solve's: on real frames the fine-tuned network's pose is good to about 1 m and 1 deg, its flow
-  # agrees with a pose on a quarter of the frames (docs/real_frames.md; chosen on the raw drive's
-  # validation block: 0.81 m against 1.81 m keeping the start and 1.08 m with min_inlier_ratio 0.1).
-  hold_low_inlier_passes: true
-  held_pass_takes_mlp: true
-forward_search:
-  # Before pass 3 the estimate moves along the camera's forward axis to where the network's flow
-  # is shortest (docs/localizer.md, "The forward search"): the fine-tuned network hardly corrects
-  # that axis on real frames. Chosen on the raw drive's validation block from +-2 m: pass 3
-  # 0.762 -> 0.512 m (0.625 m with OpenBLAS's AVX2 kernels; docs/real_frames.md); from starts
-  # within ~1 m it gains nothing (turn it off: before_pass 0), and it costs 17 network runs
-  # (~210-280 ms a frame on 2 cores).
-  before_pass: 3
-  range_m: 2.0
-  step_m: 0.25
-  smoothing: 2
-# The road below the camera (docs/localizer.md, "The ground step"): after the last pass the
-# estimate's height, pitch and roll are set from the road plane in the map below it. The rig's
-# values are the raw drive's camera 2 (2011_09_26), measured by `lhmap calibrate-ground` on frames
-# 0-35 (the training block) of its refined poses and LHMap; after the last pass only, as chosen on
-# the validation block (docs/training.md, "The ground step"). For another rig or calibration day
-# run calibrate-ground on a sequence of it with known poses (for KITTI-00: sequence 01 or 02, same
-# day) and use its values.
-ground:
-  enabled: true
-  after_every_pass: false
-  camera_up: [-0.019683, -0.999806, -0.001145]
-  height_m: 1.6803
-  sigma_height_m: 0.0043
-  sigma_tilt_deg: 0.192
-network:
-  preset: cpu
-torch:
-  num_threads: 2

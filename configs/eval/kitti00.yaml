@@ -4,7 +4,11 @@
 # makes them; KITTI odometry under data/kitti/dataset (sequences/00, poses/00.txt unused here).
 # The other published ranges: kitti00_2.00_1.00.yaml, kitti00_1.00_0.60.yaml,
 # kitti00_0.50_0.30.yaml. With weights trained at the paper's size set localizer.models and
-# network.preset=paper (and torch.device=cuda on a GPU build).
+# network.preset=paper (and torch.device=cuda on a GPU build). The localizer's settings are
+# configs/localize_kitti.yaml's (the real-frame model, held passes take the network's pose, the
+# forward search before pass 3), without its ground step: its rig values are the raw drive's, and
+# KITTI-00's rig needs its own `lhmap calibrate-ground` run first (docs/kitti00.md).
+include: ../localize_kitti.yaml
 eval:
   dataset: data/kitti/dataset
   sequence: "00"
@@ -17,25 +21,9 @@ eval:
   overlays: 3
   report: markdown
   out_dir: out/kitti00/eval_10.00_2.00
-localizer:
-  mode: hybrid
-  passes: 3
-  models: [models/posenet_kitti.ckpt]   # fine-tuned on real frames (docs/training.md)
-  resize_scale: 0.5
-  hold_low_inlier_passes: true   # the real-frame settings of configs/eval/kitti.yaml
-  held_pass_takes_mlp: true
-forward_search:
-  # Before pass 3 the estimate moves along the camera's forward axis to where the network's flow
-  # is shortest (docs/localizer.md, "The forward search"): the fine-tuned network hardly corrects
-  # that axis on real frames. Chosen on the raw drive's validation block from +-2 m: pass 3
-  # 0.762 -> 0.512 m (0.625 m with OpenBLAS's AVX2 kernels; docs/real_frames.md); from starts
-  # within ~1 m it gains nothing (turn it off: before_pass 0), and it costs 17 network runs
-  # (~210-280 ms a frame on 2 cores).
-  before_pass: 3
-  range_m: 2.0
-  step_m: 0.25
-  smoothing: 2
-network:
-  preset: cpu
-torch:
-  num_threads: 2
+ground:               # off, and the rig values back to the defaults: they are not KITTI-00's
+  enabled: false
+  camera_up: [0.0, -1.0, 0.0]
+  height_m: 1.65
+  sigma_height_m: 0.01
+  sigma_tilt_deg: 0.15

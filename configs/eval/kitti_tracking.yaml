@@ -4,7 +4,9 @@
 # pose whole: it keeps its start's camera centre (the network's is ~0.35 m off from such a start,
 # worse than the start) and turns halfway to the network's orientation (~1.0 deg off, better than
 # the start's 1.5 deg). No forward search (it makes a close start worse).
-# scripts/real_drive.sh runs it on the raw drive's validation block.
+# scripts/real_drive.sh runs it on the raw drive's validation block. The localizer's settings and
+# their reasons are configs/localize_kitti_tracking.yaml's.
+include: ../localize_kitti_tracking.yaml
 eval:
   dataset: ../shared/data/kitti-raw-0009
   sequence: "90"
@@ -18,37 +20,3 @@ eval:
   overlays: 3
   report: markdown
   out_dir: out/real/eval_tracking
-localizer:
-  mode: hybrid
-  passes: 3
-  models: [models/posenet_kitti.ckpt]
-  resize_scale: 0.5
-  hold_low_inlier_passes: true
-  held_pass_takes_mlp: false
-  # Chosen on the raw drive's validation block (9 seeds, 135 runs; docs/training.md, "A held pass's
-  # orientation from the network"): pass 3 1.31 -> 0.74 deg, the translation unchanged (0.295 ->
-  # 0.301 m, interval of the difference [-0.014, +0.019] m).
-  held_pass_mlp_share_t: 0.0
-  held_pass_mlp_share_r: 0.5
-  # The prior's own bound: +-0.3 m per axis is at most sqrt(3) x 0.3 = 0.52 m from the truth, so an
-  # estimate further than that from the prior is one the prior rules out, and is not flagged
-  # successful (set from the protocol's bound, not tuned).
-  flag_max_distance_from_prior_m: 0.52
-# The road below the camera (docs/localizer.md, "The ground step"): after the last pass the
-# estimate's height, pitch and roll are set from the road plane in the map below it. The rig's
-# values are the raw drive's camera 2 (2011_09_26), measured by `lhmap calibrate-ground` on frames
-# 0-35 (the training block) of its refined poses and LHMap; after the last pass only, as chosen on
-# the validation block (docs/training.md, "The ground step"). For another rig or calibration day
-# run calibrate-ground on a sequence of it with known poses (for KITTI-00: sequence 01 or 02, same
-# day) and use its values.
-ground:
-  enabled: true
-  after_every_pass: false
-  camera_up: [-0.019683, -0.999806, -0.001145]
-  height_m: 1.6803
-  sigma_height_m: 0.0043
-  sigma_tilt_deg: 0.192
-network:
-  preset: cpu
-torch:
-  num_threads: 2

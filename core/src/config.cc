@@ -38,13 +38,19 @@ std::string FormatDouble(double value) {
   return buf;
 }
 
+std::string FieldReader::FileOf(const std::string& key) const {
+  if (origins_ == nullptr) return file_;
+  const auto it = origins_->find(prefix_ + key);
+  return it == origins_->end() ? file_ : it->second;
+}
+
 void FieldReader::RejectUnknownKeys() const {
   for (const auto& item : section_) {
     const std::string key = KeyName(file_, item.first);
     if (known_.count(key) || item.second.IsMap()) continue;
     std::string known;
     for (const auto& k : known_) known += (known.empty() ? "" : ", ") + k;
-    throw ConfigError(Location(file_, item.first) + "unknown key '" + prefix_ + key +
+    throw ConfigError(Location(FileOf(key), item.first) + "unknown key '" + prefix_ + key +
                       "' (known keys: " + known + ")");
   }
 }
@@ -65,29 +71,184 @@ std::vector<std::string> SplitDots(const std::string& path) {
   return parts;
 }
 
+constexpr int kMaxIncludeDepth = 16;
+
+// A file's tree with its includes merged in, and the file of every key that an include gave.
+struct MergedTree {
+  YAML::Node root = YAML::Node(YAML::NodeType::Map);
+  config_internal::KeyOrigins origins;
+};
+
+void EraseOrigins(const std::string& path, config_internal::KeyOrigins* origins) {
+  for (auto it = origins->lower_bound(path); it != origins->end();) {
+    const std::string& key = it->first;
+    if (key.compare(0, path.size(), path) != 0) break;
+    const bool under = key.size() == path.size() || key[path.size()] == '.';
+    it = under ? origins->erase(it) : std::next(it);
+  }
+}
+
+// Every key path of `node` (sections and their keys) as coming from `file`.
+void RecordOrigins(const YAML::Node& node, const std::string& prefix, const std::string& file,
+                   config_internal::KeyOrigins* origins) {
+  if (!node.IsMap()) return;
+  for (const auto& item : node) {
+    if (!item.first.IsScalar()) continue;  // a bad key is reported when loaded
+    const std::string path =
+        prefix.empty() ? item.first.Scalar() : prefix + "." + item.first.Scalar();
+    (*origins)[path] = file;
+    RecordOrigins(item.second, path, file, origins);
+  }
+}
+
+// `src` over `dst`: maps merge key by key, anything else replaces. `src_origins` are the files of
+// src's keys (those absent came from `src_file`).
+void MergeInto(YAML::Node dst, const YAML::Node& src, const std::string& prefix,
+               const config_internal::KeyOrigins& src_origins, const std::string& src_file,
+               config_internal::KeyOrigins* dst_origins) {
+  for (const auto& item : src) {
+    if (!item.first.IsScalar()) {
+      dst[item.first] = item.second;  // kept for the loader to report at its line
+      continue;
+    }
+    const std::string key = item.first.Scalar();
+    const std::string path = prefix.empty() ? key : prefix + "." + key;
+    const YAML::Node& const_dst = dst;
+    const YAML::Node existing = const_dst[key];
+    if (existing.IsDefined() && existing.IsMap() && item.second.IsMap()) {
+      MergeInto(dst[key], item.second, path, src_origins, src_file, dst_origins);
+      continue;
+    }
+    // The key node itself moves over, so that messages give its own line.
+    if (existing.IsDefined()) dst.remove(key);
+    dst[item.first] = item.second;
+    EraseOrigins(path, dst_origins);
+    config_internal::KeyOrigins own;
+    RecordOrigins(item.second, path, src_file, &own);
+    own[path] = src_file;
+    for (auto it = src_origins.lower_bound(path); it != src_origins.end(); ++it) {
+      if (it->first.compare(0, path.size(), path) != 0) break;
+      if (it->first.size() == path.size() || it->first[path.size()] == '.')
+        own[it->first] = it->second;
+    }
+    for (const auto& [k, file] : own) (*dst_origins)[k] = file;
+  }
+}
+
+YAML::Node ParseConfigText(const std::string& yaml, const std::string& name) {
+  YAML::Node root;
+  try {
+    root = YAML::Load(yaml);
+  } catch (const YAML::Exception& e) {
+    throw ConfigError(name + ":" + std::to_string(e.mark.line + 1) + ": not valid YAML: " + e.msg);
+  }
+  if (root.IsNull()) root = YAML::Node(YAML::NodeType::Map);
+  if (!root.IsMap()) {
+    throw ConfigError(name + ": a config file must be a map of sections (section: {key: value})");
+  }
+  return root;
+}
+
+// The files named by `root`'s top-level `include` (removed from it), resolved against `dir`.
+std::vector<std::string> TakeIncludes(YAML::Node root, const std::string& name,
+                                      const std::filesystem::path& dir) {
+  const YAML::Node& const_root = root;
+  const YAML::Node include = const_root["include"];
+  if (!include.IsDefined()) return {};
+  std::vector<YAML::Node> items;
+  if (include.IsScalar()) {
+    items.push_back(include);
+  } else if (include.IsSequence()) {
+    for (const auto& item : include) items.push_back(item);
+  }
+  if (items.empty() && !include.IsNull()) {
+    throw ConfigError(config_internal::Location(name, include) +
+                      "include: expected a config file's name or a list of them");
+  }
+  std::vector<std::string> files;
+  for (const YAML::Node& item : items) {
+    if (!item.IsScalar() || item.Scalar().empty()) {
+      throw ConfigError(config_internal::Location(name, item) +
+                        "include: expected a config file's name, got " +
+                        (item.IsMap()        ? "a map"
+                         : item.IsSequence() ? "a list"
+                                             : "nothing"));
+    }
+    const std::filesystem::path file(item.Scalar());
+    files.push_back((file.is_absolute() ? file : dir / file).lexically_normal().string());
+  }
+  root.remove("include");
+  return files;
+}
+
+MergedTree LoadMerged(const std::string& path, std::vector<std::string>* chain) {
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec)) {
+    throw ConfigError(path + ": config file not found" +
+                      (chain->empty() ? "" : " (included by " + chain->back() + ")"));
+  }
+  constexpr std::uintmax_t kMaxConfigBytes = 16u << 20;  // far beyond any config, short of a hang
+  const std::uintmax_t bytes = std::filesystem::file_size(path, ec);
+  if (!ec && bytes > kMaxConfigBytes) {
+    throw ConfigError(path + ": " + std::to_string(bytes) +
+                      " bytes is not a config file (at most 16 MiB)");
+  }
+  const std::string canonical = std::filesystem::weakly_canonical(path, ec).string();
+  for (const std::string& open : *chain) {
+    if (std::filesystem::weakly_canonical(open, ec).string() == canonical) {
+      std::string cycle;
+      for (const std::string& file : *chain) cycle += file + " -> ";
+      throw ConfigError(path + ": config files include each other: " + cycle + path);
+    }
+  }
+  if (static_cast<int>(chain->size()) >= kMaxIncludeDepth) {
+    throw ConfigError(path + ": includes nested deeper than " + std::to_string(kMaxIncludeDepth));
+  }
+  const YAML::Node own = ParseConfigText(ReadTextFile(path), path);
+  const std::vector<std::string> includes =
+      TakeIncludes(own, path, std::filesystem::path(path).parent_path());
+  MergedTree merged;
+  chain->push_back(path);
+  for (const std::string& file : includes) {
+    const MergedTree base = LoadMerged(file, chain);
+    MergeInto(merged.root, base.root, "", base.origins, file, &merged.origins);
+  }
+  chain->pop_back();
+  // The file's own keys over its includes'; a key of its own names no other file.
+  MergeInto(merged.root, own, "", {}, path, &merged.origins);
+  for (auto it = merged.origins.begin(); it != merged.origins.end();) {
+    it = it->second == path ? merged.origins.erase(it) : std::next(it);
+  }
+  return merged;
+}
+
 }  // namespace
 
 Config Config::FromFile(const std::string& path) {
-  std::error_code ec;
-  if (!std::filesystem::is_regular_file(path, ec)) {
-    throw ConfigError(path + ": config file not found");
-  }
-  return FromString(ReadTextFile(path), path);
+  std::vector<std::string> chain;
+  MergedTree merged = LoadMerged(path, &chain);
+  Config config;
+  config.name_ = path;
+  config.root_ = merged.root;
+  config.origins_ = std::move(merged.origins);
+  return config;
 }
 
 Config Config::FromString(const std::string& yaml, const std::string& name) {
   Config config;
   config.name_ = name;
-  try {
-    config.root_ = YAML::Load(yaml);
-  } catch (const YAML::Exception& e) {
-    throw ConfigError(name + ":" + std::to_string(e.mark.line + 1) + ": not valid YAML: " + e.msg);
-  }
-  if (config.root_.IsNull()) config.root_ = YAML::Node(YAML::NodeType::Map);
-  if (!config.root_.IsMap()) {
-    throw ConfigError(name + ": a config file must be a map of sections (section: {key: value})");
+  config.root_ = ParseConfigText(yaml, name);
+  const YAML::Node& const_root = config.root_;
+  if (const_root["include"].IsDefined()) {
+    throw ConfigError(config_internal::Location(name, const_root["include"]) +
+                      "include: only a config file (Config::FromFile) may include others");
   }
   return config;
+}
+
+std::string Config::FileOf(const std::string& key) const {
+  const auto it = origins_.find(key);
+  return it == origins_.end() ? name_ : it->second;
 }
 
 void Config::ApplyOverride(const std::string& assignment) {
@@ -110,6 +271,7 @@ void Config::ApplyOverride(const std::string& assignment) {
   for (size_t i = 0; i + 1 < path.size(); ++i) section += (i ? "." : "") + path[i];
   YAML::Node node = FindOrCreate(section);
   node[path.back()] = value;
+  EraseOrigins(section + "." + path.back(), &origins_);  // now the command line's
 }
 
 void Config::ApplyOverrides(const std::vector<std::string>& assignments) {
@@ -168,8 +330,8 @@ void Config::RejectUnusedSections() const {
       if (!used_prefixes.count(key)) {
         std::string known;
         for (const auto& [s, f] : used_sections_) known += (known.empty() ? "" : ", ") + s;
-        throw ConfigError(config_internal::Location(name_, item.first) + "unknown section '" + key +
-                          "' (this command reads: " + known + ")");
+        throw ConfigError(config_internal::Location(FileOf(key), item.first) + "unknown section '" +
+                          key + "' (this command reads: " + known + ")");
       }
       if (item.second.IsMap()) visit(item.second, key);
     }

@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <filesystem>
+
 #include "test_util.h"
 
 namespace lhmap {
@@ -124,6 +126,98 @@ TEST(Config, MalformedYamlAndMissingFile) {
   EXPECT_NE(e.find("/nonexistent/e.yaml: config file not found"), std::string::npos) << e;
   e = ErrorOf([] { Config::FromString("- 1\n- 2\n", "f.yaml"); });
   EXPECT_NE(e.find("must be a map of sections"), std::string::npos) << e;
+}
+
+// A file that includes others (`include:`): their sections merge key by key, the later include
+// and then the including file winning; paths are relative to the including file; lists replace.
+TEST(ConfigInclude, IncludedSectionsMergeKeyByKeyAndTheIncludingFileWins) {
+  test::TempDir dir;
+  std::filesystem::create_directories(dir / "sub");
+  test::WriteText(dir / "base.yaml",
+                  "demo: {iterations: 20, scale_px: 3.0, ranges: [5.0, 4.0]}\n"
+                  "other: {iterations: 7}\n");
+  test::WriteText(dir / "more.yaml", "demo: {scale_px: 4.0, mode: ceres}\n");
+  test::WriteText(dir / "sub/top.yaml",
+                  "include: [../base.yaml, ../more.yaml]\n"
+                  "demo:\n  mode: mlp\n  ranges: [1.0]\n");
+  Config config = Config::FromFile(dir / "sub/top.yaml");
+  DemoOptions demo, other;
+  config.Load("demo", &demo);
+  config.Load("other", &other);
+  config.RejectUnusedSections();
+  EXPECT_EQ(demo.iterations, 20);                      // from base.yaml alone
+  EXPECT_EQ(demo.scale_px, 4.0);                       // more.yaml over base.yaml
+  EXPECT_EQ(demo.mode, "mlp");                         // the including file over both
+  EXPECT_EQ(demo.ranges, std::vector<double>({1.0}));  // a list replaces, it is not appended
+  EXPECT_EQ(other.iterations, 7);                      // a section only an include has
+  EXPECT_EQ(config.ToYaml().find("include"), std::string::npos);  // the effective config
+  // Includes nest, and a single name needs no list.
+  test::WriteText(dir / "outer.yaml", "include: sub/top.yaml\ndemo: {iterations: 30}\n");
+  DemoOptions outer;
+  Config::FromFile(dir / "outer.yaml").Load("demo", &outer);
+  EXPECT_EQ(outer.iterations, 30);
+  EXPECT_EQ(outer.scale_px, 4.0);
+  EXPECT_EQ(outer.mode, "mlp");
+}
+
+TEST(ConfigInclude, AnErrorNamesTheFileItsKeyCameFrom) {
+  test::TempDir dir;
+  const std::string top = dir / "top.yaml", base = dir / "base.yaml";
+  test::WriteText(base, "demo:\n  iterations: many\n  scale: 3\n");
+  test::WriteText(top, "include: base.yaml\ndemo:\n  mode: mlp\n");
+  DemoOptions o;
+  std::string e = ErrorOf([&] { Config::FromFile(top).Load("demo", &o); });
+  EXPECT_NE(e.find(base + ":2: key 'demo.iterations': expected an integer"), std::string::npos)
+      << e;
+  // The including file's own key over the bad one is fine; the unknown key is still base.yaml's.
+  test::WriteText(top, "include: base.yaml\ndemo:\n  iterations: 5\n");
+  e = ErrorOf([&] { Config::FromFile(top).Load("demo", &o); });
+  EXPECT_NE(e.find(base + ":3: unknown key 'demo.scale'"), std::string::npos) << e;
+  // A value out of range, and an unknown section, from the include.
+  test::WriteText(base, "demo: {iterations: 1000}\ndemos: {}\n");
+  test::WriteText(top, "include: base.yaml\ndemo: {mode: mlp}\n");
+  e = ErrorOf([&] { Config::FromFile(top).Load("demo", &o); });
+  EXPECT_NE(e.find(base + ": demo.iterations must be in [1, 100], got 1000"), std::string::npos)
+      << e;
+  Config config = Config::FromFile(top);
+  config.ApplyOverride("demo.iterations=3");
+  config.Load("demo", &o);
+  EXPECT_EQ(o.iterations, 3);
+  e = ErrorOf([&] { config.RejectUnusedSections(); });
+  EXPECT_NE(e.find(base + ":2: unknown section 'demos'"), std::string::npos) << e;
+  // A key the including file sets itself is named there.
+  test::WriteText(top, "include: base.yaml\ndemo: {iterations: 0}\n");
+  e = ErrorOf([&] { Config::FromFile(top).Load("demo", &o); });
+  EXPECT_NE(e.find(top + ": demo.iterations must be in [1, 100], got 0"), std::string::npos) << e;
+}
+
+TEST(ConfigInclude, BadIncludesAreClearErrors) {
+  test::TempDir dir;
+  const std::string a = dir / "a.yaml", b = dir / "b.yaml";
+  test::WriteText(a, "include: missing.yaml\n");
+  std::string e = ErrorOf([&] { Config::FromFile(a); });
+  EXPECT_NE(e.find(dir / "missing.yaml: config file not found (included by " + a + ")"),
+            std::string::npos)
+      << e;
+  test::WriteText(a, "include: b.yaml\ndemo: {}\n");
+  test::WriteText(b, "include: [a.yaml]\n");
+  e = ErrorOf([&] { Config::FromFile(a); });
+  EXPECT_NE(e.find("config files include each other: " + a + " -> " + b + " -> " + a),
+            std::string::npos)
+      << e;
+  test::WriteText(a, "demo: {}\ninclude: {file: b.yaml}\n");
+  e = ErrorOf([&] { Config::FromFile(a); });
+  EXPECT_NE(e.find(a + ":2: include: expected a config file's name"), std::string::npos) << e;
+  test::WriteText(a, "include: [b.yaml, [c.yaml]]\n");
+  e = ErrorOf([&] { Config::FromFile(a); });
+  EXPECT_NE(e.find(a + ":1: include: expected a config file's name, got a list"), std::string::npos)
+      << e;
+  test::WriteText(b, "demo: {a: [1, 2}\n");
+  test::WriteText(a, "include: b.yaml\n");
+  e = ErrorOf([&] { Config::FromFile(a); });
+  EXPECT_NE(e.find(b + ":1: not valid YAML"), std::string::npos) << e;
+  e = ErrorOf([] { Config::FromString("include: b.yaml\n", "s.yaml"); });
+  EXPECT_NE(e.find("s.yaml:1: include: only a config file"), std::string::npos) << e;
 }
 
 TEST(Config, SetOverridesWinAndCreateSections) {

@@ -12,6 +12,8 @@
 // A config file is a YAML map of sections (`refiner: {loss_scale_px: 3}`); a section may be nested
 // (`sim.lidar`). An absent key keeps the default, an unknown key or section is an error naming the
 // file, line and key, and `--set section.key=value` overrides are applied to the YAML tree first.
+// A file may start from others (`include: base.yaml` or a list, relative to the including file):
+// their sections are merged key by key, later files and the including file's own keys winning.
 #pragma once
 
 #include <yaml-cpp/yaml.h>
@@ -97,11 +99,16 @@ std::string Location(const std::string& file, const YAML::Node& node);
 /// A mapping key's text; throws ConfigError at the key's line for a list, map or empty key.
 std::string KeyName(const std::string& file, const YAML::Node& key);
 
+/// Which file each key (a dotted path: "localizer.models") came from, where files include others.
+using KeyOrigins = std::map<std::string, std::string>;
+
 /// Reads the fields of one section and records which keys were used.
 class FieldReader {
  public:
-  FieldReader(const YAML::Node& section, std::string prefix, std::string file)
-      : section_(section), prefix_(std::move(prefix)), file_(std::move(file)) {}
+  /// `file`: the config's name; `origins` (optional): the file of each key where it differs.
+  FieldReader(const YAML::Node& section, std::string prefix, std::string file,
+              const KeyOrigins* origins = nullptr)
+      : section_(section), prefix_(std::move(prefix)), file_(std::move(file)), origins_(origins) {}
 
   template <typename T>
   void operator()(const char* key, T& value) {
@@ -109,7 +116,7 @@ class FieldReader {
     const YAML::Node node = section_[key];
     if (!node.IsDefined() || node.IsNull()) return;
     if (!Decode(node, &value)) {
-      throw ConfigError(Location(file_, node) + "key '" + prefix_ + key + "': expected " +
+      throw ConfigError(Location(FileOf(key), node) + "key '" + prefix_ + key + "': expected " +
                         TypeName<T>() + ", got " + Describe<T>(node));
     }
   }
@@ -120,8 +127,10 @@ class FieldReader {
   const std::set<std::string>& known() const { return known_; }
 
  private:
+  std::string FileOf(const std::string& key) const;
   YAML::Node section_;
   std::string prefix_, file_;
+  const KeyOrigins* origins_;
   std::set<std::string> known_;
 };
 
@@ -191,7 +200,10 @@ class Config {
  public:
   /// An empty config: every section keeps its defaults.
   Config() : root_(YAML::NodeType::Map) {}
-  /// Parses `path`; throws ConfigError naming the file (and line) if it is missing or not YAML.
+  /// Parses `path` and the files it includes (top-level key `include`: a file name or a list of
+  /// them, relative to the including file's folder, each merged over the one before and the file's
+  /// own keys over them all; includes may nest). Throws ConfigError naming the file (and line) if
+  /// one is missing or not YAML, an include that is not a name, or an include cycle.
   static Config FromFile(const std::string& path);
   /// Parses YAML text; `name` stands for the file in messages.
   static Config FromString(const std::string& yaml, const std::string& name = "<config>");
@@ -213,7 +225,7 @@ class Config {
         throw ConfigError(config_internal::Location(name_, node) + "section '" + section +
                           "' must be a map of keys");
       }
-      config_internal::FieldReader reader(node, section + ".", name_);
+      config_internal::FieldReader reader(node, section + ".", name_, &origins_);
       loaded.VisitFields(reader);
       reader.RejectUnknownKeys();
       fields = reader.known();
@@ -224,7 +236,9 @@ class Config {
       // Check() names keys bare ("passes") or with their section ("localizer.passes").
       const std::string what = e.what();
       const bool named = what.rfind(section + ".", 0) == 0;
-      throw ConfigError(name_ + ": " + (named ? what : section + "." + what));
+      const std::string key = what.substr(0, what.find(' '));  // the key it names, if any
+      throw ConfigError(FileOf(named ? key : section + "." + key) + ": " +
+                        (named ? what : section + "." + what));
     }
     *options = loaded;
   }
@@ -261,6 +275,9 @@ class Config {
   /// Writes ToYaml() atomically.
   void Save(const std::string& path) const;
   const std::string& name() const { return name_; }
+  /// The file that key (dotted: "localizer.models") or section came from: name() unless an
+  /// included file gave it.
+  std::string FileOf(const std::string& key) const;
 
  private:
   YAML::Node Find(const std::string& section) const;
@@ -269,6 +286,7 @@ class Config {
   YAML::Node root_;
   std::string name_ = "(defaults and --set)";
   std::map<std::string, std::set<std::string>> used_sections_;  // section -> its field names
+  config_internal::KeyOrigins origins_;  // keys from included files (FromFile)
 };
 
 /// True when every field of `a` equals that of `b`.
