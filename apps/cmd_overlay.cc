@@ -31,13 +31,20 @@ struct FrameProjection {
   Rigid3d delta;  // applied perturbation (identity without --perturb)
 };
 
-FrameProjection ProjectFrame(const ProjectArgs& args) {
+// The config's projection and crop sections; with --print-config they are printed instead (false).
+bool LoadSections(const ProjectArgs& args, ProjectionOptions* projection, CropOptions* crop) {
   Config config = args.config.Load();
-  ProjectionOptions projection;
-  CropOptions crop;
-  config.Load("projection", &projection);
-  config.Load("crop", &crop);
+  config.Load("projection", projection);
+  config.Load("crop", crop);
   config.RejectUnusedSections();
+  Config effective;
+  effective.Store("projection", *projection);
+  effective.Store("crop", *crop);
+  return !MaybePrintConfig(args.config, effective);
+}
+
+FrameProjection ProjectFrame(const ProjectArgs& args, const ProjectionOptions& projection,
+                             const CropOptions& crop) {
   const KittiSequence seq(args.dataset, args.sequence, args.poses);
   FrameProjection out;
   out.image = seq.ReadImage(args.frame);
@@ -69,8 +76,9 @@ FrameProjection ProjectFrame(const ProjectArgs& args) {
   return out;
 }
 
-void RunOverlay(const ProjectArgs& args) {
-  const FrameProjection p = ProjectFrame(args);
+void RunOverlay(const ProjectArgs& args, const ProjectionOptions& projection,
+                const CropOptions& crop) {
+  const FrameProjection p = ProjectFrame(args, projection, crop);
   if (!args.out.empty()) {
     WritePng(args.out, DrawDepthOverlay(p.image, p.depth, args.max_depth_m));
     std::cout << "wrote " << args.out << " (" << p.depth.occupied.size() << " projected points)\n";
@@ -79,7 +87,10 @@ void RunOverlay(const ProjectArgs& args) {
 }
 
 void RunProject(const ProjectArgs& args) {
-  const FrameProjection p = ProjectFrame(args);
+  ProjectionOptions projection;
+  CropOptions crop;
+  if (!LoadSections(args, &projection, &crop)) return;
+  const FrameProjection p = ProjectFrame(args, projection, crop);
   WriteKittiDepthPng(args.out, p.depth.depth_m);
   std::cout << "wrote " << args.out << " (" << p.depth.occupied.size()
             << " pixels with depth, uint16 metres*256)\n";
@@ -116,8 +127,11 @@ void RegisterOverlay(CLI::App& app) {
   sub->add_option("--max-depth", args->max_depth_m, "Depth of the far end of the colour map (m)")
       ->capture_default_str();
   sub->callback([args] {
+    ProjectionOptions projection;
+    CropOptions crop;
+    if (!LoadSections(*args, &projection, &crop)) return;
     if (args->out.empty() && !args->score) throw std::invalid_argument("give --out and/or --score");
-    RunOverlay(*args);
+    RunOverlay(*args, projection, crop);
   });
   auto pargs = std::make_shared<ProjectArgs>();
   CLI::App* psub = app.add_subcommand(

@@ -1,8 +1,10 @@
 // The `lhmap` command-line tool: one subcommand per capability; each parses its arguments and YAML
 // config, calls the library and prints or writes the result.
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <exception>
 #include <iostream>
+#include <string>
 
 #include "cli_common.h"
 
@@ -23,6 +25,15 @@ int main(int argc, char** argv) {
   lhmap::cli::RegisterMakeLHMap(app);
   lhmap::cli::RegisterLocalize(app);
   lhmap::cli::RegisterEvaluate(app);
+  // --print-config reads no input: a subcommand's required options are not required with it.
+  if (std::any_of(argv + 1, argv + argc,
+                  [](const char* arg) { return std::string(arg) == "--print-config"; })) {
+    for (CLI::App* sub : app.get_subcommands([](CLI::App*) { return true; })) {
+      for (CLI::Option* option : sub->get_options([](CLI::Option*) { return true; })) {
+        option->required(false);
+      }
+    }
+  }
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -49,6 +49,21 @@ TEST(Cli, HelpListsSubcommands) {
   EXPECT_NE(RunCli("no-such-command").exit_code, 0);
 }
 
+// --print-config reads no input, so it needs none of the inputs a command requires to run.
+TEST(Cli, PrintConfigNeedsNoInputs) {
+  for (const std::string command :
+       {"localize", "build-map", "refine-poses", "calibrate-ground", "overlay", "project",
+        "make-lhmap", "simulate", "posegraph-demo"}) {
+    const CliRun r = RunCli(command + " --print-config");
+    EXPECT_EQ(r.exit_code, 0) << command << ": " << r.out;
+    EXPECT_EQ(r.out.find("required"), std::string::npos) << command << ": " << r.out;
+  }
+  // Without it the inputs are still required.
+  const CliRun r = RunCli("overlay --frame 1");
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.out.find("--dataset is required"), std::string::npos) << r.out;
+}
+
 // Every config the project ships loads with its command: known keys, values in range (a renamed
 // or retired key, or a bad value, is an error there).
 TEST(Cli, EveryShippedConfigLoads) {
