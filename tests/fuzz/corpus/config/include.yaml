@@ -1,0 +1,2 @@
+include: [config.yaml, missing.yaml]
+refiner: {loss: huber}
