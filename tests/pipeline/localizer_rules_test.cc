@@ -401,6 +401,38 @@ TEST_F(LocalizerRulesTest, AHeldPassMovesItsStartTowardsItsMlpPoseByTheShares) {
   EXPECT_THROW(o.Check(), std::invalid_argument);
 }
 
+// localizer.solve_forward_share: a pass that takes its solve moves the camera centre along its
+// start's forward axis by that share of the solve's move, and across it and in orientation as the
+// solve does.
+TEST_F(LocalizerRulesTest, ASolvesMoveAlongTheForwardAxisIsScaledByTheShare) {
+  const Rigid3d prior = Shift(0.4, -0.1, 0.6) * Yaw(2.0);
+  // Pass 1's flow leads to the truth (the map frame's origin); later passes' flows say "stay".
+  const std::vector<test::ScriptedStep> script = {ToTruth(prior), ToTruth(Rigid3d())};
+  auto centre = [](const Rigid3d& cam_from_map) { return cam_from_map.Inverse().translation; };
+  auto forward = [](const Rigid3d& cam_from_map) {
+    return Eigen::Vector3d(cam_from_map.rotation.inverse() * Eigen::Vector3d::UnitZ());
+  };
+  constexpr double kAngle = 0.2 * M_PI / 180.0;  // rad: the solve's orientation, as solved
+  for (const double share : {1.0, 0.5, 0.0}) {
+    SCOPED_TRACE(share);
+    LocalizerOptions o = Options();
+    o.passes = 1;
+    o.solve_forward_share = share;
+    const LocalizationResult r = Run(o, script, prior);
+    ASSERT_EQ(r.passes.size(), 1u) << r.reason;
+    ASSERT_TRUE(r.passes[0].solver_used) << r.reason;
+    const Eigen::Vector3d f = forward(prior), c_start = centre(prior), c = centre(r.cam_from_map);
+    // Along the start's forward axis: that share of the way to the truth (at 0).
+    EXPECT_NEAR((c - c_start).dot(f), share * (-c_start.dot(f)), kSolved);
+    // Across it, and in orientation, at the truth.
+    EXPECT_LT((c - c.dot(f) * f).norm(), kSolved);
+    EXPECT_LT(RotationAngle(r.cam_from_map, Rigid3d()), kAngle);
+  }
+  LocalizerOptions bad = Options();
+  bad.solve_forward_share = 1.5;
+  EXPECT_THROW(bad.Check(), std::invalid_argument);
+}
+
 // localizer.flag_max_distance_from_prior_m: a good solve that ends further from the prior than
 // the bound is not flagged successful (its pose is kept); within it, or with the check off, it is.
 TEST_F(LocalizerRulesTest, AnEstimateFarFromThePriorIsNotFlaggedWhenAsked) {

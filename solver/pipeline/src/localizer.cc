@@ -47,6 +47,18 @@ Rigid3d TowardsPose(const Rigid3d& from, const Rigid3d& to, double share_t, doub
   return Rigid3d(rotation, -(rotation * centre));
 }
 
+// `solved` with its camera centre's move from `from`'s along `from`'s forward (optical) axis scaled
+// by `share` (1: the solve as it is; 0: the centre keeps `from`'s position along that axis). The
+// solve's orientation and its move across the axis are kept.
+Rigid3d WithForwardShare(const Rigid3d& from, const Rigid3d& solved, double share) {
+  if (share == 1.0) return solved;
+  const Eigen::Vector3d centre_from = from.Inverse().translation;
+  const Eigen::Vector3d forward = from.rotation.inverse() * Eigen::Vector3d::UnitZ();  // map frame
+  Eigen::Vector3d move = solved.Inverse().translation - centre_from;
+  move -= (1.0 - share) * move.dot(forward) * forward;
+  return Rigid3d(solved.rotation, -(solved.rotation * (centre_from + move)));
+}
+
 // Whether a held pass moves its start towards its MLP pose (localizer.held_pass_mlp_share_t / _r).
 bool BlendsHeldPasses(const LocalizerOptions& o) {
   return o.held_pass_mlp_share_t > 0.0 || o.held_pass_mlp_share_r > 0.0;
@@ -93,6 +105,7 @@ void LocalizerOptions::Check() const {
   CheckInRange("localizer.max_pass_step_m", max_pass_step_m, 0.01, 1e4);
   CheckInRange("localizer.min_inlier_ratio", min_inlier_ratio, 0.0, 1.0);
   CheckInRange("localizer.held_pass_mlp_share_t", held_pass_mlp_share_t, 0.0, 1.0);
+  CheckInRange("localizer.solve_forward_share", solve_forward_share, 0.0, 1.0);
   CheckInRange("localizer.held_pass_mlp_share_r", held_pass_mlp_share_r, 0.0, 1.0);
   if (held_pass_takes_mlp && BlendsHeldPasses(*this)) {
     throw std::invalid_argument(
@@ -393,7 +406,7 @@ void Localizer::SolvePass(int pass, const Rigid3d& from, const DepthImage& depth
       solved && ComputePoseError(x, from).translation_m > options_.max_pass_step_m &&
       ComputePoseError(pr.mlp_cam_from_map, from).translation_m <= options_.max_pass_step_m;
   if (solved && !pr.solve_ran_off) {
-    outcome->next = x;
+    outcome->next = WithForwardShare(from, x, options_.solve_forward_share);
     pr.solver_used = true;
     if (want_covariance) {
       outcome->covariance = cov;

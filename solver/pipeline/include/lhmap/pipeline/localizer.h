@@ -89,6 +89,12 @@ struct LocalizerOptions {
   /// as a tracking prior on real frames (configs/eval/kitti_tracking.yaml, docs/real_frames.md).
   double held_pass_mlp_share_t = 0.0;
   double held_pass_mlp_share_r = 0.0;
+  /// A pass that takes its solve moves the camera centre along the start's forward (optical) axis
+  /// by this share of the solve's move (1: the solve as it is; 0: the start's position along the
+  /// axis, the solve's across it and its orientation), for flow whose forward component is worse
+  /// than the start's (configs/eval/kitti_tracking.yaml, docs/real_frames.md). The reported
+  /// covariance stays the solve's.
+  double solve_forward_share = 1.0;
   /// > 0: the success flag also needs the final estimate within this distance of the prior it
   /// started from (status kFarFromPrior otherwise): for a tracking prior, the prior's own bound
   /// (e.g. sqrt(3) x its per-axis bound), so that an estimate the prior rules out is not flagged
@@ -131,6 +137,7 @@ struct LocalizerOptions {
     v("held_pass_takes_mlp", held_pass_takes_mlp);
     v("held_pass_mlp_share_t", held_pass_mlp_share_t);
     v("held_pass_mlp_share_r", held_pass_mlp_share_r);
+    v("solve_forward_share", solve_forward_share);
     v("flag_max_distance_from_prior_m", flag_max_distance_from_prior_m);
   }
   void Check() const;
