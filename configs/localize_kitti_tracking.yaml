@@ -19,6 +19,14 @@ localizer:
   # The network's orientation is ~1.0 deg off on real frames: for a prior whose orientation is
   # better than that (e.g. within +-0.5 deg per axis, where 0 was measured better), set it to 0.
   held_pass_mlp_share_r: 0.5
+  # A pass that takes its flow solve keeps its start's position along the camera's forward axis
+  # (and moves across it and turns as the solve does): from such a start the solve's forward move
+  # makes the estimate worse on real frames (on the raw drive's validation block its accepted
+  # solves ended a median 0.34 m behind the truth, from unbiased starts). Chosen on that block
+  # (9 seeds, 135 runs; docs/training.md, "A solve's move along the forward axis"): pass 3 0.273 ->
+  # 0.227 m, interval of the difference [-0.061, -0.021] m (0.5: 0.240 m). From +-1 m and beyond
+  # the solve's forward is the better one: leave it at 1 there.
+  solve_forward_share: 0.0
   # The prior's own bound: +-0.3 m per axis is at most sqrt(3) x 0.3 = 0.52 m from the truth, so an
   # estimate further than that from the prior is one the prior rules out, and is not flagged
   # successful (set from the protocol's bound, not tuned). Set it to your prior's.

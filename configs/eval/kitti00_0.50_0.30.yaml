@@ -10,5 +10,10 @@ localizer:
   # (docs/training.md, "A held pass's orientation from the network"): 0.467 -> 0.306 m, 0.89 ->
   # 0.54 deg after pass 3 against taking the network's pose.
   held_pass_takes_mlp: false
+  # As configs/localize_kitti_tracking.yaml: a pass that takes its solve keeps its start's position
+  # along the forward axis. Chosen on the raw drive's validation block at the same ranges (no
+  # ground step, as here; docs/training.md, "A solve's move along the forward axis"): 0.306 ->
+  # 0.275 m after pass 3, interval [-0.061, -0.020] m.
+  solve_forward_share: 0.0
 forward_search:
   before_pass: 0   # from starts within ~1 m the search gains nothing (configs/localize_kitti.yaml)

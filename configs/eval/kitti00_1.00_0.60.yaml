@@ -12,5 +12,10 @@ localizer:
   # 0.551 m, interval [-0.028, +0.062] m).
   held_pass_takes_mlp: false
   held_pass_mlp_share_r: 0.5
+  # As configs/localize_kitti_tracking.yaml: a pass that takes its solve keeps its start's position
+  # along the forward axis. Chosen on the raw drive's validation block at the same ranges (no
+  # ground step, as here; docs/training.md, "A solve's move along the forward axis"): 0.551 ->
+  # 0.503 m after pass 3, interval [-0.076, -0.002] m.
+  solve_forward_share: 0.0
 forward_search:
   before_pass: 0   # from starts within ~1 m the search gains nothing (configs/localize_kitti.yaml)
