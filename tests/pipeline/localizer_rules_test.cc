@@ -433,6 +433,49 @@ TEST_F(LocalizerRulesTest, ASolvesMoveAlongTheForwardAxisIsScaledByTheShare) {
   EXPECT_THROW(bad.Check(), std::invalid_argument);
 }
 
+// localizer.held_pass_solve_share_across: a held pass also moves its camera centre by that share
+// of its solve's move across the start's forward axis, and not along it.
+TEST_F(LocalizerRulesTest, AHeldPassMovesAcrossByPartOfItsSolve) {
+  const Rigid3d prior = Shift(0.2, 0.0, 0.3);
+  // Pass 3's flow is mostly outliers (so it is held) and says: 0.4 m to the left, 1 m forward.
+  test::ScriptedStep noisy;
+  noisy.outlier_fraction = 0.75;
+  noisy.flow_correction = Shift(0.4, 0.0, -1.0);
+  const std::vector<test::ScriptedStep> script = {ToTruth(prior), test::ScriptedStep(), noisy};
+  auto centre = [](const Rigid3d& cam_from_map) { return cam_from_map.Inverse().translation; };
+  constexpr double kNoisySolve = 0.05;  // m: a solve of the mostly-outlier flow lands this near
+  for (const double share : {0.0, 0.5, 1.0}) {
+    SCOPED_TRACE(share);
+    LocalizerOptions o = Options();
+    o.min_inlier_ratio = 0.5;
+    o.hold_low_inlier_passes = true;
+    o.held_pass_solve_share_across = share;
+    const LocalizationResult r = Run(o, script, prior);
+    ASSERT_EQ(r.passes.size(), 3u) << r.reason;
+    ASSERT_TRUE(r.passes[2].held) << r.reason;
+    const Rigid3d& start = r.passes[1].cam_from_map;  // at the truth, the map frame's axes
+    const Eigen::Vector3d move = centre(r.cam_from_map) - centre(start);
+    // The solve's centre lies 0.4 m to the left (-x) and 1 m ahead (+z): across the forward axis
+    // the pass takes that share of the 0.4 m, along it nothing, and it keeps its orientation.
+    EXPECT_NEAR(move.x(), -0.4 * share, kNoisySolve);
+    const Eigen::Vector3d forward = start.rotation.inverse() * Eigen::Vector3d::UnitZ();
+    EXPECT_NEAR(move.dot(forward), 0.0, 1e-9);  // along the start's forward axis: nothing
+    EXPECT_NEAR(move.y(), 0.0, kNoisySolve);
+    EXPECT_LT(RotationAngle(r.cam_from_map, start), 1e-9);
+    if (share > 0.0) {
+      EXPECT_NE(r.reason.find("part of its solve's way across"), std::string::npos) << r.reason;
+    }
+  }
+  LocalizerOptions bad = Options();
+  bad.hold_low_inlier_passes = true;
+  bad.held_pass_takes_mlp = true;  // a held pass takes its MLP pose: no share of the solve
+  bad.held_pass_solve_share_across = 0.5;
+  EXPECT_THROW(bad.Check(), std::invalid_argument);
+  bad.held_pass_takes_mlp = false;
+  bad.held_pass_solve_share_across = -0.1;
+  EXPECT_THROW(bad.Check(), std::invalid_argument);
+}
+
 // localizer.flag_max_distance_from_prior_m: a good solve that ends further from the prior than
 // the bound is not flagged successful (its pose is kept); within it, or with the check off, it is.
 TEST_F(LocalizerRulesTest, AnEstimateFarFromThePriorIsNotFlaggedWhenAsked) {

@@ -59,6 +59,15 @@ Rigid3d WithForwardShare(const Rigid3d& from, const Rigid3d& solved, double shar
   return Rigid3d(solved.rotation, -(solved.rotation * (centre_from + move)));
 }
 
+// `pose` with its camera centre moved by `share` of `solved`'s move from `from` across `from`'s
+// forward axis (the move along it left out); its orientation unchanged.
+Rigid3d MovedAcross(const Rigid3d& pose, const Rigid3d& from, const Rigid3d& solved, double share) {
+  const Eigen::Vector3d across =
+      WithForwardShare(from, solved, 0.0).Inverse().translation - from.Inverse().translation;
+  const Eigen::Vector3d centre = pose.Inverse().translation + share * across;
+  return Rigid3d(pose.rotation, -(pose.rotation * centre));
+}
+
 // Whether a held pass moves its start towards its MLP pose (localizer.held_pass_mlp_share_t / _r).
 bool BlendsHeldPasses(const LocalizerOptions& o) {
   return o.held_pass_mlp_share_t > 0.0 || o.held_pass_mlp_share_r > 0.0;
@@ -67,8 +76,16 @@ bool BlendsHeldPasses(const LocalizerOptions& o) {
 // What a held pass did with its pose, for the status reason.
 const char* HeldPassOutcome(const LocalizerOptions& o) {
   if (o.held_pass_takes_mlp) return "took its MLP pose (localizer.held_pass_takes_mlp)";
+  const bool across = o.held_pass_solve_share_across > 0.0;
   if (BlendsHeldPasses(o)) {
-    return "moved its start towards its MLP pose (localizer.held_pass_mlp_share_t / _r)";
+    return across ? "moved its start towards its MLP pose and part of its solve's way across the "
+                    "forward axis (localizer.held_pass_mlp_share_t / _r, "
+                    "held_pass_solve_share_across)"
+                  : "moved its start towards its MLP pose (localizer.held_pass_mlp_share_t / _r)";
+  }
+  if (across) {
+    return "moved its start part of its solve's way across the forward axis "
+           "(localizer.held_pass_solve_share_across)";
   }
   return "kept its start (localizer.hold_low_inlier_passes)";
 }
@@ -106,6 +123,12 @@ void LocalizerOptions::Check() const {
   CheckInRange("localizer.min_inlier_ratio", min_inlier_ratio, 0.0, 1.0);
   CheckInRange("localizer.held_pass_mlp_share_t", held_pass_mlp_share_t, 0.0, 1.0);
   CheckInRange("localizer.solve_forward_share", solve_forward_share, 0.0, 1.0);
+  CheckInRange("localizer.held_pass_solve_share_across", held_pass_solve_share_across, 0.0, 1.0);
+  if (held_pass_takes_mlp && held_pass_solve_share_across > 0.0) {
+    throw std::invalid_argument(
+        "localizer.held_pass_solve_share_across moves a held pass's start by part of its solve; "
+        "with localizer.held_pass_takes_mlp a held pass takes its MLP pose instead: set one");
+  }
   CheckInRange("localizer.held_pass_mlp_share_r", held_pass_mlp_share_r, 0.0, 1.0);
   if (held_pass_takes_mlp && BlendsHeldPasses(*this)) {
     throw std::invalid_argument(
@@ -421,6 +444,9 @@ void Localizer::SolvePass(int pass, const Rigid3d& from, const DepthImage& depth
                           ? pr.mlp_cam_from_map
                           : TowardsPose(from, pr.mlp_cam_from_map, options_.held_pass_mlp_share_t,
                                         options_.held_pass_mlp_share_r);
+      if (options_.held_pass_solve_share_across > 0.0) {
+        outcome->next = MovedAcross(outcome->next, from, x, options_.held_pass_solve_share_across);
+      }
       outcome->covariance_valid = false;  // the solve's, not the start's
     }
   }

@@ -95,6 +95,11 @@ struct LocalizerOptions {
   /// than the start's (configs/eval/kitti_tracking.yaml, docs/real_frames.md). The reported
   /// covariance stays the solve's.
   double solve_forward_share = 1.0;
+  /// With hold_low_inlier_passes and without held_pass_takes_mlp: a held pass also moves its
+  /// camera centre by this share of its solve's move across the start's forward axis (0: none),
+  /// for flow whose solve fails the inlier check but still knows that direction better than the
+  /// start (configs/eval/kitti_tracking.yaml, docs/real_frames.md).
+  double held_pass_solve_share_across = 0.0;
   /// > 0: the success flag also needs the final estimate within this distance of the prior it
   /// started from (status kFarFromPrior otherwise): for a tracking prior, the prior's own bound
   /// (e.g. sqrt(3) x its per-axis bound), so that an estimate the prior rules out is not flagged
@@ -138,6 +143,7 @@ struct LocalizerOptions {
     v("held_pass_mlp_share_t", held_pass_mlp_share_t);
     v("held_pass_mlp_share_r", held_pass_mlp_share_r);
     v("solve_forward_share", solve_forward_share);
+    v("held_pass_solve_share_across", held_pass_solve_share_across);
     v("flag_max_distance_from_prior_m", flag_max_distance_from_prior_m);
   }
   void Check() const;
