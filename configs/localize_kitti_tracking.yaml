@@ -1,10 +1,11 @@
 # `lhmap localize` on real KITTI frames from a tracking prior (docs/real_frames.md): a start within
 # about +-0.3 m / +-1.5 deg, as a SLAM back-end's prediction gives it. configs/eval/kitti_tracking.yaml
-# includes these settings and measures them: the model fine-tuned on real frames, no forward search, and a
-# pass whose flow solve fails the inlier check keeps its start's camera centre (the network's
-# direct pose is good to ~0.35 m there, worse than such a start) and turns halfway to the network's
-# orientation (~1.0 deg off, better than such a start). For the protocol's +-2 m / +-10 deg use
-# configs/localize_kitti.yaml.
+# includes these settings and measures them: the model fine-tuned on real frames, no forward
+# search; a pass keeps its start's position along the camera's forward axis; a pass whose flow
+# solve fails the inlier check moves its camera centre only half its solve's way across that axis
+# (the network's direct pose is good to ~0.35 m there, worse than such a start) and turns halfway
+# to the network's orientation (~1.0 deg off, better than such a start). For the protocol's
+# +-2 m / +-10 deg use configs/localize_kitti.yaml.
 localizer:
   mode: hybrid
   passes: 3
@@ -27,6 +28,12 @@ localizer:
   # 0.227 m, interval of the difference [-0.061, -0.021] m (0.5: 0.240 m). From +-1 m and beyond
   # the solve's forward is the better one: leave it at 1 there.
   solve_forward_share: 0.0
+  # A held pass also moves its camera centre half of its solve's move across the forward axis:
+  # a solve that fails the inlier check still places the camera across the road better than
+  # such a start. Chosen on the same block (docs/training.md, "A solve's move along the forward
+  # axis"): pass 3 0.227 -> 0.200 m, interval [-0.045, -0.013] m (0.25: 0.205 m, 0.75: 0.216 m,
+  # 1: 0.212 m).
+  held_pass_solve_share_across: 0.5
   # The prior's own bound: +-0.3 m per axis is at most sqrt(3) x 0.3 = 0.52 m from the truth, so an
   # estimate further than that from the prior is one the prior rules out, and is not flagged
   # successful (set from the protocol's bound, not tuned). Set it to your prior's.

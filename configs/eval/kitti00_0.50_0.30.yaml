@@ -15,5 +15,8 @@ localizer:
   # ground step, as here; docs/training.md, "A solve's move along the forward axis"): 0.306 ->
   # 0.275 m after pass 3, interval [-0.061, -0.020] m.
   solve_forward_share: 0.0
+  # And a held pass moves half of its solve's way across that axis, as there: 0.275 -> 0.207 m, interval [-0.082, -0.051] m
+  # after pass 3 on the same block at the same ranges (the share chosen on the tracking prior's).
+  held_pass_solve_share_across: 0.5
 forward_search:
   before_pass: 0   # from starts within ~1 m the search gains nothing (configs/localize_kitti.yaml)

@@ -17,5 +17,8 @@ localizer:
   # ground step, as here; docs/training.md, "A solve's move along the forward axis"): 0.551 ->
   # 0.503 m after pass 3, interval [-0.076, -0.002] m.
   solve_forward_share: 0.0
+  # And a held pass moves half of its solve's way across that axis, as there: 0.503 -> 0.350 m, interval [-0.198, -0.105] m
+  # after pass 3 on the same block at the same ranges (the share chosen on the tracking prior's).
+  held_pass_solve_share_across: 0.5
 forward_search:
   before_pass: 0   # from starts within ~1 m the search gains nothing (configs/localize_kitti.yaml)
