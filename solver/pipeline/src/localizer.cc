@@ -36,6 +36,11 @@ Rigid3d ForwardShift(double metres) {
   return Rigid3d(Eigen::Quaterniond::Identity(), Eigen::Vector3d(0.0, 0.0, -metres));
 }
 
+// `pose`'s orientation with its camera centre at `centre` (map frame).
+Rigid3d WithCentre(const Rigid3d& pose, const Eigen::Vector3d& centre) {
+  return Rigid3d(pose.rotation, -(pose.rotation * centre));
+}
+
 // The pose share_t of the way from `from`'s camera centre to `to`'s and share_r of the way
 // (slerp) from its orientation to `to`'s; `from` itself, bit for bit, when both shares are 0.
 Rigid3d TowardsPose(const Rigid3d& from, const Rigid3d& to, double share_t, double share_r) {
@@ -47,25 +52,31 @@ Rigid3d TowardsPose(const Rigid3d& from, const Rigid3d& to, double share_t, doub
   return Rigid3d(rotation, -(rotation * centre));
 }
 
-// `solved` with its camera centre's move from `from`'s along `from`'s forward (optical) axis scaled
-// by `share` (1: the solve as it is; 0: the centre keeps `from`'s position along that axis). The
-// solve's orientation and its move across the axis are kept.
-Rigid3d WithForwardShare(const Rigid3d& from, const Rigid3d& solved, double share) {
-  if (share == 1.0) return solved;
-  const Eigen::Vector3d centre_from = from.Inverse().translation;
-  const Eigen::Vector3d forward = from.rotation.inverse() * Eigen::Vector3d::UnitZ();  // map frame
-  Eigen::Vector3d move = solved.Inverse().translation - centre_from;
-  move -= (1.0 - share) * move.dot(forward) * forward;
-  return Rigid3d(solved.rotation, -(solved.rotation * (centre_from + move)));
+// The move of `to`'s camera centre from `from`'s (map frame), split along `from`'s forward
+// (optical) axis and across it.
+struct CentreMove {
+  Eigen::Vector3d along, across;
+};
+CentreMove CentreMoveOf(const Rigid3d& from, const Rigid3d& to) {
+  const Eigen::Vector3d forward = from.rotation.inverse() * Eigen::Vector3d::UnitZ();
+  const Eigen::Vector3d move = to.Inverse().translation - from.Inverse().translation;
+  const Eigen::Vector3d along = move.dot(forward) * forward;
+  return {along, move - along};
 }
 
-// `pose` with its camera centre moved by `share` of `solved`'s move from `from` across `from`'s
-// forward axis (the move along it left out); its orientation unchanged.
+// `solved` with its camera centre's move from `from`'s along `from`'s forward axis scaled by
+// `share` (1: the solve as it is; 0: `from`'s position along that axis); its orientation and its
+// move across the axis kept.
+Rigid3d WithForwardShare(const Rigid3d& from, const Rigid3d& solved, double share) {
+  if (share == 1.0) return solved;
+  const CentreMove move = CentreMoveOf(from, solved);
+  return WithCentre(solved, from.Inverse().translation + share * move.along + move.across);
+}
+
+// `pose` moved by `share` of `solved`'s move from `from` across `from`'s forward axis (nothing
+// along it); its orientation unchanged.
 Rigid3d MovedAcross(const Rigid3d& pose, const Rigid3d& from, const Rigid3d& solved, double share) {
-  const Eigen::Vector3d across =
-      WithForwardShare(from, solved, 0.0).Inverse().translation - from.Inverse().translation;
-  const Eigen::Vector3d centre = pose.Inverse().translation + share * across;
-  return Rigid3d(pose.rotation, -(pose.rotation * centre));
+  return WithCentre(pose, pose.Inverse().translation + share * CentreMoveOf(from, solved).across);
 }
 
 // Whether a held pass moves its start towards its MLP pose (localizer.held_pass_mlp_share_t / _r).
@@ -122,18 +133,18 @@ void LocalizerOptions::Check() const {
   CheckInRange("localizer.max_pass_step_m", max_pass_step_m, 0.01, 1e4);
   CheckInRange("localizer.min_inlier_ratio", min_inlier_ratio, 0.0, 1.0);
   CheckInRange("localizer.held_pass_mlp_share_t", held_pass_mlp_share_t, 0.0, 1.0);
+  CheckInRange("localizer.held_pass_mlp_share_r", held_pass_mlp_share_r, 0.0, 1.0);
+  if (held_pass_takes_mlp && BlendsHeldPasses(*this)) {
+    throw std::invalid_argument(
+        "localizer.held_pass_mlp_share_t / _r blend a held pass's start with its MLP pose; with "
+        "localizer.held_pass_takes_mlp the pass takes the MLP pose whole: set one or the other");
+  }
   CheckInRange("localizer.solve_forward_share", solve_forward_share, 0.0, 1.0);
   CheckInRange("localizer.held_pass_solve_share_across", held_pass_solve_share_across, 0.0, 1.0);
   if (held_pass_takes_mlp && held_pass_solve_share_across > 0.0) {
     throw std::invalid_argument(
         "localizer.held_pass_solve_share_across moves a held pass's start by part of its solve; "
         "with localizer.held_pass_takes_mlp a held pass takes its MLP pose instead: set one");
-  }
-  CheckInRange("localizer.held_pass_mlp_share_r", held_pass_mlp_share_r, 0.0, 1.0);
-  if (held_pass_takes_mlp && BlendsHeldPasses(*this)) {
-    throw std::invalid_argument(
-        "localizer.held_pass_mlp_share_t / _r blend a held pass's start with its MLP pose; with "
-        "localizer.held_pass_takes_mlp the pass takes the MLP pose whole: set one or the other");
   }
   CheckInRange("localizer.flag_max_distance_from_prior_m", flag_max_distance_from_prior_m, 0.0,
                1e4);
