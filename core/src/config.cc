@@ -79,12 +79,16 @@ struct MergedTree {
   config_internal::KeyOrigins origins;
 };
 
+// Whether dotted `key` is `path` or lies below it ("a.b" is under "a", "ab" is not).
+bool IsUnder(const std::string& key, const std::string& path) {
+  return key.compare(0, path.size(), path) == 0 &&
+         (key.size() == path.size() || key[path.size()] == '.');
+}
+
 void EraseOrigins(const std::string& path, config_internal::KeyOrigins* origins) {
   for (auto it = origins->lower_bound(path); it != origins->end();) {
-    const std::string& key = it->first;
-    if (key.compare(0, path.size(), path) != 0) break;
-    const bool under = key.size() == path.size() || key[path.size()] == '.';
-    it = under ? origins->erase(it) : std::next(it);
+    if (it->first.compare(0, path.size(), path) != 0) break;  // sorted: past path's keys
+    it = IsUnder(it->first, path) ? origins->erase(it) : std::next(it);
   }
 }
 
@@ -122,16 +126,14 @@ void MergeInto(YAML::Node dst, const YAML::Node& src, const std::string& prefix,
     // The key node itself moves over, so that messages give its own line.
     if (existing.IsDefined()) dst.remove(key);
     dst[item.first] = item.second;
+    // Its keys now come from src: src_file, unless src had them from a file of its own.
     EraseOrigins(path, dst_origins);
-    config_internal::KeyOrigins own;
-    RecordOrigins(item.second, path, src_file, &own);
-    own[path] = src_file;
+    (*dst_origins)[path] = src_file;
+    RecordOrigins(item.second, path, src_file, dst_origins);
     for (auto it = src_origins.lower_bound(path); it != src_origins.end(); ++it) {
       if (it->first.compare(0, path.size(), path) != 0) break;
-      if (it->first.size() == path.size() || it->first[path.size()] == '.')
-        own[it->first] = it->second;
+      if (IsUnder(it->first, path)) (*dst_origins)[it->first] = it->second;
     }
-    for (const auto& [k, file] : own) (*dst_origins)[k] = file;
   }
 }
 
