@@ -69,13 +69,17 @@ SweepMotion SequenceMotion::At(size_t index) const {
   return m;
 }
 
+Rigid3d SweepMotion::VeloFromVeloAt(double offset_s) const {
+  if (offset_s == 0.0) return Rigid3d();
+  return offset_s > 0.0 ? Interpolate(Rigid3d(), velo_from_later_velo, offset_s / later_dt_s)
+                        : Interpolate(Rigid3d(), velo_from_earlier_velo, -offset_s / earlier_dt_s);
+}
+
 Rigid3d SequenceMotion::MapFromVeloAt(size_t index, double offset_s) const {
-  const SweepMotion m = At(index);
+  const SweepMotion m = At(index);  // checks the index
   const Rigid3d& here = map_from_velo_[index];
   if (offset_s == 0.0) return here;
-  return offset_s > 0.0
-             ? here * Interpolate(Rigid3d(), m.velo_from_later_velo, offset_s / m.later_dt_s)
-             : here * Interpolate(Rigid3d(), m.velo_from_earlier_velo, -offset_s / m.earlier_dt_s);
+  return here * m.VeloFromVeloAt(offset_s);
 }
 
 }  // namespace lhmap

@@ -27,9 +27,7 @@ SweepDeskew::SweepDeskew(const SweepMotion& motion)
   for (int b = 0; b < kBins; ++b) {
     const double azimuth = -kPi + (b + 0.5) * (2.0 * kPi / kBins);
     const double s = OffsetOfAzimuth(azimuth, sweep_period_s_);
-    const Rigid3d velo_from_point_time =
-        s >= 0.0 ? Interpolate(Rigid3d(), motion.velo_from_later_velo, s / motion.later_dt_s)
-                 : Interpolate(Rigid3d(), motion.velo_from_earlier_velo, -s / motion.earlier_dt_s);
+    const Rigid3d velo_from_point_time = motion.VeloFromVeloAt(s);  // s is never 0 at a bin
     rotation_[b] = velo_from_point_time.rotation.toRotationMatrix().cast<float>();
     translation_[b] = velo_from_point_time.translation.cast<float>();
   }

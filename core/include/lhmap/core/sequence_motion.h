@@ -19,6 +19,10 @@ struct SweepMotion {
   double earlier_dt_s = 0.1;
   double later_dt_s = 0.1;
   double sweep_period_s = 0.1;  // one turn of the scanner
+
+  /// The sensor's pose `offset_s` after the frame's time, in the frame's sensor frame: that share
+  /// of the way (slerp and linear) to the neighbour on that side; the identity at offset 0.
+  Rigid3d VeloFromVeloAt(double offset_s) const;
 };
 
 /// One sensor pose per frame (map_from_velo) and the frames' times, checked once.
