@@ -37,8 +37,8 @@ struct LocalizerConfig {
 
 struct LocalizeArgs {
   ConfigArgs config;
-  std::string dataset, sequence = "00", map, edge_map, poses, out, errors, perturbations,
-                       perturb = "2,10", mode;
+  std::string dataset, sequence = "00", map, edge_map, poses, out, errors, covariances,
+                       perturbations, perturb = "2,10", mode;
   int frame = -1, first = 0, count = -1, step = 1;
   uint64_t seed = 1;
   bool quiet = false;
@@ -59,6 +59,7 @@ void RunLocalize(const LocalizeArgs& args) {
   lc.localizer.Check();
   CheckWritableFolder(args.out);
   if (!args.errors.empty()) CheckWritableFolder(args.errors);
+  if (!args.covariances.empty()) CheckWritableFolder(args.covariances);
 
   const KittiSequence sequence(args.dataset, args.sequence, args.poses);
   std::vector<FramePerturbation> perturbations;
@@ -89,16 +90,18 @@ void RunLocalize(const LocalizeArgs& args) {
   }
   pipeline::WriteEstimatedPoses(args.out, sequence, runs);
   if (!args.errors.empty()) pipeline::WriteErrorsCsv(args.errors, runs);
+  if (!args.covariances.empty()) pipeline::WriteCovariancesCsv(args.covariances, runs);
   int ok = 0;
   for (const pipeline::FrameRun& r : runs) ok += r.result.success ? 1 : 0;
   const pipeline::PassStats init = pipeline::ComputePassStats(runs, 0);
   const pipeline::PassStats last = pipeline::ComputePassStats(runs, lc.localizer.passes);
   std::printf(
       "localized %zu frame(s), %d flagged successful (mode %s, %d passes)\n"
-      "median error: initial %.3f m / %.3f deg -> %.3f m / %.3f deg\nwrote %s%s%s\n",
+      "median error: initial %.3f m / %.3f deg -> %.3f m / %.3f deg\nwrote %s%s%s%s%s\n",
       runs.size(), ok, EnumToString(lc.localizer.mode).c_str(), lc.localizer.passes,
       init.median_t_m, init.median_r_deg, last.median_t_m, last.median_r_deg, args.out.c_str(),
-      args.errors.empty() ? "" : " and ", args.errors.c_str());
+      args.errors.empty() ? "" : ", ", args.errors.c_str(), args.covariances.empty() ? "" : ", ",
+      args.covariances.c_str());
   if (runs.size() == 1 && !runs[0].result.success) {
     std::printf("not successful: %s\n", runs[0].result.reason.c_str());
   }
@@ -129,11 +132,11 @@ void RunEvaluate(const EvaluateArgs& args) {
   const pipeline::EvalReport report =
       pipeline::Evaluate(eval, lc.localizer, lc.Networks(), !args.quiet);
   effective.Save(eval.out_dir + "/eval.yaml");
-  std::printf("%s\n%s\n%s%s%s\nwrote %s, %s and %s\n", report.table_markdown.c_str(),
+  std::printf("%s\n%s\n%s%s%s\n\n%s\nwrote %s, %s and %s\n", report.table_markdown.c_str(),
               report.axes_markdown.c_str(), report.timing_markdown.c_str(),
               report.edge_note.empty() ? "" : "\n", report.edge_note.c_str(),
-              report.report_path.c_str(), report.json_path.c_str(),
-              report.perturbations_path.c_str());
+              report.covariance_markdown.c_str(), report.report_path.c_str(),
+              report.json_path.c_str(), report.perturbations_path.c_str());
 }
 
 }  // namespace
@@ -168,6 +171,9 @@ void RegisterLocalize(CLI::App& app) {
   sub->add_option("--mode", args->mode, "mlp | ceres | hybrid (default: localizer.mode)");
   sub->add_option("--out", args->out, "Estimated poses to write (KITTI poses format)")->required();
   sub->add_option("--errors", args->errors, "Per-frame, per-pass error CSV to write");
+  sub->add_option("--covariances", args->covariances,
+                  "Per-frame CSV to write: status, success flag, NEES and the 6x6 covariance "
+                  "(docs/localizer.md)");
   sub->add_flag("--quiet", args->quiet, "No progress bar");
   sub->callback([args] { RunLocalize(*args); });
 }

@@ -447,11 +447,21 @@ TEST(Cli, LocalizeAndEvaluateWithTheShippedModel) {
   const std::string common = "--dataset " + dir / "data" + " --map " + dir / "map.pcd" +
                              " --set localizer.resize_scale=1 --set localizer.models=[" +
                              std::string(LHMAP_SOURCE_DIR) + "/models/posenet_cpu.ckpt] --quiet";
-  CliRun r = RunCli("localize " + common + " --frame 1 --perturb 0.5,2 --seed 3 --out " +
-                    dir / "poses.txt --errors " + dir / "errors.csv");
+  CliRun r =
+      RunCli("localize " + common + " --frame 1 --perturb 0.5,2 --seed 3 --out " +
+             dir / "poses.txt --errors " + dir / "errors.csv --covariances " + dir / "cov.csv");
   ASSERT_EQ(r.exit_code, 0) << r.out;
   EXPECT_NE(r.out.find("localized 1 frame(s)"), std::string::npos) << r.out;
   EXPECT_EQ(ReadKittiPoses(dir / "poses.txt").size(), 1u);
+  // The covariances: the header, then frame 1's status, flag and 36 entries of a covariance
+  // whose diagonal is positive.
+  const std::vector<std::string> cov_rows = SplitLines(ReadTextFile(dir / "cov.csv"));
+  ASSERT_EQ(cov_rows.size(), 2u);
+  EXPECT_EQ(cov_rows[0].rfind("frame,status,success,nees,c00,c01,", 0), 0u) << cov_rows[0];
+  const std::vector<std::string> cov = test::SplitCsvFields(cov_rows[1]);
+  ASSERT_EQ(cov.size(), 40u) << cov_rows[1];
+  EXPECT_EQ(cov[0], "1");
+  for (int k = 0; k < 6; ++k) EXPECT_GT(std::stod(cov[4 + 7 * k]), 0.0) << cov_rows[1];
   const std::string errors = ReadTextFile(dir / "errors.csv");
   EXPECT_EQ(errors.rfind("frame,pass,translation_error_m,rotation_error_deg,success,"
                          "mlp_translation_error_m,mlp_rotation_error_deg,correspondences,inliers,"

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <nlohmann/json.hpp>
 
@@ -86,6 +87,63 @@ TEST(ErrorsCsvTest, TheGroundColumnSaysWhereTheGroundStepRan) {
     ASSERT_EQ(fields.size(), header.size()) << rows[i + 1];
     EXPECT_EQ(fields[column], expected[i]) << rows[i + 1];
   }
+}
+
+// The NEES of known errors against known covariances, which frames the consistency counts, and
+// the covariances CSV.
+TEST(CovarianceConsistencyTest, NeesOfKnownErrorsAndCovariances) {
+  const Rigid3d gt(
+      Eigen::Quaterniond(Eigen::AngleAxisd(0.3, Eigen::Vector3d(1, 2, 3).normalized())),
+      Eigen::Vector3d(4, -1, 7));
+  constexpr double kSigmaT = 0.2, kSigmaR = 0.01;  // m, rad
+  Matrix6d cov = Matrix6d::Zero();
+  cov.diagonal() << kSigmaR * kSigmaR, kSigmaR * kSigmaR, kSigmaR * kSigmaR, kSigmaT * kSigmaT,
+      kSigmaT * kSigmaT, kSigmaT * kSigmaT;
+  // Errors of 1, 2 and 3 sigma along the forward axis plus 1 sigma of pitch: NEES 2, 5 and 10;
+  // a fourth frame of 4 sigma (NEES 17) not flagged successful, a fifth flagged but stopped (a
+  // zero covariance).
+  std::vector<FrameRun> runs;
+  for (const double k : {1.0, 2.0, 3.0, 4.0, 0.0}) {
+    FrameRun r;
+    r.frame = runs.size();
+    r.gt_cam_from_map = gt;
+    r.result.cam_from_map =
+        Rigid3d(Eigen::Quaterniond(Eigen::AngleAxisd(kSigmaR, Eigen::Vector3d::UnitX())),
+                Eigen::Vector3d(0, 0, k * kSigmaT)) *
+        gt;
+    r.result.covariance = k > 0.0 ? cov : Matrix6d::Zero();
+    r.result.success = k != 4.0;
+    r.result.status = k == 4.0 ? LocalizationStatus::kLowInliers : LocalizationStatus::kOk;
+    runs.push_back(r);
+  }
+  constexpr double kTol = 1e-9;
+  EXPECT_NEAR(FrameNees(runs[1]), 5.0, kTol);
+  EXPECT_NEAR(FrameNees(runs[3]), 17.0, kTol);
+  EXPECT_TRUE(std::isnan(FrameNees(runs[4])));
+  const CovarianceConsistency c = ComputeCovarianceConsistency(runs);
+  EXPECT_EQ(c.frames, 3);
+  EXPECT_NEAR(c.median_nees, 5.0, kTol);
+  EXPECT_NEAR(c.within_95, 1.0, kTol);  // 10 <= 12.59; the 17 is not flagged
+
+  test::TempDir dir;
+  WriteCovariancesCsv(dir / "cov.csv", runs);
+  const std::vector<std::string> rows = SplitLines(ReadTextFile(dir / "cov.csv"));
+  ASSERT_EQ(rows.size(), 6u);
+  const std::vector<std::string> header = test::SplitCsvFields(rows[0]);
+  ASSERT_EQ(header.size(), 40u);
+  EXPECT_EQ(header[3], "nees");
+  EXPECT_EQ(header[4], "c00");
+  EXPECT_EQ(header[39], "c55");
+  const std::vector<std::string> low = test::SplitCsvFields(rows[4]);
+  ASSERT_EQ(low.size(), 40u);
+  EXPECT_EQ(low[1], "low_inliers");
+  EXPECT_EQ(low[2], "0");
+  EXPECT_NEAR(std::stod(low[3]), 17.0, 1e-3);
+  EXPECT_NEAR(std::stod(low[4 + 21]), kSigmaT * kSigmaT, 1e-12);  // c33
+  EXPECT_EQ(std::stod(low[4 + 22]), 0.0);                         // c34
+  const std::vector<std::string> stopped = test::SplitCsvFields(rows[5]);
+  ASSERT_EQ(stopped.size(), 40u);
+  EXPECT_EQ(stopped[3], "");
 }
 
 TEST(LocalizerConfigTest, ModesAreReadAndWrittenByName) {

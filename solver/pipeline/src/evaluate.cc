@@ -57,8 +57,8 @@ std::vector<FramePerturbation> PreparePerturbations(const EvalOptions& eval,
   return perturbations;  // never empty: SelectFrames throws on an empty selection
 }
 
-// Statistics of a run from its frames: errors per pass, stage-time quantiles, success rate, and
-// the edge alignment's share and time.
+// Statistics of a run from its frames: errors per pass, stage-time quantiles, success rate, the
+// edge alignment's share and time, the ground step's share and the covariances' consistency.
 void Summarize(int passes, EvalRun* run) {
   run->passes.clear();
   for (int pass = 0; pass <= passes; ++pass) {
@@ -90,6 +90,7 @@ void Summarize(int passes, EvalRun* run) {
   }
   run->has_ground = ground_ran > 0;
   run->ground_snapped_rate = snapped / static_cast<double>(run->frames.size());
+  run->covariance = ComputeCovarianceConsistency(run->frames);
 }
 
 // One mode on one map over the perturbations' frames.
@@ -124,12 +125,13 @@ EvalRun SameFramesRun(const EvalRun& first, int step, int passes) {
   return same;
 }
 
-// Per-run files: the errors CSV and the estimated poses.
+// Per-run files: the errors and covariances CSVs and the estimated poses.
 void WriteRunFiles(const std::string& out_dir, const KittiSequence& sequence,
                    const std::vector<EvalRun>& runs) {
   for (const EvalRun& run : runs) {
     const std::string stem = out_dir + "/" + SafeName(run.name);
     WriteErrorsCsv(stem + "_errors.csv", run.frames);
+    WriteCovariancesCsv(stem + "_covariances.csv", run.frames);
     WriteEstimatedPoses(stem + "_poses.txt", sequence, run.frames);
   }
 }

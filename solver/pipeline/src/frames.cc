@@ -1,9 +1,11 @@
 #include "lhmap/pipeline/frames.h"
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <stdexcept>
 
+#include "lhmap/core/enum_names.h"
 #include "lhmap/core/io.h"
 #include "lhmap/core/progress.h"
 #include "lhmap/pipeline/statistics.h"
@@ -92,6 +94,31 @@ void WriteErrorsCsv(const std::string& path, const std::vector<FrameRun>& runs) 
       }
       csv += reason + "\n";
     }
+  }
+  WriteTextFileAtomically(path, csv);
+}
+
+void WriteCovariancesCsv(const std::string& path, const std::vector<FrameRun>& runs) {
+  std::string csv = "frame,status,success,nees";
+  for (int i = 0; i < 6; ++i) {
+    for (int j = 0; j < 6; ++j) csv += ",c" + std::to_string(i) + std::to_string(j);
+  }
+  csv += "\n";
+  for (const FrameRun& r : runs) {
+    char buf[64];
+    std::snprintf(buf, sizeof(buf), "%zu,%s,%d,", r.frame, EnumToString(r.result.status).c_str(),
+                  r.result.success ? 1 : 0);
+    csv += buf;
+    const double nees = FrameNees(r);
+    if (std::isfinite(nees)) {
+      std::snprintf(buf, sizeof(buf), "%.4f", nees);
+      csv += buf;
+    }
+    for (int k = 0; k < 36; ++k) {
+      std::snprintf(buf, sizeof(buf), ",%.9g", r.result.covariance(k / 6, k % 6));
+      csv += buf;
+    }
+    csv += "\n";
   }
   WriteTextFileAtomically(path, csv);
 }

@@ -9,6 +9,11 @@
 namespace lhmap::pipeline {
 namespace {
 
+constexpr const char* kCovarianceIntro =
+    "NEES: each flagged frame's error against its reported covariance, e^T C^-1 e in the tangent "
+    "of docs/conventions.md (6 degrees of freedom). A median above the consistent one means "
+    "covariances that claim more than the estimates hold; per frame in *_covariances.csv.";
+
 bool IsSameFramesRun(const EvalRun& run) {
   return run.name.find("same frames") != std::string::npos;
 }
@@ -97,6 +102,21 @@ std::string AxesTable(const std::vector<EvalRun>& runs) {
   return axes;
 }
 
+// Per run: how well the covariances of the frames flagged successful describe their errors.
+std::string CovarianceTable(const std::vector<EvalRun>& runs) {
+  std::string table =
+      "| run | flagged frames with a covariance | median NEES (" + Format("%.2f", kNeesMedian) +
+      " if consistent) | within the 95% bound (95% if consistent) |\n|---|---|---|---|\n";
+  for (const EvalRun& run : runs) {
+    if (IsSameFramesRun(run)) continue;
+    const CovarianceConsistency& c = run.covariance;
+    table += "| " + run.name + " | " + std::to_string(c.frames) + " | " +
+             (c.frames > 0 ? Format("%.2f", c.median_nees) : std::string("-")) + " | " +
+             (c.frames > 0 ? Format("%.1f%%", 100 * c.within_95) : std::string("-")) + " |\n";
+  }
+  return table;
+}
+
 // A Markdown table as an HTML one (the header row as <th>).
 std::string HtmlTable(const std::string& markdown_table) {
   std::string html = "<table border=\"1\" cellpadding=\"4\">\n";
@@ -118,13 +138,14 @@ std::string HtmlTable(const std::string& markdown_table) {
 }
 
 std::string MarkdownReport(const ReportContext& c, const EvalReport& r) {
-  std::string md = "# lhmap evaluation\n\n" + c.intro + "\n\n## Errors\n\n" + r.table_markdown +
-                   "\n## Errors per axis (camera frame)\n\n" + r.axes_markdown +
-                   "\n## Time per stage\n\n" + r.timing_markdown +
-                   (r.edge_note.empty() ? "" : "\n" + r.edge_note + "\n") +
-                   "\n## Error CDFs\n\n![translation](cdf_translation.png)\n"
-                   "![rotation](cdf_rotation.png)\n\n## Overlays (ground truth, initial, "
-                   "estimate)\n\n";
+  std::string md =
+      "# lhmap evaluation\n\n" + c.intro + "\n\n## Errors\n\n" + r.table_markdown +
+      "\n## Errors per axis (camera frame)\n\n" + r.axes_markdown + "\n## Time per stage\n\n" +
+      r.timing_markdown + (r.edge_note.empty() ? "" : "\n" + r.edge_note + "\n") +
+      "\n## Covariance consistency\n\n" + kCovarianceIntro + "\n\n" + r.covariance_markdown +
+      "\n## Error CDFs\n\n![translation](cdf_translation.png)\n"
+      "![rotation](cdf_rotation.png)\n\n## Overlays (ground truth, initial, "
+      "estimate)\n\n";
   for (const std::string& f : c.overlay_files) md += "![" + f + "](" + f + ")\n";
   return md;
 }
@@ -137,6 +158,8 @@ std::string HtmlReport(const ReportContext& c, const EvalReport& r) {
       "<h2>Errors per axis (camera frame)</h2>\n" + HtmlTable(r.axes_markdown) +
       "<h2>Time per stage</h2>\n" + HtmlTable(r.timing_markdown) +
       (r.edge_note.empty() ? "" : "<p>" + r.edge_note + "</p>\n") +
+      "<h2>Covariance consistency</h2>\n<p>" + kCovarianceIntro + "</p>\n" +
+      HtmlTable(r.covariance_markdown) +
       "<h2>Error CDFs</h2>\n<img src=\"cdf_translation.png\"> <img "
       "src=\"cdf_rotation.png\">\n<h2>Overlays (ground truth, initial, "
       "estimate)</h2>\n";
@@ -179,6 +202,9 @@ nlohmann::ordered_json RunJson(const EvalRun& run) {
   for (const PassStats& s : run.passes) iterations.push_back(PassStatsJson(s));
   if (run.has_edge_alignment) j["before_edge_alignment"] = PassStatsJson(run.before_edge_alignment);
   if (run.has_ground) j["ground_snapped_rate"] = run.ground_snapped_rate;
+  j["covariance"] = {{"flagged_frames", run.covariance.frames},
+                     {"median_nees", run.covariance.median_nees},
+                     {"within_95", run.covariance.within_95}};
   return j;
 }
 
@@ -189,6 +215,7 @@ void RenderTables(EvalReport* report) {
   report->timing_markdown = TimingTable(report->runs);
   report->edge_note = EdgeNote(report->runs);
   report->axes_markdown = AxesTable(report->runs);
+  report->covariance_markdown = CovarianceTable(report->runs);
 }
 
 void WriteReport(const std::string& out_dir, const std::string& format, const ReportContext& c,

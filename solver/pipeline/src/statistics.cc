@@ -1,7 +1,9 @@
 #include "lhmap/pipeline/statistics.h"
 
+#include <Eigen/Cholesky>
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numeric>
 
 namespace lhmap::pipeline {
@@ -17,6 +19,36 @@ double Quantile(std::vector<double> v, double q) {
   const size_t lo = static_cast<size_t>(std::floor(at));
   const size_t hi = std::min(lo + 1, v.size() - 1);
   return v[lo] + (at - lo) * (v[hi] - v[lo]);
+}
+
+double FrameNees(const FrameRun& run) {
+  const LocalizationResult& r = run.result;
+  // A run that stopped early keeps a zero covariance, which fails the factorization.
+  const Eigen::LLT<Matrix6d> llt(r.covariance);
+  if (!r.covariance.allFinite() || llt.info() != Eigen::Success) {
+    return std::numeric_limits<double>::quiet_NaN();
+  }
+  const Rigid3d err = r.cam_from_map * run.gt_cam_from_map.Inverse();
+  Vector6d e;
+  e << QuaternionToRotationVector(err.rotation), err.translation;
+  return e.dot(llt.solve(e));
+}
+
+CovarianceConsistency ComputeCovarianceConsistency(const std::vector<FrameRun>& frames) {
+  std::vector<double> nees;
+  for (const FrameRun& f : frames) {
+    if (!f.result.success) continue;
+    const double x = FrameNees(f);
+    if (std::isfinite(x)) nees.push_back(x);
+  }
+  CovarianceConsistency c;
+  c.frames = static_cast<int>(nees.size());
+  c.median_nees = Quantile(nees, 0.5);
+  if (!nees.empty()) {
+    c.within_95 = std::count_if(nees.begin(), nees.end(), [](double x) { return x <= kNees95; }) /
+                  static_cast<double>(nees.size());
+  }
+  return c;
 }
 
 Quantiles TimeQuantiles(const std::vector<FrameRun>& frames, double StageTimes::*stage) {

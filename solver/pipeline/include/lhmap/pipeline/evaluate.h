@@ -77,6 +77,7 @@ struct EvalRun {
   double ground_snapped_rate = 0;
   Quantiles preprocess_ms, network_ms, solver_ms, total_ms;  // per frame, all passes
   double success_rate = 0;
+  CovarianceConsistency covariance;  // of the frames flagged successful
   std::vector<FrameRun> frames;
 };
 
@@ -87,13 +88,15 @@ struct EvalReport {
   std::string perturbations_source;
   std::string table_markdown, timing_markdown;  // what the report shows
   std::string axes_markdown;                    // initial and last pass, per axis
+  std::string covariance_markdown;  // the covariances' consistency, per run (statistics.h)
   std::string edge_note;  // edge alignment's time and share of frames moved, and the ground step's
                           // share of frames snapped, per run ("" without either)
 };
 
 /// The whole protocol: perturbation file (drawn and written, or read), every mode on the map (and
 /// hybrid on the full map when given), statistics, report (Markdown/HTML with the table, CDF plots
-/// and overlays), JSON, per-frame CSVs and KITTI poses, all under eval.out_dir.
+/// and overlays), JSON, per-frame CSVs (errors, covariances) and KITTI poses, all under
+/// eval.out_dir.
 EvalReport Evaluate(const EvalOptions& eval, const LocalizerOptions& localizer,
                     const PoseNetworkSource& networks, bool progress);
 

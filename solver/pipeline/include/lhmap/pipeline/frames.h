@@ -41,5 +41,11 @@ void WriteEstimatedPoses(const std::string& path, const KittiSequence& sequence,
 /// road plane; success and reason are the frame's).
 /// Written atomically.
 void WriteErrorsCsv(const std::string& path, const std::vector<FrameRun>& runs);
+/// Per frame: frame,status,success,nees,c00,...,c55: the result's status (its EnumNames name), its
+/// success flag, the NEES of its final estimate against the ground truth (statistics.h; empty
+/// where its covariance is not positive definite, e.g. a run that stopped early) and its 6x6
+/// covariance row by row (cij: row i, column j), in the tangent of docs/conventions.md of
+/// cam_from_map for camera 2 ([rx ry rz] rad, then [tx ty tz] m). Written atomically.
+void WriteCovariancesCsv(const std::string& path, const std::vector<FrameRun>& runs);
 
 }  // namespace lhmap::pipeline

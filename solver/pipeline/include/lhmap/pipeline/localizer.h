@@ -211,6 +211,17 @@ enum class LocalizationStatus {
   kLowInliers,
   kFarFromPrior,  // LocalizerOptions::flag_max_distance_from_prior_m
 };
+/// The names a status has in files (EnumToString: the covariances CSV).
+inline constexpr std::array<std::pair<LocalizationStatus, const char*>, 7> EnumNames(
+    LocalizationStatus) {
+  return {{{LocalizationStatus::kOk, "ok"},
+           {LocalizationStatus::kNoMap, "no_map"},
+           {LocalizationStatus::kBadPrior, "bad_prior"},
+           {LocalizationStatus::kDiverged, "diverged"},
+           {LocalizationStatus::kSolveFailed, "solve_failed"},
+           {LocalizationStatus::kLowInliers, "low_inliers"},
+           {LocalizationStatus::kFarFromPrior, "far_from_prior"}}};
+}
 
 struct LocalizationResult {
   bool success = false;

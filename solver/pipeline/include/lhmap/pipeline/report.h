@@ -10,7 +10,8 @@
 
 namespace lhmap::pipeline {
 
-/// Fills report->table_markdown, timing_markdown, axes_markdown and edge_note from its runs.
+/// Fills report->table_markdown, timing_markdown, axes_markdown, edge_note and
+/// covariance_markdown from its runs.
 void RenderTables(EvalReport* report);
 
 /// What the report says beyond the runs.

@@ -28,6 +28,24 @@ struct Quantiles {
 PassStats ComputePassStats(const std::vector<FrameRun>& frames, int pass,
                            bool before_edge_alignment = false);
 
+/// How well the reported covariances describe the errors, over the frames flagged successful: each
+/// frame's normalized estimation error squared (NEES) e^T C^-1 e, e = Minus(estimate, truth) in
+/// the tangent of docs/conventions.md and C its result's covariance. For covariances that describe
+/// the errors (6 degrees of freedom) the median is 5.35 and 95% lie within 12.59; larger NEES
+/// means a covariance that claims more than the estimate holds.
+struct CovarianceConsistency {
+  int frames = 0;          // flagged successful with a positive-definite covariance
+  double median_nees = 0;  // 0 for no frames
+  double within_95 = 0;    // share of them with NEES <= kNees95
+};
+constexpr double kNeesMedian = 5.348;  // the chi-square distribution's with 6 degrees of freedom
+constexpr double kNees95 = 12.592;     // its 95% quantile
+
+/// The NEES of one frame's final estimate; NaN where it stopped early (no covariance) or its
+/// covariance is not positive definite.
+double FrameNees(const FrameRun& run);
+CovarianceConsistency ComputeCovarianceConsistency(const std::vector<FrameRun>& frames);
+
 /// Per-frame milliseconds of one stage (`stage` null: the total), median and p95.
 Quantiles TimeQuantiles(const std::vector<FrameRun>& frames, double StageTimes::*stage);
 
