@@ -15,6 +15,8 @@ localizer:
   resize_scale: 0.5       # as in training (cpu preset)
   prior_sigma_t_m: 0.3    # the MLP pose as prior, per axis
   prior_sigma_r_deg: 1.0
+  covariance_scale: 20.0  # the reported covariance: the solve's times this (its flow errors are
+                          # correlated; chosen on val04: docs/training.md, "The covariance's scale")
   use_heat: true
   max_flow_px: 200
   max_correspondences: 4000   # evenly thinned beyond this (0: all)

@@ -14,6 +14,12 @@ localizer:
   # validation block: 0.81 m against 1.81 m keeping the start and 1.08 m with min_inlier_ratio 0.1).
   hold_low_inlier_passes: true
   held_pass_takes_mlp: true
+  # The solve's covariance times this is what the result reports: on real frames the flow's errors
+  # are correlated across the image far more than in simulation. Chosen on the raw drive's
+  # validation block (9 seeds, 135 runs, the 39 flagged; docs/training.md, "The covariance's
+  # scale") so that the flagged frames' median NEES is about the consistent 5.35: 5.32 (7153 with
+  # 1, 8.9 with 1300, 6.7 with 2500).
+  covariance_scale: 5000
 forward_search:
   # Before pass 3 the estimate moves along the camera's forward axis to where the network's flow
   # is shortest (docs/localizer.md, "The forward search"): the fine-tuned network hardly corrects

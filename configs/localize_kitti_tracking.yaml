@@ -38,6 +38,12 @@ localizer:
   # estimate further than that from the prior is one the prior rules out, and is not flagged
   # successful (set from the protocol's bound, not tuned). Set it to your prior's.
   flag_max_distance_from_prior_m: 0.52
+  # The solve's covariance times this is what the result reports (along the forward axis, where
+  # the pass keeps its start, prior_sigma_t_m stands for the start's spread). Chosen on the raw
+  # drive's validation block (9 seeds, 135 runs, the 45 flagged; docs/training.md, "The
+  # covariance's scale") so that the flagged frames' median NEES is about the consistent 5.35:
+  # 5.13 (2730 with 1, 8.8 with 500, 6.1 with 1000).
+  covariance_scale: 2000
 # The road below the camera (docs/localizer.md, "The ground step"): after the last pass the
 # estimate's height, pitch and roll are set from the road plane in the map below it. The rig's
 # values are the raw drive's camera 2 (2011_09_26), measured by `lhmap calibrate-ground` on frames

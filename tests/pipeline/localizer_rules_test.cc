@@ -433,6 +433,85 @@ TEST_F(LocalizerRulesTest, ASolvesMoveAlongTheForwardAxisIsScaledByTheShare) {
   EXPECT_THROW(bad.Check(), std::invalid_argument);
 }
 
+// localizer.covariance_scale multiplies the solve's covariance; the prior's spread, reported where
+// no solve is taken, stays as it is.
+TEST_F(LocalizerRulesTest, TheSolvesCovarianceIsScaledByCovarianceScale) {
+  const Rigid3d prior = Shift(0.4, -0.1, 0.6) * Yaw(2.0);
+  const std::vector<test::ScriptedStep> script = {ToTruth(prior)};
+  auto run = [&](double scale, LocalizerMode mode) {
+    LocalizerOptions o = Options(mode);
+    o.passes = 1;
+    o.covariance_scale = scale;
+    return Run(o, script, prior);
+  };
+  const LocalizationResult raw = run(1.0, LocalizerMode::kHybrid);
+  const LocalizationResult scaled = run(20.0, LocalizerMode::kHybrid);
+  ASSERT_TRUE(raw.success && scaled.success) << raw.reason << scaled.reason;
+  EXPECT_LT((scaled.covariance - 20.0 * raw.covariance).norm(), 1e-12 * raw.covariance.norm());
+  const LocalizationResult mlp = run(20.0, LocalizerMode::kMlp);
+  const double st = Options().prior_sigma_t_m;
+  EXPECT_NEAR(mlp.covariance(5, 5), st * st, 1e-15);
+  LocalizerOptions bad = Options();
+  bad.covariance_scale = 0.0;
+  EXPECT_THROW(bad.Check(), std::invalid_argument);
+}
+
+// With solve_forward_share the reported covariance follows the estimate: along the start's forward
+// axis it holds (1 - share) of the start's spread (prior_sigma_t_m) and share of the solve's;
+// across that axis and in orientation it is the solve's.
+TEST_F(LocalizerRulesTest, TheCovarianceFollowsTheForwardShare) {
+  // The flow leads to a pose turned away from the start's orientation, so that the start's
+  // forward axis differs from the solved camera's.
+  const Rigid3d prior = Shift(0.4, -0.1, 0.6) * Yaw(12.0);
+  test::ScriptedStep step;
+  step.flow_correction = Shift(0.1, 0.0, 0.2) * Yaw(-8.0) * prior.Inverse();
+  const std::vector<test::ScriptedStep> script = {step};
+  auto run = [&](double share) {
+    LocalizerOptions o = Options();
+    o.passes = 1;
+    o.solve_forward_share = share;
+    return Run(o, script, prior);
+  };
+  const LocalizationResult whole = run(1.0);
+  ASSERT_TRUE(whole.success) << whole.reason;
+  const Matrix6d& c1 = whole.covariance;
+  // The tangent's translation dt shifts the pose as [I | dt] * pose (docs/conventions.md): find
+  // the dt that moves the camera centre along the start's forward axis, from three such shifts.
+  const Rigid3d& x = whole.cam_from_map;
+  ASSERT_GT(RotationAngle(x, prior), 15.0 * M_PI / 180.0);
+  const Eigen::Vector3d f = prior.rotation.inverse() * Eigen::Vector3d::UnitZ();
+  Eigen::Matrix3d centre_of_dt;
+  for (int i = 0; i < 3; ++i) {
+    const Rigid3d shifted(x.rotation, x.translation + Eigen::Vector3d::Unit(i));
+    centre_of_dt.col(i) = shifted.Inverse().translation - x.Inverse().translation;
+  }
+  const Eigen::Vector3d g = centre_of_dt.inverse() * f;  // unit: the shift is rigid
+  const Eigen::Vector3d u = g.unitOrthogonal(), v = g.cross(u);
+  const double sigma = Options().prior_sigma_t_m;
+  constexpr double kTol = 1e-12;
+  // The solve's own spread along that axis is far below the start's (a clean scripted flow).
+  ASSERT_LT(g.dot(c1.block<3, 3>(3, 3) * g), 0.01 * sigma * sigma);
+  for (const double share : {0.5, 0.0}) {
+    SCOPED_TRACE(share);
+    const LocalizationResult r = run(share);
+    ASSERT_TRUE(r.success) << r.reason;
+    ASSERT_LT(RotationAngle(r.cam_from_map, x), 1e-9);  // the same solve, its orientation kept
+    const Matrix6d& c = r.covariance;
+    const auto tt = [](const Matrix6d& m) { return Eigen::Matrix3d(m.block<3, 3>(3, 3)); };
+    EXPECT_NEAR(g.dot(tt(c) * g),
+                share * share * g.dot(tt(c1) * g) + (1 - share) * (1 - share) * sigma * sigma,
+                kTol);
+    EXPECT_NEAR(u.dot(tt(c) * u), u.dot(tt(c1) * u), kTol);
+    EXPECT_NEAR(v.dot(tt(c) * v), v.dot(tt(c1) * v), kTol);
+    EXPECT_NEAR(u.dot(tt(c) * v), v.dot(tt(c1) * u), kTol);
+    EXPECT_NEAR(g.dot(tt(c) * u), share * g.dot(tt(c1) * u), kTol);
+    EXPECT_LT((c.block<3, 3>(0, 0) - c1.block<3, 3>(0, 0)).norm(), kTol);
+    // Rotation against the translation across the axis unchanged, along it scaled by the share.
+    EXPECT_LT((c.block<3, 3>(0, 3) * u - c1.block<3, 3>(0, 3) * u).norm(), kTol);
+    EXPECT_LT((c.block<3, 3>(0, 3) * g - share * c1.block<3, 3>(0, 3) * g).norm(), kTol);
+  }
+}
+
 // localizer.held_pass_solve_share_across: a held pass also moves its camera centre by that share
 // of its solve's move across the start's forward axis, and not along it.
 TEST_F(LocalizerRulesTest, AHeldPassMovesAcrossByPartOfItsSolve) {

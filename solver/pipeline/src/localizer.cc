@@ -73,6 +73,25 @@ Rigid3d WithForwardShare(const Rigid3d& from, const Rigid3d& solved, double shar
   return WithCentre(solved, from.Inverse().translation + share * move.along + move.across);
 }
 
+// The covariance of WithForwardShare(from, solved, share, ...) from `cov`, the solve's (in the
+// tangent of docs/conventions.md): along `from`'s forward axis the estimate keeps 1 - share of
+// `from`'s position, whose spread is `from_sigma_m`, instead of the solve's. The tangent's
+// translation is a shift in camera coordinates (the centre moves by -R^T dt; a rotation about
+// the centre leaves it), so that axis is g = R f there, and the centre's map is I - (1-share) g
+// g^T.
+Matrix6d CovarianceWithForwardShare(const Rigid3d& from, const Rigid3d& solved, double share,
+                                    double from_sigma_m, const Matrix6d& cov) {
+  if (share == 1.0) return cov;
+  const Eigen::Vector3d g = solved.rotation * (from.rotation.inverse() * Eigen::Vector3d::UnitZ());
+  const Eigen::Matrix3d gg = g * g.transpose();
+  Matrix6d a = Matrix6d::Identity();
+  a.block<3, 3>(3, 3) -= (1.0 - share) * gg;
+  Matrix6d out = a * cov * a.transpose();
+  const double kept_sigma_m = (1.0 - share) * from_sigma_m;
+  out.block<3, 3>(3, 3) += kept_sigma_m * kept_sigma_m * gg;
+  return 0.5 * (out + out.transpose());
+}
+
 // `pose` moved by `share` of `solved`'s move from `from` across `from`'s forward axis (nothing
 // along it); its orientation unchanged.
 Rigid3d MovedAcross(const Rigid3d& pose, const Rigid3d& from, const Rigid3d& solved, double share) {
@@ -127,6 +146,7 @@ void LocalizerOptions::Check() const {
   CheckInRange("localizer.resize_scale", resize_scale, 0.05, 4.0);
   CheckInRange("localizer.prior_sigma_t_m", prior_sigma_t_m, 1e-4, 100.0);
   CheckInRange("localizer.prior_sigma_r_deg", prior_sigma_r_deg, 1e-3, 180.0);
+  CheckInRange("localizer.covariance_scale", covariance_scale, 1e-6, 1e8);
   CheckInRange("localizer.max_flow_px", max_flow_px, 0.1, 1e4);
   CheckInRange("localizer.max_correspondences", max_correspondences, 0, 100000000);
   CheckInRange("localizer.min_projected_points", min_projected_points, 6, 100000000);
@@ -443,7 +463,9 @@ void Localizer::SolvePass(int pass, const Rigid3d& from, const DepthImage& depth
     outcome->next = WithForwardShare(from, x, options_.solve_forward_share);
     pr.solver_used = true;
     if (want_covariance) {
-      outcome->covariance = cov;
+      outcome->covariance =
+          CovarianceWithForwardShare(from, x, options_.solve_forward_share,
+                                     options_.prior_sigma_t_m, options_.covariance_scale * cov);
       outcome->covariance_valid = true;
     }
     // A solve that too few of its correspondences agree with: the pass keeps its start (or

@@ -67,6 +67,14 @@ struct LocalizerOptions {
   double resize_scale = 0.5;     // image and intrinsics before the network (the training value)
   double prior_sigma_t_m = 0.3;  // the MLP pose as a prior: standard deviation per axis
   double prior_sigma_r_deg = 1.0;
+  /// The last solve's covariance is multiplied by this before it is reported (and before the
+  /// forward share's and the ground step's parts join it). The solve takes each pixel's error as
+  /// independent; the network's flow errors are not (they are correlated across the image), so
+  /// Ceres' covariance claims far more than the estimate holds. Chosen on validation data so that
+  /// the flagged frames' median NEES is the consistent 5.35 (statistics.h; docs/localizer.md,
+  /// "Covariance"): 20 on the simulated validation sequence (the default), larger on real frames
+  /// (configs/localize_kitti*.yaml). 1: Ceres' covariance as it is.
+  double covariance_scale = 20.0;
   bool use_heat = true;            // weight correspondences by the network's per-pixel heat
   double max_flow_px = 200.0;      // correspondences whose flow is longer are dropped
   int max_correspondences = 4000;  // more: every k-th is kept, evenly over the image (0: all)
@@ -93,7 +101,7 @@ struct LocalizerOptions {
   /// by this share of the solve's move (1: the solve as it is; 0: the start's position along the
   /// axis, the solve's across it and its orientation), for flow whose forward component is worse
   /// than the start's (configs/eval/kitti_tracking.yaml, docs/real_frames.md). The reported
-  /// covariance stays the solve's.
+  /// covariance follows: along that axis it takes 1 - share of prior_sigma_t_m for the start's.
   double solve_forward_share = 1.0;
   /// With hold_low_inlier_passes and without held_pass_takes_mlp: a held pass also moves its
   /// camera centre by this share of its solve's move across the start's forward axis (0: none),
@@ -132,6 +140,7 @@ struct LocalizerOptions {
     v("resize_scale", resize_scale);
     v("prior_sigma_t_m", prior_sigma_t_m);
     v("prior_sigma_r_deg", prior_sigma_r_deg);
+    v("covariance_scale", covariance_scale);
     v("use_heat", use_heat);
     v("max_flow_px", max_flow_px);
     v("max_correspondences", max_correspondences);
@@ -229,8 +238,10 @@ struct LocalizationResult {
   std::string reason;  // why success is false, or "" on success
   Rigid3d cam_from_map;
   /// 6x6 covariance in the tangent of docs/conventions.md ([rotation rad, translation m], a left
-  /// increment); from Ceres for ceres/hybrid, the prior's for mlp (and for a held last pass), with
-  /// the ground's information added where the last pass was snapped to the road.
+  /// increment); for ceres/hybrid Ceres' at the last solve times covariance_scale (along the
+  /// start's forward axis partly the start's, with solve_forward_share < 1), the prior's for mlp
+  /// (and for a held last pass), with the ground's information added where the last pass was
+  /// snapped to the road.
   Matrix6d covariance = Matrix6d::Zero();
   std::vector<PassResult> passes;
   StageTimes times;  // all passes
