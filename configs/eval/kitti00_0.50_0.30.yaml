@@ -18,5 +18,10 @@ localizer:
   # And a held pass moves half of its solve's way across that axis, as there: 0.275 -> 0.207 m, interval [-0.082, -0.051] m
   # after pass 3 on the same block at the same ranges (the share chosen on the tracking prior's).
   held_pass_solve_share_across: 0.5
+  # The reported covariance: the solve's times this (configs/localize_kitti.yaml's 5000 is for
+  # +-2 m with the ground step). Chosen on the raw drive's validation block at the same ranges
+  # without the ground step (docs/training.md, "The covariance's scale"): the flagged runs'
+  # median NEES 5.2 (1.4 with 5000, 4.1 with 1300, 6.4 with 800).
+  covariance_scale: 1000
 forward_search:
   before_pass: 0   # from starts within ~1 m the search gains nothing (configs/localize_kitti.yaml)

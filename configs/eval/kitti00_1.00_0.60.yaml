@@ -20,5 +20,10 @@ localizer:
   # And a held pass moves half of its solve's way across that axis, as there: 0.503 -> 0.350 m, interval [-0.198, -0.105] m
   # after pass 3 on the same block at the same ranges (the share chosen on the tracking prior's).
   held_pass_solve_share_across: 0.5
+  # The reported covariance: the solve's times this (configs/localize_kitti.yaml's 5000 is for
+  # +-2 m with the ground step). Chosen on the raw drive's validation block at the same ranges
+  # without the ground step (docs/training.md, "The covariance's scale"): the flagged runs'
+  # median NEES 5.1 (2.5 with 5000, 4.0 with 2500).
+  covariance_scale: 1500
 forward_search:
   before_pass: 0   # from starts within ~1 m the search gains nothing (configs/localize_kitti.yaml)
