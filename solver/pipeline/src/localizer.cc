@@ -77,8 +77,8 @@ Rigid3d WithForwardShare(const Rigid3d& from, const Rigid3d& solved, double shar
 // tangent of docs/conventions.md): along `from`'s forward axis the estimate keeps 1 - share of
 // `from`'s position, whose spread is `from_sigma_m`, instead of the solve's. The tangent's
 // translation is a shift in camera coordinates (the centre moves by -R^T dt; a rotation about
-// the centre leaves it), so that axis is g = R f there, and the centre's map is I - (1-share) g
-// g^T.
+// the centre leaves it), so that axis is g = R f there, and the shift's map is
+// I - (1 - share) g g^T.
 Matrix6d CovarianceWithForwardShare(const Rigid3d& from, const Rigid3d& solved, double share,
                                     double from_sigma_m, const Matrix6d& cov) {
   if (share == 1.0) return cov;
