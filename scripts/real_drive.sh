@@ -58,7 +58,19 @@ pooled_medians() {
       END { printf "  flagged successful: %d\n", ok }'
 }
 
-# seed_files NAME CSV: the errors CSV of each of this run's seeds.
+# pooled_nees FILES: over the covariances CSVs FILES names, the frames flagged successful with a
+# covariance, their median NEES and the share within the 95% bound (docs/localizer.md,
+# "Covariance").
+pooled_nees() {
+  # shellcheck disable=SC2086
+  awk -F, 'FNR > 1 && $3 == 1 && $4 != "" { print $4 }' $1 | sort -g |
+    awk '{ v[NR] = $1; within += ($1 <= 12.592) }
+      END { if (NR == 0) { print "  covariance: no flagged frame"; exit }
+            m = (NR % 2) ? v[(NR + 1) / 2] : (v[NR / 2] + v[NR / 2 + 1]) / 2
+            printf "  covariance: %d flagged, median NEES %.2f (5.35 if consistent), %.0f%% within the 95%% bound\n", NR, m, 100 * within / NR }'
+}
+
+# seed_files NAME CSV: that CSV of each of this run's seeds.
 seed_files() { for seed in $SEEDS; do printf '%s ' "$OUT/$1_s$seed/$2"; done; }
 
 # evaluate_seeds CONFIG NAME: the config on the drive once per seed, into $OUT/NAME_sSEED.
@@ -73,9 +85,11 @@ evaluate_seeds() {
 echo "== 3/4 Evaluate from +-2 m / +-10 deg (the protocol's iteration 1), validation block, seeds $SEEDS =="
 evaluate_seeds configs/eval/kitti.yaml eval_2m
 echo "hybrid, pooled over the seeds:"; pooled_medians "$(seed_files eval_2m hybrid_errors.csv)"
+pooled_nees "$(seed_files eval_2m hybrid_covariances.csv)"
 echo "mlp, pooled over the seeds:"; pooled_medians "$(seed_files eval_2m mlp_errors.csv)"
 
 echo "== 4/4 Evaluate from a tracking prior (+-0.3 m / +-1.5 deg), configs/eval/kitti_tracking.yaml =="
 evaluate_seeds configs/eval/kitti_tracking.yaml eval_tracking
 echo "hybrid, pooled over the seeds:"; pooled_medians "$(seed_files eval_tracking hybrid_errors.csv)"
+pooled_nees "$(seed_files eval_tracking hybrid_covariances.csv)"
 echo "outputs in $OUT"
