@@ -16,7 +16,7 @@ struct MakeLHMapArgs {
   ConfigArgs config;
   std::string dataset, sequence = "00", map, model, out, poses, select = "network";
   int points_per_frame = 5000, max_points = 0;
-  bool quiet = false;
+  bool compact = false, quiet = false;
 };
 
 // The LHMap against the voxel map, in points and in bytes (the map's PCD as given, or as a binary
@@ -80,8 +80,10 @@ void Run(const MakeLHMapArgs& args) {
   samples.noise_levels.clear();
   const nn::SequenceSamples data(args.dataset, args.sequence, args.map, samples, args.poses);
   const auto start = std::chrono::steady_clock::now();
-  const LHMapFile lhmap_file =
-      nn::MakeLHMap(data, args.model, lhmap, network, options, !args.quiet);
+  LHMapFile lhmap_file = nn::MakeLHMap(data, args.model, lhmap, network, options, !args.quiet);
+  // --compact: without the source indices the file is version 3, about half the bytes, its points
+  // in another order (docs/maps.md, "LHMap files").
+  if (args.compact) lhmap_file.source_index.clear();
   const double seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   WriteLHMap(args.out, lhmap_file);
@@ -118,6 +120,9 @@ void RegisterMakeLHMap(CLI::App& app) {
                   "steps with --select edges")
       ->capture_default_str();
   sub->add_option("--out", args->out, "LHMap file to write (and OUT.pcd)")->required();
+  sub->add_flag("--compact", args->compact,
+                "Write a version-3 file: without each point's index in the voxel map, about half "
+                "the bytes, its points in another order (docs/maps.md)");
   sub->add_flag("--quiet", args->quiet, "No progress bar");
   sub->callback([args] { Run(*args); });
 }

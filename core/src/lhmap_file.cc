@@ -19,6 +19,7 @@ namespace {
 
 constexpr char kMagicV1[8] = {'L', 'H', 'M', 'A', 'P', '\0', 'v', '1'};
 constexpr char kMagicV2[8] = {'L', 'H', 'M', 'A', 'P', '\0', 'v', '2'};
+constexpr char kMagicV3[8] = {'L', 'H', 'M', 'A', 'P', '\0', 'v', '3'};
 constexpr size_t kV1PointBytes = 20;
 constexpr size_t kV2PointBytes = 7;  // uint16 x y z offsets, uint8 intensity
 constexpr int kOffsetBits = 16;
@@ -53,7 +54,26 @@ uint64_t GetVarint(const std::string& in, size_t* pos, const std::string& path) 
     v |= static_cast<uint64_t>(byte & 0x7F) << shift;
     if ((byte & 0x80) == 0) return v;
   }
-  throw FileError(path + ": a source index delta of more than 64 bits");
+  throw FileError(path + ": a varint of more than 64 bits");
+}
+
+// The Morton (Z-order) key of a tile offset: its 16 bits per axis interleaved, x lowest (48 bits).
+constexpr int kKeyBits = 3 * kOffsetBits;
+uint64_t MortonKey(const std::array<uint16_t, 3>& offset) {
+  uint64_t key = 0;
+  for (int b = 0; b < kOffsetBits; ++b) {
+    for (int a = 0; a < 3; ++a) key |= static_cast<uint64_t>((offset[a] >> b) & 1u) << (3 * b + a);
+  }
+  return key;
+}
+std::array<uint16_t, 3> MortonOffset(uint64_t key) {
+  std::array<uint16_t, 3> offset = {0, 0, 0};
+  for (int b = 0; b < kOffsetBits; ++b) {
+    for (int a = 0; a < 3; ++a) {
+      offset[a] = static_cast<uint16_t>(offset[a] | (((key >> (3 * b + a)) & 1u) << b));
+    }
+  }
+  return offset;
 }
 
 constexpr double kMaxCoordinateM = 1e7;  // beyond it a coordinate is garbage, not a map
@@ -64,6 +84,7 @@ bool IsGridStep(double step_m) { return step_m >= kLHMapMinStepM && step_m <= kL
 struct GridPoint {
   std::array<int64_t, 3> tile;
   std::array<uint16_t, 3> offset;
+  uint64_t key;  // MortonKey(offset)
   uint8_t intensity;
   uint32_t source_index;
 };
@@ -102,7 +123,8 @@ void CheckWritable(const LHMapFile& m) {
   }
 }
 
-// The points on the grid of `step` metres, sorted by tile and, within one, by source index.
+// The points on the grid of `step` metres, sorted by tile and, within one, by source index (v2)
+// or by Morton key (v3, no source indices).
 std::vector<GridPoint> ToGrid(const LHMapFile& m, double step, std::pair<float, float> range) {
   const auto [i_min, i_max] = range;
   std::vector<GridPoint> grid(m.points.size());
@@ -112,28 +134,39 @@ std::vector<GridPoint> ToGrid(const LHMapFile& m, double step, std::pair<float, 
       grid[i].tile[a] = steps >> kOffsetBits;  // floor division, also below zero
       grid[i].offset[a] = static_cast<uint16_t>(steps & ((int64_t{1} << kOffsetBits) - 1));
     }
+    grid[i].key = MortonKey(grid[i].offset);
     const float intensity = m.points.intensity.empty() ? 0.0f : m.points.intensity[i];
     const float unit = i_max > i_min ? (intensity - i_min) / (i_max - i_min) : 0.0f;
     grid[i].intensity = static_cast<uint8_t>(std::lround(std::clamp(unit, 0.0f, 1.0f) * 255.0f));
     grid[i].source_index = m.source_index.empty() ? 0u : m.source_index[i];
   }
-  std::stable_sort(grid.begin(), grid.end(), [](const GridPoint& a, const GridPoint& b) {
-    return std::tie(a.tile, a.source_index) < std::tie(b.tile, b.source_index);
+  const bool by_key = m.source_index.empty();
+  std::stable_sort(grid.begin(), grid.end(), [by_key](const GridPoint& a, const GridPoint& b) {
+    const uint64_t ka = by_key ? a.key : a.source_index, kb = by_key ? b.key : b.source_index;
+    return std::tie(a.tile, ka) < std::tie(b.tile, kb);
   });
   return grid;
 }
 
-// Per tile: int32 tile x y z, uint64 count, the points, then (indexed) the source indices.
-void PutTiles(const std::vector<GridPoint>& grid, bool indexed, std::string* out) {
+// Per tile: int32 tile x y z, uint64 count, then v2: the points and their source indices; v3: the
+// points' Morton keys as varints (the first, then each gap), then their intensities.
+void PutTiles(const std::vector<GridPoint>& grid, bool v3, std::string* out) {
   for (size_t begin = 0, end = 0; begin < grid.size(); begin = end) {
     while (end < grid.size() && grid[end].tile == grid[begin].tile) ++end;
     for (int64_t c : grid[begin].tile) Put<int32_t>(out, static_cast<int32_t>(c));
     Put<uint64_t>(out, end - begin);
+    if (v3) {
+      for (size_t k = begin; k < end; ++k) {  // sorted by key (ToGrid)
+        PutVarint(out, k == begin ? grid[k].key : grid[k].key - grid[k - 1].key);
+      }
+      for (size_t k = begin; k < end; ++k) Put<uint8_t>(out, grid[k].intensity);
+      continue;
+    }
     for (size_t k = begin; k < end; ++k) {
       for (uint16_t o : grid[k].offset) Put<uint16_t>(out, o);
       Put<uint8_t>(out, grid[k].intensity);
     }
-    for (size_t k = begin; indexed && k < end; ++k) {  // unique (CheckWritable), so increasing
+    for (size_t k = begin; k < end; ++k) {  // unique (CheckWritable), so increasing
       PutVarint(out, k == begin ? grid[k].source_index
                                 : grid[k].source_index - grid[k - 1].source_index - 1);
     }
@@ -216,14 +249,48 @@ void ReadV2Tile(const std::string& in, size_t* pos, double step, std::pair<float
   }
 }
 
-// v2: the grid, then its tiles (docs/maps.md, "LHMap files").
-void ReadV2Tiles(const std::string& in, size_t pos, uint64_t n, const std::string& path,
-                 LHMapFile* m) {
+// One tile of a v3 file: its points' Morton keys, then their intensities.
+void ReadV3Tile(const std::string& in, size_t* pos, double step, std::pair<float, float> range,
+                uint64_t remaining, const std::string& path, LHMapFile* m) {
+  std::array<int64_t, 3> tile;
+  for (int64_t& c : tile) c = Get<int32_t>(in, pos, path);
+  const uint64_t count = Get<uint64_t>(in, pos, path);
+  // Each point takes at least one byte of key and one of intensity.
+  if (count == 0 || count > remaining || count > (in.size() - *pos) / 2) {
+    throw FileError(path + ": a tile holds " + std::to_string(count) + " points where the header " +
+                    "leaves " + std::to_string(remaining) + " (or the file is truncated)");
+  }
+  constexpr uint64_t kKeyLimit = uint64_t{1} << kKeyBits;
+  for (uint64_t k = 0, key = 0; k < count; ++k) {
+    const uint64_t delta = GetVarint(in, pos, path);
+    if (delta >= kKeyLimit - key) {
+      throw FileError(path + ": a point's grid key is past the tile (" + std::to_string(kKeyBits) +
+                      " bits)");
+    }
+    key += delta;
+    const std::array<uint16_t, 3> offset = MortonOffset(key);
+    Eigen::Vector3f p;
+    for (int a = 0; a < 3; ++a) {
+      const int64_t steps = tile[a] * (int64_t{1} << kOffsetBits) + offset[a];
+      p[a] = static_cast<float>(static_cast<double>(steps) * step);
+    }
+    m->points.points.push_back(p);
+  }
+  if (count > in.size() - *pos) throw FileError(path + ": truncated LHMap file");
+  for (uint64_t k = 0; k < count; ++k) {
+    const float code = static_cast<float>(Get<uint8_t>(in, pos, path)) / 255.0f;
+    m->points.intensity.push_back(range.first + (range.second - range.first) * code);
+  }
+}
+
+// v2 and v3: the grid, then its tiles (docs/maps.md, "LHMap files").
+void ReadTiles(const std::string& in, size_t pos, uint64_t n, bool v3, const std::string& path,
+               LHMapFile* m) {
   const uint32_t flags = Get<uint32_t>(in, &pos, path);
   const double step = Get<double>(in, &pos, path);
   const float i_min = Get<float>(in, &pos, path), i_max = Get<float>(in, &pos, path);
   const uint64_t tiles = Get<uint64_t>(in, &pos, path);
-  if ((flags & ~kHasSourceIndex) != 0) {
+  if ((flags & ~(v3 ? 0u : kHasSourceIndex)) != 0) {
     throw FileError(path + ": unknown LHMap flags " + std::to_string(flags));
   }
   if (!IsGridStep(step) || !std::isfinite(i_min) || !std::isfinite(i_max) || i_min > i_max) {
@@ -231,7 +298,7 @@ void ReadV2Tiles(const std::string& in, size_t pos, uint64_t n, const std::strin
                     std::to_string(kLHMapMinStepM) + " to " + std::to_string(kLHMapMaxStepM) +
                     "), intensities " + std::to_string(i_min) + " to " + std::to_string(i_max));
   }
-  if (n > in.size() / kV2PointBytes || tiles > n || (n > 0 && tiles == 0)) {
+  if (n > in.size() / (v3 ? 2 : kV2PointBytes) || tiles > n || (n > 0 && tiles == 0)) {
     throw FileError(path + ": truncated LHMap file: header says " + std::to_string(n) +
                     " points in " + std::to_string(tiles) + " tiles");
   }
@@ -239,7 +306,12 @@ void ReadV2Tiles(const std::string& in, size_t pos, uint64_t n, const std::strin
   m->points.points.reserve(n);
   m->points.intensity.reserve(n);
   for (uint64_t t = 0; t < tiles; ++t) {
-    ReadV2Tile(in, &pos, step, {i_min, i_max}, indexed, n - m->points.size(), path, m);
+    const uint64_t remaining = n - m->points.size();
+    if (v3) {
+      ReadV3Tile(in, &pos, step, {i_min, i_max}, remaining, path, m);
+    } else {
+      ReadV2Tile(in, &pos, step, {i_min, i_max}, indexed, remaining, path, m);
+    }
   }
   if (m->points.size() != n || pos != in.size()) {
     throw FileError(path + ": the LHMap file's tiles hold " + std::to_string(m->points.size()) +
@@ -261,7 +333,7 @@ void WriteLHMap(const std::string& path, const LHMapFile& m, double step_m) {
   const bool indexed = !m.source_index.empty();
   const std::pair<float, float> range = IntensityRange(m.points);
   const std::vector<GridPoint> grid = ToGrid(m, step_m, range);
-  std::string out(kMagicV2, sizeof(kMagicV2));
+  std::string out(indexed ? kMagicV2 : kMagicV3, sizeof(kMagicV2));
   Put<uint64_t>(&out, m.points.size());
   Put<uint64_t>(&out, m.source_points);
   Put<uint32_t>(&out, m.points_per_frame);
@@ -272,7 +344,7 @@ void WriteLHMap(const std::string& path, const LHMapFile& m, double step_m) {
   Put<float>(&out, range.first);
   Put<float>(&out, range.second);
   Put<uint64_t>(&out, TileCount(grid));
-  PutTiles(grid, indexed, &out);
+  PutTiles(grid, !indexed, &out);
   WriteTextFileAtomically(path, out);
 }
 
@@ -282,7 +354,10 @@ LHMapFile ReadLHMap(const std::string& path) {
   const std::string in = ReadTextFile(path);
   const bool v1 = in.size() >= sizeof(kMagicV1) && std::memcmp(in.data(), kMagicV1, 8) == 0;
   const bool v2 = in.size() >= sizeof(kMagicV2) && std::memcmp(in.data(), kMagicV2, 8) == 0;
-  if (!v1 && !v2) throw FileError(path + ": not an LHMap file (no LHMAP v1 or v2 header)");
+  const bool v3 = in.size() >= sizeof(kMagicV3) && std::memcmp(in.data(), kMagicV3, 8) == 0;
+  if (!v1 && !v2 && !v3) {
+    throw FileError(path + ": not an LHMap file (no LHMAP v1, v2 or v3 header)");
+  }
   size_t pos = sizeof(kMagicV2);
   LHMapFile m;
   const uint64_t n = Get<uint64_t>(in, &pos, path);
@@ -295,7 +370,7 @@ LHMapFile ReadLHMap(const std::string& path) {
   if (v1) {
     ReadV1Points(in, pos, n, path, &m);
   } else {
-    ReadV2Tiles(in, pos, n, path, &m);
+    ReadTiles(in, pos, n, v3, path, &m);
   }
   return m;
 }

@@ -265,6 +265,17 @@ TEST(Cli, MakeLHMapRandomBaseline) {
   EXPECT_NE(r.out.find("LHMap (random, 500 per frame)"), std::string::npos) << r.out;
   EXPECT_LE(ReadLHMap(dir / "s.lhmap").points.size(), 1000u);
   EXPECT_EQ(ReadPcd(dir / "s.lhmap.pcd").size(), ReadLHMap(dir / "s.lhmap").points.size());
+  EXPECT_EQ(ReadLHMap(dir / "s.lhmap").source_index.size(),
+            ReadLHMap(dir / "s.lhmap").points.size());
+  // --compact: version 3, the same points without their source indices, in fewer bytes.
+  r = RunCli("make-lhmap --dataset " + dir / "data" +
+             " --select random --points-per-frame 500 --compact --quiet --out " + dir / "c.lhmap");
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  EXPECT_EQ(ReadTextFile(dir / "c.lhmap").substr(0, 8), std::string("LHMAP\0v3", 8));
+  EXPECT_TRUE(ReadLHMap(dir / "c.lhmap").source_index.empty());
+  EXPECT_EQ(ReadLHMap(dir / "c.lhmap").points.size(), ReadLHMap(dir / "s.lhmap").points.size());
+  EXPECT_LT(std::filesystem::file_size(dir / "c.lhmap"),
+            std::filesystem::file_size(dir / "s.lhmap"));
   // A point budget, into a folder that does not exist yet; the sizes and the time are printed.
   r = RunCli("make-lhmap --dataset " + dir / "data" +
              " --select random --points-per-frame 500 --max-points 300 --quiet --out " +

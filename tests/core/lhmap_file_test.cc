@@ -1,9 +1,12 @@
-// The LHMap file (docs/maps.md, "LHMap files"): the compact version 2 round-trips within its grid,
-// the earlier version 1 still reads, and damaged files are named.
+// The LHMap file (docs/maps.md, "LHMap files"): version 2 round-trips within its grid, version 3
+// (no source indices) holds the same points in fewer bytes, the earlier version 1 still reads, and
+// damaged files are named.
 #include "lhmap/core/lhmap_file.h"
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <array>
 #include <cstring>
 #include <filesystem>
 #include <limits>
@@ -49,6 +52,17 @@ std::string VersionOneBytes(const LHMapFile& m) {
   return out;
 }
 
+// Every cut of a file's `bytes`, and the file with a byte more, is refused with a FileError (never
+// a crash or a shorter map).
+void ExpectEveryCutAndALongerFileRefused(const std::string& bytes, const test::TempDir& dir) {
+  for (size_t cut = 0; cut < bytes.size(); ++cut) {
+    test::WriteText(dir / "cut.lhmap", bytes.substr(0, cut));
+    EXPECT_THROW(ReadLHMap(dir / "cut.lhmap"), FileError) << cut;
+  }
+  test::WriteText(dir / "long.lhmap", bytes + "x");
+  EXPECT_THROW(ReadLHMap(dir / "long.lhmap"), FileError);
+}
+
 TEST(LHMapFile, VersionTwoRoundTripsWithinItsGridInUnderNineBytesAPoint) {
   test::TempDir dir;
   const LHMapFile m = SpreadLHMap(5000);
@@ -77,6 +91,111 @@ TEST(LHMapFile, VersionTwoRoundTripsWithinItsGridInUnderNineBytesAPoint) {
   EXPECT_EQ(ReadTextFile(dir / "again.lhmap"), ReadTextFile(dir / "m.lhmap"));
 }
 
+// A street-like cloud as an LHMap keeps it: points on two walls and a road, 0.1 m apart and
+// jittered, over 150 m, no source indices.
+LHMapFile StreetLHMap() {
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<float> jitter(-0.1f, 0.1f), unit(0.0f, 1.0f);
+  LHMapFile m;
+  for (float x = 0.0f; x < 150.0f; x += 0.1f) {
+    for (float s = -6.0f; s < 6.0f; s += 0.1f) {
+      const float wall_z = s + 6.0f;  // 0 to 12 m up the walls
+      for (const Eigen::Vector3f& p :
+           {Eigen::Vector3f(x, s, 0.0f), Eigen::Vector3f(x, -8.0f, wall_z),
+            Eigen::Vector3f(x, 8.0f, wall_z)}) {
+        if (unit(rng) > 0.2f) continue;  // an LHMap keeps a fifth of them
+        m.points.points.push_back(p +
+                                  Eigen::Vector3f(jitter(rng), jitter(rng), 0.2f * jitter(rng)));
+        m.points.intensity.push_back(unit(rng));
+      }
+    }
+  }
+  m.source_points = 5 * m.points.size();
+  m.points_per_frame = 1500;
+  m.selection = "random";
+  return m;
+}
+
+// The points of `m` in a fixed order (with their intensities), to compare files of another order.
+std::vector<std::array<float, 4>> Sorted(const LHMapFile& m) {
+  std::vector<std::array<float, 4>> v;
+  for (size_t i = 0; i < m.points.size(); ++i) {
+    const Eigen::Vector3f& p = m.points.points[i];
+    v.push_back({p.x(), p.y(), p.z(), m.points.intensity[i]});
+  }
+  std::sort(v.begin(), v.end());
+  return v;
+}
+
+TEST(LHMapFile, VersionThreeHoldsTheSamePointsInFewerBytes) {
+  test::TempDir dir;
+  for (const bool spread : {false, true}) {
+    SCOPED_TRACE(spread);
+    LHMapFile bare = spread ? SpreadLHMap(5000) : StreetLHMap();
+    bare.source_index.clear();
+    LHMapFile indexed = bare;
+    for (size_t i = 0; i < indexed.points.size(); ++i) {
+      indexed.source_index.push_back(static_cast<uint32_t>(i));
+    }
+    WriteLHMap(dir / "v2.lhmap", indexed);
+    WriteLHMap(dir / "v3.lhmap", bare);
+    const std::string bytes = ReadTextFile(dir / "v3.lhmap");
+    ASSERT_EQ(bytes.substr(0, 8), std::string("LHMAP\0v3", 8));
+    const LHMapFile two = ReadLHMap(dir / "v2.lhmap"), three = ReadLHMap(dir / "v3.lhmap");
+    EXPECT_TRUE(three.source_index.empty());
+    EXPECT_EQ(three.source_points, bare.source_points);
+    EXPECT_EQ(three.selection, bare.selection);
+    // The same grid points and intensity codes as version 2, in another order.
+    ASSERT_EQ(three.points.size(), bare.points.size());
+    EXPECT_EQ(Sorted(three), Sorted(two));
+    // Stable: what was read writes the same file.
+    WriteLHMap(dir / "again.lhmap", three);
+    EXPECT_EQ(ReadTextFile(dir / "again.lhmap"), bytes);
+    const size_t v2_bytes = ReadTextFile(dir / "v2.lhmap").size();
+    if (!spread) {
+      // On a street's density: under 4 bytes a point (3 or fewer for its Morton key's gap, one
+      // for its intensity) against version 2's 8.
+      EXPECT_LT(bytes.size(), 4 * bare.points.size()) << bare.points.size();
+      EXPECT_LT(bytes.size(), v2_bytes / 2);
+    } else {
+      EXPECT_LT(bytes.size(), v2_bytes);  // sparse: the keys' gaps are long
+    }
+  }
+}
+
+TEST(LHMapFile, BadVersionThreeInputIsNamed) {
+  test::TempDir dir;
+  LHMapFile m = StreetLHMap();
+  m.points.points.resize(60);
+  m.points.intensity.resize(60);
+  WriteLHMap(dir / "m.lhmap", m);
+  const std::string bytes = ReadTextFile(dir / "m.lhmap");
+  ExpectEveryCutAndALongerFileRefused(bytes, dir);
+  // Version 3 has no flags: source indices are version 2's.
+  const size_t flags_at = 8 + 8 + 8 + 4 + 4 + m.selection.size();
+  std::string bad = bytes;
+  bad[flags_at] = 1;
+  test::WriteText(dir / "flags.lhmap", bad);
+  EXPECT_THROW(ReadLHMap(dir / "flags.lhmap"), FileError);
+  // One point whose key lies past a tile's 48 bits.
+  std::string past = bytes.substr(0, flags_at + 4 + 8 + 4 + 4);
+  auto put = [&past](const auto& v) { past.append(reinterpret_cast<const char*>(&v), sizeof(v)); };
+  std::memcpy(&past[8], "\1\0\0\0\0\0\0\0", 8);  // one point
+  put(uint64_t{1});                              // one tile
+  for (int a = 0; a < 3; ++a) put(int32_t{0});
+  put(uint64_t{1});
+  for (int k = 0; k < 6; ++k) past.push_back(static_cast<char>(0x80));
+  past.push_back(static_cast<char>(0x40));  // 2^48
+  past.push_back('\0');                     // its intensity
+  test::WriteText(dir / "past.lhmap", past);
+  try {
+    ReadLHMap(dir / "past.lhmap");
+    ADD_FAILURE() << "a key past the tile was accepted";
+  } catch (const FileError& e) {
+    EXPECT_NE(std::string(e.what()).find("past the tile"), std::string::npos) << e.what();
+  }
+}
+
 TEST(LHMapFile, VersionOneStillReadsAndFilesWithoutSourceIndicesRoundTrip) {
   test::TempDir dir;
   const LHMapFile m = SpreadLHMap(50);
@@ -101,6 +220,10 @@ TEST(LHMapFile, VersionOneStillReadsAndFilesWithoutSourceIndicesRoundTrip) {
               kLHMapStepM / 2 + 1e-5)
         << i;
   }
+  // Its version 3 file, written from docs/maps.md by a separate script too: the same grid points.
+  const LHMapFile three = ReadLHMap(corpus + "twelve_v3.lhmap");
+  EXPECT_TRUE(three.source_index.empty());
+  EXPECT_EQ(Sorted(three), Sorted(two));
 
   LHMapFile bare = m;
   bare.source_index.clear();
@@ -127,13 +250,7 @@ TEST(LHMapFile, BadInputIsNamed) {
   const LHMapFile m = SpreadLHMap(40);
   WriteLHMap(dir / "m.lhmap", m);
   const std::string bytes = ReadTextFile(dir / "m.lhmap");
-  // Every cut of the file is refused with a FileError (never a crash or a shorter map).
-  for (size_t cut = 0; cut < bytes.size(); ++cut) {
-    test::WriteText(dir / "cut.lhmap", bytes.substr(0, cut));
-    EXPECT_THROW(ReadLHMap(dir / "cut.lhmap"), FileError) << cut;
-  }
-  test::WriteText(dir / "long.lhmap", bytes + "x");
-  EXPECT_THROW(ReadLHMap(dir / "long.lhmap"), FileError);
+  ExpectEveryCutAndALongerFileRefused(bytes, dir);
   // The header's fields: flags after the selection text, then the grid step.
   const size_t flags_at = 8 + 8 + 8 + 4 + 4 + m.selection.size();
   std::string bad = bytes;
