@@ -214,6 +214,22 @@ void SortBySourceIndex(LHMapFile* m) {
   m->source_index = std::move(sorted.source_index);
 }
 
+// A grid point's position in the map frame: (tile * 65536 + offset) * step per axis.
+Eigen::Vector3f GridPosition(const std::array<int64_t, 3>& tile,
+                             const std::array<uint16_t, 3>& offset, double step) {
+  Eigen::Vector3f p;
+  for (int a = 0; a < 3; ++a) {
+    const int64_t steps = tile[a] * (int64_t{1} << kOffsetBits) + offset[a];
+    p[a] = static_cast<float>(static_cast<double>(steps) * step);
+  }
+  return p;
+}
+
+// An 8-bit intensity code back on its range.
+float DecodeIntensity(std::pair<float, float> range, uint8_t code) {
+  return range.first + (range.second - range.first) * (static_cast<float>(code) / 255.0f);
+}
+
 // One tile of a v2 file: its points onto `m`, `remaining` the points the header still promises.
 void ReadV2Tile(const std::string& in, size_t* pos, double step, std::pair<float, float> range,
                 bool indexed, uint64_t remaining, const std::string& path, LHMapFile* m) {
@@ -226,14 +242,10 @@ void ReadV2Tile(const std::string& in, size_t* pos, double step, std::pair<float
   }
   if (count > (in.size() - *pos) / kV2PointBytes) throw FileError(path + ": truncated LHMap file");
   for (uint64_t k = 0; k < count; ++k) {
-    Eigen::Vector3f p;
-    for (int a = 0; a < 3; ++a) {
-      const int64_t steps = tile[a] * (int64_t{1} << kOffsetBits) + Get<uint16_t>(in, pos, path);
-      p[a] = static_cast<float>(static_cast<double>(steps) * step);
-    }
-    m->points.points.push_back(p);
-    const float code = static_cast<float>(Get<uint8_t>(in, pos, path)) / 255.0f;
-    m->points.intensity.push_back(range.first + (range.second - range.first) * code);
+    std::array<uint16_t, 3> offset;
+    for (uint16_t& o : offset) o = Get<uint16_t>(in, pos, path);
+    m->points.points.push_back(GridPosition(tile, offset, step));
+    m->points.intensity.push_back(DecodeIntensity(range, Get<uint8_t>(in, pos, path)));
   }
   const uint64_t limit = std::min<uint64_t>(m->source_points, uint64_t{UINT32_MAX} + 1);
   for (uint64_t k = 0, index = 0; indexed && k < count; ++k) {
@@ -268,18 +280,11 @@ void ReadV3Tile(const std::string& in, size_t* pos, double step, std::pair<float
                       " bits)");
     }
     key += delta;
-    const std::array<uint16_t, 3> offset = MortonOffset(key);
-    Eigen::Vector3f p;
-    for (int a = 0; a < 3; ++a) {
-      const int64_t steps = tile[a] * (int64_t{1} << kOffsetBits) + offset[a];
-      p[a] = static_cast<float>(static_cast<double>(steps) * step);
-    }
-    m->points.points.push_back(p);
+    m->points.points.push_back(GridPosition(tile, MortonOffset(key), step));
   }
   if (count > in.size() - *pos) throw FileError(path + ": truncated LHMap file");
   for (uint64_t k = 0; k < count; ++k) {
-    const float code = static_cast<float>(Get<uint8_t>(in, pos, path)) / 255.0f;
-    m->points.intensity.push_back(range.first + (range.second - range.first) * code);
+    m->points.intensity.push_back(DecodeIntensity(range, Get<uint8_t>(in, pos, path)));
   }
 }
 
