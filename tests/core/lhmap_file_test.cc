@@ -52,6 +52,18 @@ std::string VersionOneBytes(const LHMapFile& m) {
   return out;
 }
 
+// Where a file of `m` holds its uint32 flags: after the magic, the two counts, the points per
+// frame, the selection's length and its text; the grid step follows them.
+size_t FlagsAt(const LHMapFile& m) { return 8 + 8 + 8 + 4 + 4 + m.selection.size(); }
+
+// `bytes` with the uint32 flags at `flags_at` set to `flags`, which the reader must refuse.
+void ExpectFlagsRefused(std::string bytes, size_t flags_at, uint32_t flags,
+                        const test::TempDir& dir) {
+  std::memcpy(&bytes[flags_at], &flags, sizeof(flags));
+  test::WriteText(dir / "flags.lhmap", bytes);
+  EXPECT_THROW(ReadLHMap(dir / "flags.lhmap"), FileError) << flags;
+}
+
 // Every cut of a file's `bytes`, and the file with a byte more, is refused with a FileError (never
 // a crash or a shorter map).
 void ExpectEveryCutAndALongerFileRefused(const std::string& bytes, const test::TempDir& dir) {
@@ -172,11 +184,8 @@ TEST(LHMapFile, BadVersionThreeInputIsNamed) {
   const std::string bytes = ReadTextFile(dir / "m.lhmap");
   ExpectEveryCutAndALongerFileRefused(bytes, dir);
   // Version 3 has no flags: source indices are version 2's.
-  const size_t flags_at = 8 + 8 + 8 + 4 + 4 + m.selection.size();
-  std::string bad = bytes;
-  bad[flags_at] = 1;
-  test::WriteText(dir / "flags.lhmap", bad);
-  EXPECT_THROW(ReadLHMap(dir / "flags.lhmap"), FileError);
+  const size_t flags_at = FlagsAt(m);
+  ExpectFlagsRefused(bytes, flags_at, 1, dir);
   // One point whose key lies past a tile's 48 bits.
   std::string past = bytes.substr(0, flags_at + 4 + 8 + 4 + 4);
   auto put = [&past](const auto& v) { past.append(reinterpret_cast<const char*>(&v), sizeof(v)); };
@@ -252,12 +261,9 @@ TEST(LHMapFile, BadInputIsNamed) {
   const std::string bytes = ReadTextFile(dir / "m.lhmap");
   ExpectEveryCutAndALongerFileRefused(bytes, dir);
   // The header's fields: flags after the selection text, then the grid step.
-  const size_t flags_at = 8 + 8 + 8 + 4 + 4 + m.selection.size();
+  const size_t flags_at = FlagsAt(m);
+  ExpectFlagsRefused(bytes, flags_at, 7, dir);
   std::string bad = bytes;
-  bad[flags_at] = 7;
-  test::WriteText(dir / "flags.lhmap", bad);
-  EXPECT_THROW(ReadLHMap(dir / "flags.lhmap"), FileError);
-  bad = bytes;
   const double zero_step = 0.0;
   std::memcpy(&bad[flags_at + 4], &zero_step, sizeof(zero_step));
   test::WriteText(dir / "step.lhmap", bad);
