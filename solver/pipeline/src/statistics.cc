@@ -7,6 +7,18 @@
 #include <numeric>
 
 namespace lhmap::pipeline {
+namespace {
+
+// Minus(estimate, truth) of docs/conventions.md: the rotation vector (rad) and the translation of
+// estimate * truth^-1.
+Vector6d TangentError(const Rigid3d& estimate, const Rigid3d& truth) {
+  const Rigid3d err = estimate * truth.Inverse();
+  Vector6d e;
+  e << QuaternionToRotationVector(err.rotation), err.translation;
+  return e;
+}
+
+}  // namespace
 
 double Mean(const std::vector<double>& v) {
   return v.empty() ? 0.0 : std::accumulate(v.begin(), v.end(), 0.0) / v.size();
@@ -28,9 +40,7 @@ double FrameNees(const FrameRun& run) {
   if (!r.covariance.allFinite() || llt.info() != Eigen::Success) {
     return std::numeric_limits<double>::quiet_NaN();
   }
-  const Rigid3d err = r.cam_from_map * run.gt_cam_from_map.Inverse();
-  Vector6d e;
-  e << QuaternionToRotationVector(err.rotation), err.translation;
+  const Vector6d e = TangentError(r.cam_from_map, run.gt_cam_from_map);
   return e.dot(llt.solve(e));
 }
 
@@ -74,11 +84,10 @@ PassStats ComputePassStats(const std::vector<FrameRun>& frames, int pass,
     const PoseError e = ComputePoseError(estimate, f.gt_cam_from_map);
     t.push_back(e.translation_m);
     r.push_back(e.rotation_deg);
-    const Rigid3d err = estimate * f.gt_cam_from_map.Inverse();
-    const Eigen::Vector3d rv = QuaternionToRotationVector(err.rotation) * (180.0 / M_PI);
+    const Vector6d err = TangentError(estimate, f.gt_cam_from_map);
     for (int k = 0; k < 3; ++k) {
-      t_axis[k].push_back(std::abs(err.translation[k]));
-      r_axis[k].push_back(std::abs(rv[k]));
+      t_axis[k].push_back(std::abs(err[3 + k]));
+      r_axis[k].push_back(std::abs(err[k] * (180.0 / M_PI)));
     }
   }
   for (int k = 0; k < 3; ++k) {
