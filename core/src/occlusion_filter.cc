@@ -157,13 +157,10 @@ void DepthProjector::OcclusionFilter(const std::vector<Eigen::Vector3f>& points)
   const int w = image_.camera.width, h = image_.camera.height, r = options_.occlusion_radius_px;
   const float threshold = static_cast<float>(options_.occlusion_threshold);
   const auto* index = image_.index.ptr<int32_t>();
-  // Visit the pixels row by row (a counting sort of the touched pixels by row): the windows of
-  // consecutive points then share cached rows of the per-pixel records.
-  row_start_.assign(h + 1, 0);
-  for (const cv::Point& p : touched_) ++row_start_[p.y + 1];
-  for (int y = 0; y < h; ++y) row_start_[y + 1] += row_start_[y];
+  // Visit the pixels row by row (Project sorted them row-major): the windows of consecutive
+  // points then share cached rows of the per-pixel records.
   by_row_.resize(touched_.size());
-  for (const cv::Point& p : touched_) by_row_[row_start_[p.y]++] = {p.x, p.y};
+  for (size_t i = 0; i < touched_.size(); ++i) by_row_[i] = {touched_[i].x, touched_[i].y};
   float* records = records_.data() + 4 * kLanes;
   auto point_at = [&](int c) { return Eigen::Map<const Eigen::Vector3f>(records + 4 * c); };
   float* ranges = ranges_.data() + r + kLanes;

@@ -11,6 +11,32 @@
 #include "lhmap/core/io.h"
 
 namespace lhmap {
+namespace {
+
+// Sorts the pixels of a w x h image into row-major order: a counting sort by column, then a
+// stable one by row (linear in the pixels, unlike a comparison sort).
+void SortRowMajor(int w, int h, std::vector<cv::Point>* pixels, std::vector<cv::Point>* scratch,
+                  std::vector<int>* counts) {
+  scratch->resize(pixels->size());
+  auto counting_sort = [&](int buckets, auto key, const std::vector<cv::Point>& from,
+                           std::vector<cv::Point>* to) {
+    counts->assign(buckets + 1, 0);
+    for (const cv::Point& p : from) ++(*counts)[key(p) + 1];
+    for (int b = 0; b < buckets; ++b) (*counts)[b + 1] += (*counts)[b];
+    for (const cv::Point& p : from) (*to)[(*counts)[key(p)]++] = p;
+  };
+  counting_sort(
+      w, [](const cv::Point& p) { return p.x; }, *pixels, scratch);
+  counting_sort(
+      h, [](const cv::Point& p) { return p.y; }, *scratch, pixels);
+}
+
+// Whether a's (x, y) comes before b's, lexicographically.
+bool XyBefore(const Eigen::Vector3f& a, const Eigen::Vector3f& b) {
+  return a.x() < b.x() || (a.x() == b.x() && a.y() < b.y());
+}
+
+}  // namespace
 
 void ProjectionOptions::Check() const {
   CheckInRange("min_depth_m", min_depth_m, 1e-6, 1e6);
@@ -59,12 +85,15 @@ const DepthImage& DepthProjector::Project(const std::vector<Eigen::Vector3f>& po
     const int id = iv * w + iu;
     if (index[id] < 0) {
       touched_.emplace_back(iu, iv);
-    } else if (depth[id] <= p.z()) {
-      continue;
+    } else if (depth[id] < p.z() || (depth[id] == p.z() && !XyBefore(p, points[index[id]]))) {
+      continue;  // at equal depth the smaller (x, y) is kept, whatever the points' order
     }
     depth[id] = p.z();
     index[id] = static_cast<int32_t>(i);
   }
+  // Row-major, whatever the points' order: FlowCorrespondences thins the occupied pixels in this
+  // order, and the occlusion filter visits them in it.
+  SortRowMajor(w, h, &touched_, &sort_buffer_, &sort_counts_);
   if (options_.occlusion_filter) OcclusionFilter(points);
   image_.occupied.clear();
   for (const cv::Point& p : touched_) {

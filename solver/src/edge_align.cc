@@ -11,6 +11,7 @@
 #include <memory>
 #include <opencv2/imgproc.hpp>
 #include <stdexcept>
+#include <tuple>
 #include <vector>
 
 #include "lhmap/core/config.h"
@@ -169,6 +170,41 @@ struct Projected {
   float z;
 };
 
+// Sorts the projections row-major by pixel, and within a pixel nearest first (at equal depth by
+// the map point's x, y, z): the z-buffer, and the edge points found in this order and thinned in
+// it (ThinOutEvenly), then do not depend on the map's point order. Counting sorts by column and
+// then by row, and an insertion sort of each pixel's few.
+void SortByPixel(const PinholeCamera& camera, const std::vector<Eigen::Vector3f>& points,
+                 std::vector<Projected>* projected) {
+  std::vector<Projected> by_column(projected->size());
+  std::vector<int> counts;
+  auto counting_sort = [&](int buckets, auto key, const std::vector<Projected>& from,
+                           std::vector<Projected>* to) {
+    counts.assign(buckets + 1, 0);
+    for (const Projected& p : from) ++counts[key(p) + 1];
+    for (int b = 0; b < buckets; ++b) counts[b + 1] += counts[b];
+    for (const Projected& p : from) (*to)[counts[key(p)]++] = p;
+  };
+  counting_sort(
+      camera.width, [](const Projected& p) { return p.u; }, *projected, &by_column);
+  counting_sort(
+      camera.height, [](const Projected& p) { return p.v; }, by_column, projected);
+  std::vector<Projected>& all = *projected;
+  auto comes_first = [&](const Projected& a, const Projected& b) {
+    if (a.z != b.z) return a.z < b.z;
+    const Eigen::Vector3f &pa = points[a.index], &pb = points[b.index];
+    return std::tie(pa.x(), pa.y(), pa.z()) < std::tie(pb.x(), pb.y(), pb.z());
+  };
+  for (size_t begin = 0, end = 0; begin < all.size(); begin = end) {
+    end = begin + 1;
+    while (end < all.size() && all[end].u == all[begin].u && all[end].v == all[begin].v) ++end;
+    for (size_t i = begin + 1; i < end; ++i) {
+      for (size_t j = i; j > begin && comes_first(all[j], all[j - 1]); --j)
+        std::swap(all[j], all[j - 1]);
+    }
+  }
+}
+
 std::vector<Projected> ProjectInto(const EdgeAlignOptions& o, const PinholeCamera& camera,
                                    const std::vector<Eigen::Vector3f>& points,
                                    const Rigid3d& cam_from_map) {
@@ -184,6 +220,7 @@ std::vector<Projected> ProjectInto(const EdgeAlignOptions& o, const PinholeCamer
     if (ui < 0 || vi < 0 || ui >= camera.width || vi >= camera.height) continue;
     out.push_back({i, ui, vi, p.z()});
   }
+  SortByPixel(camera, points, &out);
   return out;
 }
 
@@ -517,7 +554,7 @@ EdgeAlignSummary AlignToImageEdges(const EdgeAlignOptions& options, const Pinhol
       summary.time_s = seconds();
       return summary;
     }
-    ThinOutEvenly(options.max_points, &edge_points);  // spread over the map's cell order
+    ThinOutEvenly(options.max_points, &edge_points);  // evenly over the image (SortByPixel)
     const EdgeDistanceError::Grid grid(blurred.ptr<float>(), 0, blurred.rows, 0, blurred.cols);
     const EdgeDistanceError::Interpolator interpolator(grid);
 

@@ -393,6 +393,39 @@ TEST(MapIndex, CropAndProjectionAreTheSameOnOneThreadAndOnSeveral) {
   EXPECT_EQ(cv::norm(depth[0].index, depth[1].index, cv::NORM_INF), 0.0);
 }
 
+// The occupied pixels are listed row-major, and the image does not depend on the points' order
+// (the localizer thins its correspondences in this list's order, and an LHMap file of version 3
+// stores a map's points in another order than version 2): the same points shuffled give the same
+// pixels, depths and points, with and without the occlusion filter.
+TEST(Projection, OccupiedPixelsAreRowMajorWhateverThePointsOrder) {
+  std::mt19937_64 rng(12);
+  std::uniform_real_distribution<float> x(-20.0f, 20.0f), y(-5.0f, 5.0f), z(2.0f, 60.0f);
+  std::vector<Eigen::Vector3f> points;
+  for (int k = 0; k < 20000; ++k) points.push_back({x(rng), y(rng), z(rng)});
+  std::vector<size_t> order(points.size());
+  for (size_t k = 0; k < order.size(); ++k) order[k] = k;
+  std::shuffle(order.begin(), order.end(), rng);
+  std::vector<Eigen::Vector3f> shuffled;
+  for (size_t k : order) shuffled.push_back(points[k]);
+  const PinholeCamera camera(300.0, 300.0, 320.0, 100.0, 640, 200);
+  for (const bool filter : {false, true}) {
+    ProjectionOptions o;
+    o.occlusion_filter = filter;
+    const DepthImage a = ProjectPoints(points, camera, o);
+    const DepthImage b = ProjectPoints(shuffled, camera, o);
+    ASSERT_GT(a.occupied.size(), 3000u) << filter;
+    for (size_t k = 1; k < a.occupied.size(); ++k) {
+      const cv::Point &before = a.occupied[k - 1], &at = a.occupied[k];
+      ASSERT_TRUE(before.y < at.y || (before.y == at.y && before.x < at.x)) << k << " " << filter;
+    }
+    EXPECT_EQ(a.occupied, b.occupied) << filter;
+    EXPECT_EQ(cv::norm(a.depth_m, b.depth_m, cv::NORM_INF), 0.0) << filter;
+    for (const cv::Point& p : a.occupied) {
+      ASSERT_EQ(points[a.index.at<int32_t>(p)], shuffled[b.index.at<int32_t>(p)]) << p << filter;
+    }
+  }
+}
+
 // IntensityContrast: the largest intensity difference within the radius, as its literal
 // definition over every pair gives it, on one thread and on several; the two sides of a
 // reflectance edge and nothing away from it.

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
 #include <random>
 #include <stdexcept>
@@ -102,11 +103,14 @@ TEST(GroundTest, TheRoadPlaneIsFoundAmongAWallAndClutter) {
   EXPECT_NEAR(plane->distance_m, o.height_m, kPlaneHeightM);
   EXPECT_GT(plane->inliers, 2000);  // pi 3^2 m^2 at 100 points per m^2, most within 3 sigma
   EXPECT_GT(plane->candidates, plane->inliers);
-  // The same points give the same plane (the RANSAC's seed is fixed).
-  const std::optional<GroundPlane> again = FitGroundPlane(o, InCamera(world, at));
+  // The same points give the same plane (the RANSAC's seed is fixed), in any order.
+  std::vector<Eigen::Vector3f> shuffled = InCamera(world, at);
+  std::shuffle(shuffled.begin(), shuffled.end(), std::mt19937(2));
+  const std::optional<GroundPlane> again = FitGroundPlane(o, shuffled);
   ASSERT_TRUE(again.has_value());
   EXPECT_EQ(again->normal, plane->normal);
   EXPECT_EQ(again->distance_m, plane->distance_m);
+  EXPECT_EQ(again->inliers, plane->inliers);
 }
 
 TEST(GroundTest, NoPlaneFromTooFewPointsOrFromAWallAlone) {

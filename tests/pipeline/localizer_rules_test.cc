@@ -9,6 +9,7 @@
 #include <memory>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <random>
 
 #include "fake_network.h"
 #include "lhmap/pipeline/frames.h"
@@ -282,6 +283,50 @@ TEST_F(LocalizerRulesTest, EdgeAlignmentFollowsOnlyALastSolveThatPassedTheInlier
   // Disabled: never.
   o.edge_alignment.enabled = false;
   EXPECT_FALSE(Run(o, {ToTruth(prior), clean}, prior).passes[2].edge_alignment_ran);
+}
+
+// The map's point order (an LHMap file of version 3 stores another order than version 2) does not
+// change the result: the correspondences are thinned in the image's row-major order, the edge
+// points too, and the ground's RANSAC samples sorted points, so the same map shuffled gives the
+// same poses and covariance, bit for bit.
+TEST_F(LocalizerRulesTest, TheResultDoesNotDependOnTheMapsPointOrder) {
+  const Rigid3d prior = Shift(0.4, -0.1, 0.5) * Yaw(1.5);
+  LocalizerOptions o = Options();
+  o.edge_alignment.enabled = true;
+  o.max_correspondences = 700;  // thinned: every k-th is kept
+  o.ground.enabled = true;
+  o.ground.camera_up = {0.0, -1.0, 0.0};
+  o.ground.height_m = 1.6;
+  test::ScriptedStep noisy = ToTruth(prior);
+  noisy.outlier_fraction = 0.2;
+  test::ScriptedStep stay;
+  stay.outlier_fraction = 0.2;
+  std::vector<size_t> order(map_->size());
+  for (size_t k = 0; k < order.size(); ++k) order[k] = k;
+  std::shuffle(order.begin(), order.end(), std::mt19937_64(14));
+  PointMap shuffled;
+  for (size_t k : order) {
+    shuffled.points.push_back(map_->points[k]);
+    shuffled.intensity.push_back(map_->intensity[k]);
+  }
+  const LocalizationResult a = RunOn(*map_, nullptr, o, {noisy, stay}, prior);
+  const LocalizationResult b = RunOn(shuffled, nullptr, o, {noisy, stay}, prior);
+  ASSERT_TRUE(a.success) << a.reason;
+  ASSERT_TRUE(a.passes[2].edge_alignment_ran);
+  ASSERT_TRUE(a.passes[2].ground_snapped);
+  ASSERT_EQ(a.passes.size(), b.passes.size());
+  for (size_t p = 0; p < a.passes.size(); ++p) {
+    SCOPED_TRACE(p);
+    EXPECT_LE(a.passes[p].correspondences, o.max_correspondences);
+    EXPECT_GT(a.passes[p].correspondences, o.max_correspondences / 2);
+    EXPECT_EQ(a.passes[p].correspondences, b.passes[p].correspondences);
+    EXPECT_EQ(a.passes[p].inliers, b.passes[p].inliers);
+    EXPECT_EQ(a.passes[p].cam_from_map.translation, b.passes[p].cam_from_map.translation);
+  }
+  EXPECT_EQ(a.passes[2].edge_points, b.passes[2].edge_points);
+  EXPECT_EQ(a.cam_from_map.translation, b.cam_from_map.translation);
+  EXPECT_EQ(a.cam_from_map.rotation.coeffs(), b.cam_from_map.rotation.coeffs());
+  EXPECT_EQ(a.covariance, b.covariance);
 }
 
 // Localizer::SetEdgeMap: the edge alignment takes its points from the edge layer, not from the

@@ -19,6 +19,7 @@
 
 #include "lhmap/core/parallel.h"
 #include "lhmap/solver/pose_manifold.h"
+#include "lhmap/solver/refine.h"
 #include "lhmap/solver/synthetic.h"
 #include "test_util.h"
 
@@ -222,6 +223,32 @@ TEST(SelectEdgePoints, IsTheSameOnOneThreadAndOnSeveral) {
   ASSERT_GT(points[0].size(), 4096u);  // several blocks of the search's 2048 points
   EXPECT_EQ(points[0], points[1]);
   EXPECT_EQ(cv::norm(field[0], field[1], cv::NORM_INF), 0.0);
+}
+
+// The edge points are found and thinned in the image's row-major order (SortByPixel), so the map's
+// point order (which differs between LHMap file versions) does not change them.
+TEST(SelectEdgePoints, DoNotDependOnThePointsOrder) {
+  const SyntheticEdgeScene s =
+      MakeSyntheticEdgeScene(PinholeCamera(718.856, 718.856, 607.1928, 185.2157, 1241, 376), 1);
+  EdgeAlignOptions o = TestOptions();
+  o.depth_edges = true;
+  std::vector<size_t> order(s.points.size());
+  for (size_t k = 0; k < order.size(); ++k) order[k] = k;
+  std::shuffle(order.begin(), order.end(), std::mt19937_64(13));
+  std::vector<Eigen::Vector3f> points;
+  std::vector<float> intensity;
+  for (size_t k : order) {
+    points.push_back(s.points[k]);
+    intensity.push_back(s.intensity[k]);
+  }
+  std::vector<Eigen::Vector3d> selected[2] = {
+      SelectEdgePoints(o, s.camera, s.points, s.intensity, s.gt_cam_from_map),
+      SelectEdgePoints(o, s.camera, points, intensity, s.gt_cam_from_map)};
+  ASSERT_GT(selected[0].size(),
+            static_cast<size_t>(2 * o.max_points));  // so that the thinning below keeps a part
+  EXPECT_EQ(selected[0], selected[1]);
+  for (std::vector<Eigen::Vector3d>& v : selected) ThinOutEvenly(o.max_points, &v);
+  EXPECT_EQ(selected[0], selected[1]);
 }
 
 TEST(SelectEdgePoints, FindsOccludingContoursOnTheNearSide) {

@@ -2,10 +2,12 @@
 
 #include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <random>
 #include <stdexcept>
+#include <tuple>
 
 #include "lhmap/core/config.h"
 #include "lhmap/pipeline/statistics.h"
@@ -17,7 +19,8 @@ constexpr double kDegToRad = M_PI / 180.0;
 // The RANSAC's generator seed: fixed, so that an estimate's plane does not change between runs.
 constexpr unsigned kRansacSeed = 20261224u;
 
-// The points inside the radius around the camera's foot point and the window below the camera.
+// The points inside the radius around the camera's foot point and the window below the camera,
+// sorted.
 std::vector<Eigen::Vector3d> Candidates(const GroundOptions& o,
                                         const std::vector<Eigen::Vector3f>& points_in_cam) {
   const Eigen::Vector3d up = o.CameraUp();
@@ -29,6 +32,11 @@ std::vector<Eigen::Vector3d> Candidates(const GroundOptions& o,
     if ((p - along * up).norm() > o.radius_m) continue;
     out.push_back(p);
   }
+  // In a fixed order (lexicographic), so that the RANSAC's samples and the sums do not depend on
+  // the map's point order (an LHMap file of version 3 stores another than version 2).
+  std::sort(out.begin(), out.end(), [](const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+    return std::tie(a.x(), a.y(), a.z()) < std::tie(b.x(), b.y(), b.z());
+  });
   return out;
 }
 

@@ -44,6 +44,8 @@ struct DepthImage {
 /// pixel whose area contains its projection (round to nearest, pixel centres at integers); the
 /// z-buffer keeps the nearest per pixel; then the occlusion filter (if enabled) removes points
 /// hidden behind nearer ones. An empty input or no visible point gives an empty, valid image.
+/// The result does not depend on the order of the points (of two at one depth on one pixel the
+/// one with the smaller x, then y, is kept); only duplicated points' indices do.
 /// The projector keeps its image buffers between calls and clears only the pixels it used, so
 /// that projecting a few thousand points does not cost a full-image clear.
 class DepthProjector {
@@ -61,11 +63,12 @@ class DepthProjector {
 
   ProjectionOptions options_;
   DepthImage image_;
-  std::vector<cv::Point> touched_;  // pixels written by the last call
+  std::vector<cv::Point> touched_;      // pixels written by the last call, row-major after it
+  std::vector<cv::Point> sort_buffer_;  // SortRowMajor's scratch
+  std::vector<int> sort_counts_;
   std::vector<int> hidden_;
   std::vector<std::vector<int>> hidden_blocks_;  // per block of the visibility test
-  std::vector<int> row_start_;
-  std::vector<std::pair<int, int>> by_row_;  // the touched pixels (x, y) sorted by row
+  std::vector<std::pair<int, int>> by_row_;      // the touched pixels (x, y), row-major
   // For the occlusion filter, per pixel: the kept point's x, y, z and an unused float (four
   // floats, with 4 records before and after, so that 4-wide loads at the image's edges stay
   // inside; only occupied pixels' records are read), and a bit per pixel so that empty parts of

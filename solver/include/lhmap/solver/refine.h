@@ -75,8 +75,8 @@ void FlowCorrespondences(const DepthImage& depth, const std::vector<Eigen::Vecto
                          int max_correspondences = 0);
 
 /// Keeps every k-th element, k = ceil(size / max), when there are more than `max` (0: all): an
-/// even thinning in the vector's order (the localizer's correspondences in image order, edge
-/// points in map order).
+/// even thinning in the vector's order (the localizer's correspondences and the edge points in the
+/// image's row-major order).
 template <typename T>
 void ThinOutEvenly(int max, std::vector<T>* all) {
   if (max <= 0 || static_cast<int>(all->size()) <= max) return;

@@ -69,7 +69,9 @@ struct GroundPlane {
 
 /// The road plane fitted to `points_in_cam` (a map's points in the camera frame at an estimate):
 /// RANSAC over the points inside the radius and window, then least squares over its inliers.
-/// nullopt with fewer than min_inliers inliers or no plane within max_tilt_deg of camera_up.
+/// nullopt with fewer than min_inliers inliers or no plane within max_tilt_deg of camera_up. The
+/// RANSAC's seed is fixed and it samples the points in a sorted order: the same points give the
+/// same plane, in whatever order they come.
 std::optional<GroundPlane> FitGroundPlane(const GroundOptions& options,
                                           const std::vector<Eigen::Vector3f>& points_in_cam);
 
