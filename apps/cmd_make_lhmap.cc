@@ -15,7 +15,7 @@ namespace {
 struct MakeLHMapArgs {
   ConfigArgs config;
   std::string dataset, sequence = "00", map, model, out, poses, select = "network";
-  int points_per_frame = 5000, max_points = 0;
+  int points_per_frame = 5000, max_points = 0, format_version = 3;
   bool compact = false, quiet = false;
 };
 
@@ -71,6 +71,10 @@ void Run(const MakeLHMapArgs& args) {
   if (options.select == "network" && args.model.empty()) {
     throw std::invalid_argument("--model is required with --select network");
   }
+  if (args.compact && args.format_version != 3) {
+    throw std::invalid_argument("--compact is --format-version 3, not " +
+                                std::to_string(args.format_version));
+  }
   CheckWritableFolder(args.out);  // before the work (it makes a missing folder)
   // The ground-truth pose, so that the selection does not depend on a random perturbation.
   samples.input_height = network.input_height;
@@ -81,9 +85,9 @@ void Run(const MakeLHMapArgs& args) {
   const nn::SequenceSamples data(args.dataset, args.sequence, args.map, samples, args.poses);
   const auto start = std::chrono::steady_clock::now();
   LHMapFile lhmap_file = nn::MakeLHMap(data, args.model, lhmap, network, options, !args.quiet);
-  // --compact: without the source indices the file is version 3, about half the bytes, its points
-  // in another order (docs/maps.md, "LHMap files").
-  if (args.compact) lhmap_file.source_index.clear();
+  // Version 3 (the default): without the source indices, about half the bytes, its points in
+  // another order, which the localizer's result does not depend on (docs/maps.md, "LHMap files").
+  if (args.format_version == 3) lhmap_file.source_index.clear();
   const double seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   WriteLHMap(args.out, lhmap_file);
@@ -120,9 +124,12 @@ void RegisterMakeLHMap(CLI::App& app) {
                   "steps with --select edges")
       ->capture_default_str();
   sub->add_option("--out", args->out, "LHMap file to write (and OUT.pcd)")->required();
-  sub->add_flag("--compact", args->compact,
-                "Write a version-3 file: without each point's index in the voxel map, about half "
-                "the bytes, its points in another order (docs/maps.md)");
+  sub->add_option("--format-version", args->format_version,
+                  "3: compact, without each point's index in the voxel map; 2: with it, about "
+                  "twice the bytes (docs/maps.md)")
+      ->check(CLI::IsMember({2, 3}))
+      ->capture_default_str();
+  sub->add_flag("--compact", args->compact, "The same as --format-version 3 (the default)");
   sub->add_flag("--quiet", args->quiet, "No progress bar");
   sub->callback([args] { Run(*args); });
 }

@@ -265,17 +265,27 @@ TEST(Cli, MakeLHMapRandomBaseline) {
   EXPECT_NE(r.out.find("LHMap (random, 500 per frame)"), std::string::npos) << r.out;
   EXPECT_LE(ReadLHMap(dir / "s.lhmap").points.size(), 1000u);
   EXPECT_EQ(ReadPcd(dir / "s.lhmap.pcd").size(), ReadLHMap(dir / "s.lhmap").points.size());
-  EXPECT_EQ(ReadLHMap(dir / "s.lhmap").source_index.size(),
+  // By default version 3, without source indices; --format-version 2 writes the same points with
+  // them, in more bytes; --compact is the default's name.
+  EXPECT_EQ(ReadTextFile(dir / "s.lhmap").substr(0, 8), std::string("LHMAP\0v3", 8));
+  EXPECT_TRUE(ReadLHMap(dir / "s.lhmap").source_index.empty());
+  r = RunCli("make-lhmap --dataset " + dir / "data" +
+             " --select random --points-per-frame 500 --format-version 2 --quiet --out " +
+             dir / "v2.lhmap");
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  EXPECT_EQ(ReadTextFile(dir / "v2.lhmap").substr(0, 8), std::string("LHMAP\0v2", 8));
+  EXPECT_EQ(ReadLHMap(dir / "v2.lhmap").source_index.size(),
             ReadLHMap(dir / "s.lhmap").points.size());
-  // --compact: version 3, the same points without their source indices, in fewer bytes.
+  EXPECT_LT(std::filesystem::file_size(dir / "s.lhmap"),
+            std::filesystem::file_size(dir / "v2.lhmap"));
   r = RunCli("make-lhmap --dataset " + dir / "data" +
              " --select random --points-per-frame 500 --compact --quiet --out " + dir / "c.lhmap");
   ASSERT_EQ(r.exit_code, 0) << r.out;
-  EXPECT_EQ(ReadTextFile(dir / "c.lhmap").substr(0, 8), std::string("LHMAP\0v3", 8));
-  EXPECT_TRUE(ReadLHMap(dir / "c.lhmap").source_index.empty());
-  EXPECT_EQ(ReadLHMap(dir / "c.lhmap").points.size(), ReadLHMap(dir / "s.lhmap").points.size());
-  EXPECT_LT(std::filesystem::file_size(dir / "c.lhmap"),
-            std::filesystem::file_size(dir / "s.lhmap"));
+  EXPECT_EQ(ReadTextFile(dir / "c.lhmap"), ReadTextFile(dir / "s.lhmap"));
+  r = RunCli("make-lhmap --dataset " + dir / "data" +
+             " --select random --compact --format-version 2 --quiet --out " + dir / "x.lhmap");
+  EXPECT_EQ(r.exit_code, 1) << r.out;
+  EXPECT_NE(r.out.find("--compact is --format-version 3"), std::string::npos) << r.out;
   // A point budget, into a folder that does not exist yet; the sizes and the time are printed.
   r = RunCli("make-lhmap --dataset " + dir / "data" +
              " --select random --points-per-frame 500 --max-points 300 --quiet --out " +
