@@ -173,7 +173,7 @@ struct Projected {
 // Sorts the projections row-major by pixel, and within a pixel nearest first (at equal depth by
 // the map point's x, y, z): the z-buffer, and the edge points found in this order and thinned in
 // it (ThinOutEvenly), then do not depend on the map's point order. Counting sorts by column and
-// then by row, and an insertion sort of each pixel's few.
+// then by row, then a sort of each pixel's few.
 void SortByPixel(const PinholeCamera& camera, const std::vector<Eigen::Vector3f>& points,
                  std::vector<Projected>* projected) {
   std::vector<Projected> by_column(projected->size());
@@ -198,10 +198,7 @@ void SortByPixel(const PinholeCamera& camera, const std::vector<Eigen::Vector3f>
   for (size_t begin = 0, end = 0; begin < all.size(); begin = end) {
     end = begin + 1;
     while (end < all.size() && all[end].u == all[begin].u && all[end].v == all[begin].v) ++end;
-    for (size_t i = begin + 1; i < end; ++i) {
-      for (size_t j = i; j > begin && comes_first(all[j], all[j - 1]); --j)
-        std::swap(all[j], all[j - 1]);
-    }
+    if (end - begin > 1) std::sort(all.begin() + begin, all.begin() + end, comes_first);
   }
 }
 
