@@ -9,27 +9,10 @@
 #include "lhmap/core/config.h"
 #include "lhmap/core/image_io.h"
 #include "lhmap/core/io.h"
+#include "lhmap/core/row_major.h"
 
 namespace lhmap {
 namespace {
-
-// Sorts the pixels of a w x h image into row-major order: a counting sort by column, then a
-// stable one by row (linear in the pixels, unlike a comparison sort).
-void SortRowMajor(int w, int h, std::vector<cv::Point>* pixels, std::vector<cv::Point>* scratch,
-                  std::vector<int>* counts) {
-  scratch->resize(pixels->size());
-  auto counting_sort = [&](int buckets, auto key, const std::vector<cv::Point>& from,
-                           std::vector<cv::Point>* to) {
-    counts->assign(buckets + 1, 0);
-    for (const cv::Point& p : from) ++(*counts)[key(p) + 1];
-    for (int b = 0; b < buckets; ++b) (*counts)[b + 1] += (*counts)[b];
-    for (const cv::Point& p : from) (*to)[(*counts)[key(p)]++] = p;
-  };
-  counting_sort(
-      w, [](const cv::Point& p) { return p.x; }, *pixels, scratch);
-  counting_sort(
-      h, [](const cv::Point& p) { return p.y; }, *scratch, pixels);
-}
 
 // Whether a's (x, y) comes before b's, lexicographically.
 bool XyBefore(const Eigen::Vector3f& a, const Eigen::Vector3f& b) {
@@ -93,7 +76,9 @@ const DepthImage& DepthProjector::Project(const std::vector<Eigen::Vector3f>& po
   }
   // Row-major, whatever the points' order: FlowCorrespondences thins the occupied pixels in this
   // order, and the occlusion filter visits them in it.
-  SortRowMajor(w, h, &touched_, &sort_buffer_, &sort_counts_);
+  SortRowMajor(
+      w, h, [](const cv::Point& p) { return p.x; }, [](const cv::Point& p) { return p.y; },
+      &touched_, &sort_buffer_, &sort_counts_);
   if (options_.occlusion_filter) OcclusionFilter(points);
   image_.occupied.clear();
   for (const cv::Point& p : touched_) {

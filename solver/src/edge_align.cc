@@ -16,6 +16,7 @@
 
 #include "lhmap/core/config.h"
 #include "lhmap/core/parallel.h"
+#include "lhmap/core/row_major.h"
 #include "lhmap/solver/costs.h"
 #include "lhmap/solver/refine.h"
 
@@ -172,23 +173,15 @@ struct Projected {
 
 // Sorts the projections row-major by pixel, and within a pixel nearest first (at equal depth by
 // the map point's x, y, z): the z-buffer, and the edge points found in this order and thinned in
-// it (ThinOutEvenly), then do not depend on the map's point order. Counting sorts by column and
-// then by row, then a sort of each pixel's few.
+// it (ThinOutEvenly), then do not depend on the map's point order. SortRowMajor, then a sort of
+// each pixel's few.
 void SortByPixel(const PinholeCamera& camera, const std::vector<Eigen::Vector3f>& points,
                  std::vector<Projected>* projected) {
-  std::vector<Projected> by_column(projected->size());
+  std::vector<Projected> scratch;
   std::vector<int> counts;
-  auto counting_sort = [&](int buckets, auto key, const std::vector<Projected>& from,
-                           std::vector<Projected>* to) {
-    counts.assign(buckets + 1, 0);
-    for (const Projected& p : from) ++counts[key(p) + 1];
-    for (int b = 0; b < buckets; ++b) counts[b + 1] += counts[b];
-    for (const Projected& p : from) (*to)[counts[key(p)]++] = p;
-  };
-  counting_sort(
-      camera.width, [](const Projected& p) { return p.u; }, *projected, &by_column);
-  counting_sort(
-      camera.height, [](const Projected& p) { return p.v; }, by_column, projected);
+  SortRowMajor(
+      camera.width, camera.height, [](const Projected& p) { return p.u; },
+      [](const Projected& p) { return p.v; }, projected, &scratch, &counts);
   std::vector<Projected>& all = *projected;
   auto comes_first = [&](const Projected& a, const Projected& b) {
     if (a.z != b.z) return a.z < b.z;
