@@ -159,14 +159,12 @@ void DepthProjector::OcclusionFilter(const std::vector<Eigen::Vector3f>& points)
   const auto* index = image_.index.ptr<int32_t>();
   // Visit the pixels row by row (Project sorted them row-major): the windows of consecutive
   // points then share cached rows of the per-pixel records.
-  by_row_.resize(touched_.size());
-  for (size_t i = 0; i < touched_.size(); ++i) by_row_[i] = {touched_[i].x, touched_[i].y};
   float* records = records_.data() + 4 * kLanes;
   auto point_at = [&](int c) { return Eigen::Map<const Eigen::Vector3f>(records + 4 * c); };
   float* ranges = ranges_.data() + r + kLanes;
   auto range_at = [&](int c) { return ranges[c]; };
-  for (const auto& [x, y] : by_row_) {
-    const int id = y * w + x;
+  for (const cv::Point& pixel : touched_) {
+    const int x = pixel.x, y = pixel.y, id = y * w + x;
     const Eigen::Vector3f& p = points[index[id]];
     float* record = records + 4 * id;
     record[0] = p.x();
@@ -284,7 +282,7 @@ void DepthProjector::OcclusionFilter(const std::vector<Eigen::Vector3f>& points)
   // The pixels are tested in blocks of consecutive pixels (rows), on OpenMP's threads; each
   // block's hidden pixels are joined in block order, so the result does not depend on the threads.
   auto test_pixels = [&](auto&& test_block) {
-    AppendInBlockOrder(static_cast<int64_t>(by_row_.size()), kPixelsPerBlock, test_block, &hidden_,
+    AppendInBlockOrder(static_cast<int64_t>(touched_.size()), kPixelsPerBlock, test_block, &hidden_,
                        &hidden_blocks_);
   };
   hidden_.clear();
@@ -363,7 +361,7 @@ void DepthProjector::OcclusionFilter(const std::vector<Eigen::Vector3f>& points)
       // The masks of a point near a side of the image (each block its own).
       Floats side_not_left[2][kMaxGroups], side_not_right[2][kMaxGroups];
       for (int64_t i = begin; i < end; ++i) {
-        const int x = by_row_[i].first, y = by_row_[i].second;  // (lambdas cannot capture bindings)
+        const int x = touched_[i].x, y = touched_[i].y;
         if (quadrant_empty(x, y, 1, 1) || quadrant_empty(x, y, 1, -1) ||
             quadrant_empty(x, y, -1, 1) || quadrant_empty(x, y, -1, -1)) {
           continue;
@@ -479,7 +477,7 @@ void DepthProjector::OcclusionFilter(const std::vector<Eigen::Vector3f>& points)
   } else {
     test_pixels([&](int64_t begin, int64_t end, std::vector<int>& hidden_ids) {
       for (int64_t i = begin; i < end; ++i) {
-        const int x = by_row_[i].first, y = by_row_[i].second;
+        const int x = touched_[i].x, y = touched_[i].y;
         const int id = y * w + x;
         const Eigen::Vector3f v = point_at(id);
         const Eigen::Vector3f to_camera = -v / range_at(id);

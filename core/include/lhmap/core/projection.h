@@ -68,7 +68,6 @@ class DepthProjector {
   std::vector<int> sort_counts_;
   std::vector<int> hidden_;
   std::vector<std::vector<int>> hidden_blocks_;  // per block of the visibility test
-  std::vector<std::pair<int, int>> by_row_;      // the touched pixels (x, y), row-major
   // For the occlusion filter, per pixel: the kept point's x, y, z and an unused float (four
   // floats, with 4 records before and after, so that 4-wide loads at the image's edges stay
   // inside; only occupied pixels' records are read), and a bit per pixel so that empty parts of
