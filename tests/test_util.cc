@@ -79,6 +79,13 @@ void WriteText(const std::string& path, const std::string& text) {
   out << text;
 }
 
+std::vector<size_t> ShuffledOrder(size_t n, uint64_t seed) {
+  std::vector<size_t> order(n);
+  for (size_t k = 0; k < n; ++k) order[k] = k;
+  std::shuffle(order.begin(), order.end(), std::mt19937_64(seed));
+  return order;
+}
+
 std::vector<std::string> SplitCsvFields(const std::string& row) {
   std::vector<std::string> fields(1);
   for (const char c : row) {

@@ -3,6 +3,8 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cstdint>
 #include <filesystem>
 #include <random>
 #include <stdexcept>
@@ -50,6 +52,18 @@ struct KittiFixtureOptions {
 std::vector<Rigid3d> WriteKittiFixture(const std::string& root, const KittiFixtureOptions& options);
 
 void WriteText(const std::string& path, const std::string& text);
+
+/// 0 .. n - 1 in a random order drawn from `seed` (the same for the same seed).
+std::vector<size_t> ShuffledOrder(size_t n, uint64_t seed);
+
+/// `items` rearranged: element k of the result is items[order[k]].
+template <typename T>
+std::vector<T> Permuted(const std::vector<T>& items, const std::vector<size_t>& order) {
+  std::vector<T> out;
+  out.reserve(order.size());
+  for (const size_t k : order) out.push_back(items.at(k));
+  return out;
+}
 
 /// A CSV row's fields split at its commas, empty ones (a trailing one too) kept.
 std::vector<std::string> SplitCsvFields(const std::string& row);

@@ -402,11 +402,8 @@ TEST(Projection, OccupiedPixelsAreRowMajorWhateverThePointsOrder) {
   std::uniform_real_distribution<float> x(-20.0f, 20.0f), y(-5.0f, 5.0f), z(2.0f, 60.0f);
   std::vector<Eigen::Vector3f> points;
   for (int k = 0; k < 20000; ++k) points.push_back({x(rng), y(rng), z(rng)});
-  std::vector<size_t> order(points.size());
-  for (size_t k = 0; k < order.size(); ++k) order[k] = k;
-  std::shuffle(order.begin(), order.end(), rng);
-  std::vector<Eigen::Vector3f> shuffled;
-  for (size_t k : order) shuffled.push_back(points[k]);
+  const std::vector<Eigen::Vector3f> shuffled =
+      test::Permuted(points, test::ShuffledOrder(points.size(), 12));
   const PinholeCamera camera(300.0, 300.0, 320.0, 100.0, 640, 200);
   for (const bool filter : {false, true}) {
     ProjectionOptions o;

@@ -301,14 +301,10 @@ TEST_F(LocalizerRulesTest, TheResultDoesNotDependOnTheMapsPointOrder) {
   noisy.outlier_fraction = 0.2;
   test::ScriptedStep stay;
   stay.outlier_fraction = 0.2;
-  std::vector<size_t> order(map_->size());
-  for (size_t k = 0; k < order.size(); ++k) order[k] = k;
-  std::shuffle(order.begin(), order.end(), std::mt19937_64(14));
+  const std::vector<size_t> order = test::ShuffledOrder(map_->size(), 14);
   PointMap shuffled;
-  for (size_t k : order) {
-    shuffled.points.push_back(map_->points[k]);
-    shuffled.intensity.push_back(map_->intensity[k]);
-  }
+  shuffled.points = test::Permuted(map_->points, order);
+  shuffled.intensity = test::Permuted(map_->intensity, order);
   const LocalizationResult a = RunOn(*map_, nullptr, o, {noisy, stay}, prior);
   const LocalizationResult b = RunOn(shuffled, nullptr, o, {noisy, stay}, prior);
   ASSERT_TRUE(a.success) << a.reason;

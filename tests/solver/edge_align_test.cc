@@ -232,15 +232,9 @@ TEST(SelectEdgePoints, DoNotDependOnThePointsOrder) {
       MakeSyntheticEdgeScene(PinholeCamera(718.856, 718.856, 607.1928, 185.2157, 1241, 376), 1);
   EdgeAlignOptions o = TestOptions();
   o.depth_edges = true;
-  std::vector<size_t> order(s.points.size());
-  for (size_t k = 0; k < order.size(); ++k) order[k] = k;
-  std::shuffle(order.begin(), order.end(), std::mt19937_64(13));
-  std::vector<Eigen::Vector3f> points;
-  std::vector<float> intensity;
-  for (size_t k : order) {
-    points.push_back(s.points[k]);
-    intensity.push_back(s.intensity[k]);
-  }
+  const std::vector<size_t> order = test::ShuffledOrder(s.points.size(), 13);
+  const std::vector<Eigen::Vector3f> points = test::Permuted(s.points, order);
+  const std::vector<float> intensity = test::Permuted(s.intensity, order);
   std::vector<Eigen::Vector3d> selected[2] = {
       SelectEdgePoints(o, s.camera, s.points, s.intensity, s.gt_cam_from_map),
       SelectEdgePoints(o, s.camera, points, intensity, s.gt_cam_from_map)};
