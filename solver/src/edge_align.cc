@@ -172,11 +172,11 @@ struct Projected {
 };
 
 // Sorts the projections row-major by pixel, and within a pixel nearest first (at equal depth by
-// the map point's x, y, z): the z-buffer, and the edge points found in this order and thinned in
-// it (ThinOutEvenly), then do not depend on the map's point order. SortRowMajor, then a sort of
-// each pixel's few.
+// the map point's x, y, z, then its intensity, so that duplicated points do not tie): the z-buffer,
+// and the edge points found in this order and thinned in it (ThinOutEvenly), then do not depend on
+// the map's point order. SortRowMajor, then a sort of each pixel's few.
 void SortByPixel(const PinholeCamera& camera, const std::vector<Eigen::Vector3f>& points,
-                 std::vector<Projected>* projected) {
+                 const std::vector<float>& intensity, std::vector<Projected>* projected) {
   std::vector<Projected> scratch;
   std::vector<int> counts;
   SortRowMajor(
@@ -186,7 +186,8 @@ void SortByPixel(const PinholeCamera& camera, const std::vector<Eigen::Vector3f>
   auto comes_first = [&](const Projected& a, const Projected& b) {
     if (a.z != b.z) return a.z < b.z;
     const Eigen::Vector3f &pa = points[a.index], &pb = points[b.index];
-    return std::tie(pa.x(), pa.y(), pa.z()) < std::tie(pb.x(), pb.y(), pb.z());
+    return std::tie(pa.x(), pa.y(), pa.z(), intensity[a.index]) <
+           std::tie(pb.x(), pb.y(), pb.z(), intensity[b.index]);
   };
   for (size_t begin = 0, end = 0; begin < all.size(); begin = end) {
     end = begin + 1;
@@ -197,6 +198,7 @@ void SortByPixel(const PinholeCamera& camera, const std::vector<Eigen::Vector3f>
 
 std::vector<Projected> ProjectInto(const EdgeAlignOptions& o, const PinholeCamera& camera,
                                    const std::vector<Eigen::Vector3f>& points,
+                                   const std::vector<float>& intensity,
                                    const Rigid3d& cam_from_map) {
   const Eigen::Matrix3f r = cam_from_map.rotation.toRotationMatrix().cast<float>();
   const Eigen::Vector3f t = cam_from_map.translation.cast<float>();
@@ -210,7 +212,7 @@ std::vector<Projected> ProjectInto(const EdgeAlignOptions& o, const PinholeCamer
     if (ui < 0 || vi < 0 || ui >= camera.width || vi >= camera.height) continue;
     out.push_back({i, ui, vi, p.z()});
   }
-  SortByPixel(camera, points, &out);
+  SortByPixel(camera, points, intensity, &out);
   return out;
 }
 
@@ -362,7 +364,8 @@ std::vector<Eigen::Vector3d> SelectEdgePoints(const EdgeAlignOptions& o,
                                 " intensities for " + std::to_string(points_in_map.size()) +
                                 " points");
   }
-  const std::vector<Projected> projected = ProjectInto(o, camera, points_in_map, cam_from_map);
+  const std::vector<Projected> projected =
+      ProjectInto(o, camera, points_in_map, intensity, cam_from_map);
   constexpr float kInf = std::numeric_limits<float>::infinity();
   // Full-image buffers, kept per thread between calls: allocating and first touching them anew
   // in every call made the selection ~2.5x slower (edge_align_benchmark, docs/solver.md).

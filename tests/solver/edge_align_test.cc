@@ -245,6 +245,28 @@ TEST(SelectEdgePoints, DoNotDependOnThePointsOrder) {
   EXPECT_EQ(selected[0], selected[1]);
 }
 
+// A map that holds some points twice, with different intensities (e.g. two scans' returns merged
+// without a voxel filter): the nearer-first sort breaks the tie by intensity, so which copy lights
+// a pixel does not depend on which comes first either.
+TEST(SelectEdgePoints, DuplicatedPointsDoNotDependOnTheirOrder) {
+  const SyntheticEdgeScene s =
+      MakeSyntheticEdgeScene(PinholeCamera(718.856, 718.856, 607.1928, 185.2157, 1241, 376), 1);
+  const EdgeAlignOptions o = TestOptions();
+  std::vector<Eigen::Vector3f> points = s.points;
+  std::vector<float> intensity = s.intensity;
+  for (size_t k = 0; k < s.points.size(); k += 2) {  // every other point again, its edge reversed
+    points.push_back(s.points[k]);
+    intensity.push_back(1.0f - s.intensity[k]);
+  }
+  const std::vector<size_t> order = test::ShuffledOrder(points.size(), 15);
+  const std::vector<Eigen::Vector3d> selected[2] = {
+      SelectEdgePoints(o, s.camera, points, intensity, s.gt_cam_from_map),
+      SelectEdgePoints(o, s.camera, test::Permuted(points, order), test::Permuted(intensity, order),
+                       s.gt_cam_from_map)};
+  ASSERT_FALSE(selected[0].empty());
+  EXPECT_EQ(selected[0], selected[1]);
+}
+
 TEST(SelectEdgePoints, FindsOccludingContoursOnTheNearSide) {
   const PanelScene s = MakePanelScene();
   EdgeAlignOptions o = TestOptions();
