@@ -16,10 +16,10 @@ localizer:
   held_pass_takes_mlp: true
   # The solve's covariance times this is what the result reports: on real frames the flow's errors
   # are correlated across the image far more than in simulation. Chosen on the raw drive's
-  # validation block (9 seeds, 135 runs, the 39 flagged; docs/training.md, "The covariance's
-  # scale") so that the flagged frames' median NEES is about the consistent 5.35: 5.32 (7153 with
-  # 1, 8.9 with 1300, 6.7 with 2500).
-  covariance_scale: 5000
+  # validation block (seeds 1-9, 135 runs, the 30 flagged; docs/training.md, "The covariance's
+  # scale") so that the flagged frames' median NEES is about the consistent 5.35: 5.25 (4.48 with
+  # 3800, 5.70 with 2500; seeds 10-27, not used to choose it: 5.21).
+  covariance_scale: 2800
 forward_search:
   # Before pass 3 the estimate moves along the camera's forward axis to where the network's flow
   # is shortest (docs/localizer.md, "The forward search"): the fine-tuned network hardly corrects
@@ -31,6 +31,12 @@ forward_search:
   range_m: 2.0
   step_m: 0.25
   smoothing: 2
+  # A run whose scan finds the shortest flow at -2 or +2 m is not flagged successful (status
+  # forward_search_at_end; its estimate is kept): the minimum may lie beyond the range. On the
+  # validation block from +-2 m the flagged runs beyond 1 m went from 2 of 35 to 1 of 30 (seeds
+  # 1-9, where it was chosen) and from 3 of 68 to 1 of 57 (seeds 10-27; docs/training.md, "The
+  # forward search's range end and the flag").
+  unflag_at_range_end: true
 # The road below the camera (docs/localizer.md, "The ground step"): after the last pass the
 # estimate's height, pitch and roll are set from the road plane in the map below it. The rig's
 # values are the raw drive's camera 2 (2011_09_26), measured by `lhmap calibrate-ground` on frames

@@ -21,6 +21,12 @@ eval:
   overlays: 3
   report: markdown
   out_dir: out/kitti00/eval_10.00_2.00
+localizer:
+  # Without the ground step the solve's covariance needs a smaller scale than
+  # configs/localize_kitti.yaml's: these settings on the raw drive's validation block from +-2 m
+  # (seeds 1-9, 30 flagged) give a median NEES of 5.26 with 1400 (2.63 with 2800, 1.47 with 5000;
+  # docs/training.md, "The covariance's scale").
+  covariance_scale: 1400
 ground:               # off, and the rig values back to the defaults: they are not KITTI-00's
   enabled: false
   camera_up: [0.0, -1.0, 0.0]

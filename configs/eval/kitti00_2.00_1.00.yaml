@@ -6,3 +6,8 @@ eval:
   out_dir: out/kitti00/eval_2.00_1.00
 forward_search:
   before_pass: 0   # from starts within ~1 m the search gains nothing (configs/localize_kitti.yaml)
+localizer:
+  # These settings (no forward search, no ground step) on the raw drive's validation block from
+  # +-1 m / +-2 deg (seeds 1-9, 32 flagged): median NEES 5.42 with 2100, 8.14 with 1400
+  # (docs/training.md, "The covariance's scale").
+  covariance_scale: 2100

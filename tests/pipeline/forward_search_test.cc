@@ -32,6 +32,23 @@ TEST(ForwardSearchTest, OffsetsAreSymmetricStepsThroughZeroWithinTheRange) {
   EXPECT_EQ(ForwardSearchOffsets(o), std::vector<double>({0.0}));
 }
 
+// A pick at the scan's first or last offset is at its end (the flag's rule); a scan of one offset
+// has no end to be at.
+TEST(ForwardSearchTest, OnlyTheFirstAndLastOffsetsAreAtTheEnd) {
+  ForwardSearchOptions o;
+  o.range_m = 2.0;
+  o.step_m = 0.25;
+  EXPECT_TRUE(AtEndOfScan(o, -2.0));
+  EXPECT_TRUE(AtEndOfScan(o, 2.0));
+  for (const double inside : {-1.75, 0.0, 1.75}) EXPECT_FALSE(AtEndOfScan(o, inside)) << inside;
+  o.range_m = 0.9;  // the last step within the range, 0.8 m, is its end
+  o.step_m = 0.4;
+  EXPECT_TRUE(AtEndOfScan(o, 0.8));
+  EXPECT_FALSE(AtEndOfScan(o, 0.4));
+  o.range_m = 0.0;
+  EXPECT_FALSE(AtEndOfScan(o, 0.0));
+}
+
 TEST(ForwardSearchTest, ChecksNameTheKey) {
   ForwardSearchOptions o;
   EXPECT_NO_THROW(o.Check());

@@ -706,6 +706,48 @@ TEST_F(LocalizerRulesTest, TheForwardSearchStartsItsPassWhereTheFlowIsShortest) 
   EXPECT_THROW(o.Check(), std::invalid_argument);
 }
 
+// forward_search.unflag_at_range_end: a scan whose shortest flow lies at its last offset (+2 m)
+// keeps that pick, but the success flag is false (status kForwardSearchAtEnd) with a reason that
+// names the pass; off, the same run gives the same estimate and is flagged successful. A pick
+// inside the range is flagged.
+TEST_F(LocalizerRulesTest, AForwardSearchPickAtTheEndOfItsRangeIsNotFlagged) {
+  const Rigid3d prior = Shift(0.3, 0.0, 0.4);
+  LocalizerOptions o = Options();
+  o.forward_search.before_pass = 3;
+  constexpr int kStarts = 17;
+  auto script_with_best = [&](int best) {
+    std::vector<test::ScriptedStep> script = {ToTruth(prior), test::ScriptedStep()};
+    for (int k = 0; k < kStarts; ++k) {
+      test::ScriptedStep scan;
+      scan.flow_correction = Shift(0.0, 0.0, 0.3 * (k - best));  // longer flows away from best
+      script.push_back(scan);
+    }
+    return script;
+  };
+  const LocalizationResult end = Run(o, script_with_best(kStarts - 1), prior);
+  ASSERT_EQ(end.passes.size(), 3u) << end.reason;
+  EXPECT_NEAR(end.passes[2].forward_shift_m, 2.0, kExact);
+  EXPECT_TRUE(end.passes[2].forward_at_end);
+  EXPECT_FALSE(end.success);
+  EXPECT_EQ(end.status, LocalizationStatus::kForwardSearchAtEnd);
+  EXPECT_NE(end.reason.find("before pass 3"), std::string::npos) << end.reason;
+  EXPECT_NE(end.reason.find("forward_search.unflag_at_range_end"), std::string::npos) << end.reason;
+  EXPECT_TRUE(end.covariance.allFinite());
+
+  const LocalizationResult inside = Run(o, script_with_best(13), prior);  // 1.25 m
+  EXPECT_NEAR(inside.passes[2].forward_shift_m, 1.25, kExact);
+  EXPECT_FALSE(inside.passes[2].forward_at_end);
+  EXPECT_TRUE(inside.success) << inside.reason;
+
+  o.forward_search.unflag_at_range_end = false;
+  const LocalizationResult off = Run(o, script_with_best(kStarts - 1), prior);
+  EXPECT_TRUE(off.passes[2].forward_at_end);
+  EXPECT_TRUE(off.success) << off.reason;
+  EXPECT_EQ(off.status, LocalizationStatus::kOk);
+  EXPECT_EQ(TranslationDistance(off.cam_from_map, end.cam_from_map), 0.0);  // only the flag differs
+  EXPECT_EQ(off.covariance, end.covariance);
+}
+
 TEST_F(LocalizerRulesTest, BadInputsGiveErrorsOrReasons) {
   test::ScriptedStep stay;
   cv::Mat small;

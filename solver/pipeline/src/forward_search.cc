@@ -28,6 +28,11 @@ std::vector<double> ForwardSearchOffsets(const ForwardSearchOptions& options) {
   return offsets;
 }
 
+bool AtEndOfScan(const ForwardSearchOptions& options, double shift_m) {
+  const std::vector<double> offsets = ForwardSearchOffsets(options);
+  return offsets.size() > 1 && (shift_m == offsets.front() || shift_m == offsets.back());
+}
+
 double MedianFlowLength(const cv::Mat& flow_x_px, const cv::Mat& flow_y_px,
                         const std::vector<cv::Point>& pixels) {
   if (pixels.empty()) return std::numeric_limits<double>::infinity();

@@ -291,6 +291,7 @@ LocalizationResult Localizer::Localize(const cv::Mat& image_bgr, const PinholeCa
     }
     outcome.pr.forward_searched = search;
     outcome.pr.forward_shift_m = shift_m;
+    outcome.pr.forward_at_end = search && AtEndOfScan(options_.forward_search, shift_m);
     second_start.reset();
     // Accept the pass, or stop: no map near the estimate, or a step beyond max_pass_step_m.
     if (!AcceptPass(pass, outcome, estimate, &last, &result)) break;
@@ -621,6 +622,19 @@ void Localizer::Finish(const Rigid3d& estimate, const Rigid3d& prior, const Last
                                  HeldPassOutcome(options_)
                            : std::string(" correspondences agree with the final pose "
                                          "(localizer.min_inlier_ratio)"));
+    return;
+  }
+  const auto at_end = std::find_if(result->passes.begin(), result->passes.end(),
+                                   [](const PassResult& p) { return p.forward_at_end; });
+  if (options_.forward_search.unflag_at_range_end && at_end != result->passes.end()) {
+    result->status = LocalizationStatus::kForwardSearchAtEnd;
+    char reason[200];
+    std::snprintf(reason, sizeof(reason),
+                  "the forward search before pass %d found the shortest flow at the end of its "
+                  "range (%+.2f m), so the estimate may lie beyond it "
+                  "(forward_search.unflag_at_range_end)",
+                  static_cast<int>(at_end - result->passes.begin()) + 1, at_end->forward_shift_m);
+    result->reason = reason;
     return;
   }
   const double max_from_prior_m = options_.flag_max_distance_from_prior_m;

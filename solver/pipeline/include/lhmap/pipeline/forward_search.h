@@ -16,6 +16,10 @@ struct ForwardSearchOptions {
   double range_m = 2.0;  // offsets -range_m .. +range_m along the camera's forward axis
   double step_m = 0.25;
   int smoothing = 2;  // the scores averaged over +-smoothing neighbouring offsets
+  /// A pick at either end of the scan (the shortest flow at -range_m or +range_m, so its minimum
+  /// may lie beyond the range) leaves the success flag false (status forward_search_at_end);
+  /// the estimate is kept either way (docs/localizer.md, "The forward search").
+  bool unflag_at_range_end = true;
 
   template <typename Visitor>
   void VisitFields(Visitor& v) {
@@ -23,12 +27,16 @@ struct ForwardSearchOptions {
     v("range_m", range_m);
     v("step_m", step_m);
     v("smoothing", smoothing);
+    v("unflag_at_range_end", unflag_at_range_end);
   }
   void Check() const;  // LocalizerOptions::Check also needs before_pass <= localizer.passes
 };
 
 /// The scan's offsets (m): 0, +-step_m, +-2 step_m, ... within range_m, in increasing order.
 std::vector<double> ForwardSearchOffsets(const ForwardSearchOptions& options);
+
+/// Whether `shift_m` is the scan's first or its last offset (false for a scan of one offset).
+bool AtEndOfScan(const ForwardSearchOptions& options, double shift_m);
 
 /// The median length (px) of the flow (CV_32F planes) at `pixels`; +infinity with none.
 double MedianFlowLength(const cv::Mat& flow_x_px, const cv::Mat& flow_y_px,

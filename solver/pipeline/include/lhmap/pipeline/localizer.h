@@ -193,6 +193,7 @@ struct PassResult {
   // second start, two_hypotheses, only the estimate's start was moved).
   bool forward_searched = false;
   double forward_shift_m = 0.0;
+  bool forward_at_end = false;  // the pick is the scan's first or last offset (AtEndOfScan)
   /// The last pass with edge_alignment enabled: whether the alignment ran (after a solve) and
   /// moved the estimate (else the solve's pose is kept), its edge points, and the pose before it.
   bool edge_alignment_ran = false;
@@ -218,10 +219,11 @@ enum class LocalizationStatus {
   kDiverged,
   kSolveFailed,
   kLowInliers,
-  kFarFromPrior,  // LocalizerOptions::flag_max_distance_from_prior_m
+  kFarFromPrior,        // LocalizerOptions::flag_max_distance_from_prior_m
+  kForwardSearchAtEnd,  // ForwardSearchOptions::unflag_at_range_end
 };
 /// The names a status has in files (EnumToString: the covariances CSV).
-inline constexpr std::array<std::pair<LocalizationStatus, const char*>, 7> EnumNames(
+inline constexpr std::array<std::pair<LocalizationStatus, const char*>, 8> EnumNames(
     LocalizationStatus) {
   return {{{LocalizationStatus::kOk, "ok"},
            {LocalizationStatus::kNoMap, "no_map"},
@@ -229,7 +231,8 @@ inline constexpr std::array<std::pair<LocalizationStatus, const char*>, 7> EnumN
            {LocalizationStatus::kDiverged, "diverged"},
            {LocalizationStatus::kSolveFailed, "solve_failed"},
            {LocalizationStatus::kLowInliers, "low_inliers"},
-           {LocalizationStatus::kFarFromPrior, "far_from_prior"}}};
+           {LocalizationStatus::kFarFromPrior, "far_from_prior"},
+           {LocalizationStatus::kForwardSearchAtEnd, "forward_search_at_end"}}};
 }
 
 struct LocalizationResult {
