@@ -134,7 +134,7 @@ void RunEvaluate(const EvaluateArgs& args) {
   effective.Save(eval.out_dir + "/eval.yaml");
   std::printf("%s\n%s\n%s%s%s\n\n%s\nwrote %s, %s and %s\n", report.table_markdown.c_str(),
               report.axes_markdown.c_str(), report.timing_markdown.c_str(),
-              report.edge_note.empty() ? "" : "\n", report.edge_note.c_str(),
+              report.stage_notes.empty() ? "" : "\n", report.stage_notes.c_str(),
               report.covariance_markdown.c_str(), report.report_path.c_str(),
               report.json_path.c_str(), report.perturbations_path.c_str());
 }

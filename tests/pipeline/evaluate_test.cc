@@ -15,6 +15,7 @@
 #include "lhmap/core/perturbation.h"
 #include "lhmap/pipeline/frames.h"
 #include "lhmap/pipeline/localizer_config.h"
+#include "lhmap/pipeline/report.h"
 #include "lhmap/pipeline/statistics.h"
 #include "test_util.h"
 
@@ -144,6 +145,41 @@ TEST(CovarianceConsistencyTest, NeesOfKnownErrorsAndCovariances) {
   const std::vector<std::string> stopped = test::SplitCsvFields(rows[5]);
   ASSERT_EQ(stopped.size(), 40u);
   EXPECT_EQ(stopped[3], "");
+}
+
+// The frames not flagged successful are counted per status, in EnumNames' order, statuses no
+// frame has left out (a flagged frame never counts, whatever its status); the report's note names
+// them per run.
+TEST(NotFlaggedByStatusTest, CountsTheFailedFramesPerStatus) {
+  std::vector<FrameRun> frames(6);
+  const LocalizationStatus statuses[] = {
+      LocalizationStatus::kOk,         LocalizationStatus::kForwardSearchAtEnd,
+      LocalizationStatus::kLowInliers, LocalizationStatus::kOk,
+      LocalizationStatus::kLowInliers, LocalizationStatus::kLowInliers};
+  for (size_t k = 0; k < frames.size(); ++k) {
+    frames[k].result.status = statuses[k];
+    frames[k].result.success = k == 0 || k == 3 || k == 5;  // 5: flagged, so not counted
+  }
+  const std::vector<std::pair<LocalizationStatus, int>> expected = {
+      {LocalizationStatus::kLowInliers, 2}, {LocalizationStatus::kForwardSearchAtEnd, 1}};
+  EXPECT_EQ(NotFlaggedByStatus(frames), expected);
+  EXPECT_TRUE(NotFlaggedByStatus({frames[0], frames[3]}).empty());
+
+  EvalReport report;
+  EvalRun run;
+  run.name = "hybrid";
+  run.passes.resize(2);
+  run.frames = frames;
+  run.not_flagged = NotFlaggedByStatus(frames);
+  report.runs.push_back(run);
+  RenderTables(&report);
+  EXPECT_NE(report.stage_notes.find("hybrid: frames not flagged successful, by status "
+                                    "(docs/localizer.md): 2 low_inliers, 1 forward_search_at_end."),
+            std::string::npos)
+      << report.stage_notes;
+  report.runs[0].not_flagged.clear();
+  RenderTables(&report);
+  EXPECT_EQ(report.stage_notes, "");
 }
 
 TEST(LocalizerConfigTest, ModesAreReadAndWrittenByName) {
@@ -318,6 +354,14 @@ TEST(EvaluateTest, WritesParsableReportsThatItsPerturbationFileReproduces) {
   EXPECT_GE(j["runs"][0]["time_ms"]["total"]["p95"].get<double>(),
             j["runs"][0]["time_ms"]["total"]["median"].get<double>());
   EXPECT_EQ(ReadKittiPoses(e.out_dir + "/hybrid_poses.txt").size(), 4u);
+  // Every frame is flagged or counted under its status.
+  for (size_t r = 0; r < first.runs.size(); ++r) {
+    int counted = 0;
+    for (const auto& [status, n] : j["runs"][r]["not_flagged"].items()) counted += n.get<int>();
+    EXPECT_NEAR(counted + j["runs"][r]["success_rate"].get<double>() * first.runs[r].frames.size(),
+                static_cast<double>(first.runs[r].frames.size()), 1e-9)
+        << r;
+  }
   const std::string md = ReadTextFile(first.report_path);
   EXPECT_NE(md.find(first.table_markdown), std::string::npos);
   EXPECT_NE(md.find("Errors per axis"), std::string::npos);

@@ -58,7 +58,8 @@ std::vector<FramePerturbation> PreparePerturbations(const EvalOptions& eval,
 }
 
 // Statistics of a run from its frames: errors per pass, stage-time quantiles, success rate, the
-// edge alignment's share and time, the ground step's share and the covariances' consistency.
+// edge alignment's share and time, the ground step's share, the statuses of the frames not flagged
+// successful and the covariances' consistency.
 void Summarize(int passes, EvalRun* run) {
   run->passes.clear();
   for (int pass = 0; pass <= passes; ++pass) {
@@ -90,6 +91,7 @@ void Summarize(int passes, EvalRun* run) {
   }
   run->has_ground = ground_ran > 0;
   run->ground_snapped_rate = snapped / static_cast<double>(run->frames.size());
+  run->not_flagged = NotFlaggedByStatus(run->frames);
   run->covariance = ComputeCovarianceConsistency(run->frames);
 }
 

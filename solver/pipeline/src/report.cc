@@ -60,9 +60,9 @@ std::string TimingTable(const std::vector<EvalRun>& runs) {
   return timing;
 }
 
-// A sentence per run with edge alignment, and one per run with the ground step, below the timing
-// table.
-std::string EdgeNote(const std::vector<EvalRun>& runs) {
+// A sentence per run with edge alignment, one per run with the ground step, and one per run with
+// frames not flagged successful (how many per status), below the timing table.
+std::string StageNotes(const std::vector<EvalRun>& runs) {
   std::string note;
   for (const EvalRun& run : runs) {
     if (!run.has_edge_alignment || IsSameFramesRun(run)) continue;
@@ -78,6 +78,16 @@ std::string EdgeNote(const std::vector<EvalRun>& runs) {
             ": the ground step set height, pitch and roll from the road below the final estimate "
             "in " +
             Format("%.1f%%", 100 * run.ground_snapped_rate) + " of the frames.";
+  }
+  for (const EvalRun& run : runs) {
+    if (run.not_flagged.empty()) continue;
+    std::string counts;
+    for (const auto& [status, n] : run.not_flagged) {
+      counts +=
+          std::string(counts.empty() ? "" : ", ") + std::to_string(n) + " " + EnumToString(status);
+    }
+    note += std::string(note.empty() ? "" : " ") + run.name + ": frames not flagged successful, " +
+            "by status (docs/localizer.md): " + counts + ".";
   }
   return note;
 }
@@ -141,7 +151,7 @@ std::string MarkdownReport(const ReportContext& c, const EvalReport& r) {
   std::string md =
       "# lhmap evaluation\n\n" + c.intro + "\n\n## Errors\n\n" + r.table_markdown +
       "\n## Errors per axis (camera frame)\n\n" + r.axes_markdown + "\n## Time per stage\n\n" +
-      r.timing_markdown + (r.edge_note.empty() ? "" : "\n" + r.edge_note + "\n") +
+      r.timing_markdown + (r.stage_notes.empty() ? "" : "\n" + r.stage_notes + "\n") +
       "\n## Covariance consistency\n\n" + kCovarianceIntro + "\n\n" + r.covariance_markdown +
       "\n## Error CDFs\n\n![translation](cdf_translation.png)\n"
       "![rotation](cdf_rotation.png)\n\n## Overlays (ground truth, initial, "
@@ -157,7 +167,7 @@ std::string HtmlReport(const ReportContext& c, const EvalReport& r) {
       c.intro + "</p>\n<h2>Errors</h2>\n" + HtmlTable(r.table_markdown) +
       "<h2>Errors per axis (camera frame)</h2>\n" + HtmlTable(r.axes_markdown) +
       "<h2>Time per stage</h2>\n" + HtmlTable(r.timing_markdown) +
-      (r.edge_note.empty() ? "" : "<p>" + r.edge_note + "</p>\n") +
+      (r.stage_notes.empty() ? "" : "<p>" + r.stage_notes + "</p>\n") +
       "<h2>Covariance consistency</h2>\n<p>" + kCovarianceIntro + "</p>\n" +
       HtmlTable(r.covariance_markdown) +
       "<h2>Error CDFs</h2>\n<img src=\"cdf_translation.png\"> <img "
@@ -202,6 +212,8 @@ nlohmann::ordered_json RunJson(const EvalRun& run) {
   for (const PassStats& s : run.passes) iterations.push_back(PassStatsJson(s));
   if (run.has_edge_alignment) j["before_edge_alignment"] = PassStatsJson(run.before_edge_alignment);
   if (run.has_ground) j["ground_snapped_rate"] = run.ground_snapped_rate;
+  nlohmann::ordered_json& not_flagged = j["not_flagged"] = nlohmann::ordered_json::object();
+  for (const auto& [status, n] : run.not_flagged) not_flagged[EnumToString(status)] = n;
   j["covariance"] = {{"flagged_frames", run.covariance.frames},
                      {"median_nees", run.covariance.median_nees},
                      {"within_95", run.covariance.within_95}};
@@ -213,7 +225,7 @@ nlohmann::ordered_json RunJson(const EvalRun& run) {
 void RenderTables(EvalReport* report) {
   report->table_markdown = ErrorTable(report->runs);
   report->timing_markdown = TimingTable(report->runs);
-  report->edge_note = EdgeNote(report->runs);
+  report->stage_notes = StageNotes(report->runs);
   report->axes_markdown = AxesTable(report->runs);
   report->covariance_markdown = CovarianceTable(report->runs);
 }

@@ -61,6 +61,19 @@ CovarianceConsistency ComputeCovarianceConsistency(const std::vector<FrameRun>& 
   return c;
 }
 
+std::vector<std::pair<LocalizationStatus, int>> NotFlaggedByStatus(
+    const std::vector<FrameRun>& frames) {
+  std::vector<std::pair<LocalizationStatus, int>> counts;
+  for (const auto& [status, name] : EnumNames(LocalizationStatus{})) {
+    const int n =
+        static_cast<int>(std::count_if(frames.begin(), frames.end(), [&](const FrameRun& f) {
+          return !f.result.success && f.result.status == status;
+        }));
+    if (n > 0) counts.emplace_back(status, n);
+  }
+  return counts;
+}
+
 Quantiles TimeQuantiles(const std::vector<FrameRun>& frames, double StageTimes::*stage) {
   std::vector<double> ms;
   for (const FrameRun& f : frames) {

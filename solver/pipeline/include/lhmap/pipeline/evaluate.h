@@ -77,7 +77,8 @@ struct EvalRun {
   double ground_snapped_rate = 0;
   Quantiles preprocess_ms, network_ms, solver_ms, total_ms;  // per frame, all passes
   double success_rate = 0;
-  CovarianceConsistency covariance;  // of the frames flagged successful
+  std::vector<std::pair<LocalizationStatus, int>> not_flagged;  // NotFlaggedByStatus
+  CovarianceConsistency covariance;                             // of the frames flagged successful
   std::vector<FrameRun> frames;
 };
 
@@ -89,8 +90,10 @@ struct EvalReport {
   std::string table_markdown, timing_markdown;  // what the report shows
   std::string axes_markdown;                    // initial and last pass, per axis
   std::string covariance_markdown;  // the covariances' consistency, per run (statistics.h)
-  std::string edge_note;  // edge alignment's time and share of frames moved, and the ground step's
-                          // share of frames snapped, per run ("" without either)
+  // Below the timing table, per run: edge alignment's time and share of frames moved, the ground
+  // step's share of frames snapped, and why the frames not flagged successful were not ("" with
+  // none of these).
+  std::string stage_notes;
 };
 
 /// The whole protocol: perturbation file (drawn and written, or read), every mode on the map (and

@@ -10,7 +10,7 @@
 
 namespace lhmap::pipeline {
 
-/// Fills report->table_markdown, timing_markdown, axes_markdown, edge_note and
+/// Fills report->table_markdown, timing_markdown, axes_markdown, stage_notes and
 /// covariance_markdown from its runs.
 void RenderTables(EvalReport* report);
 

@@ -2,6 +2,7 @@
 #pragma once
 
 #include <array>
+#include <utility>
 #include <vector>
 
 #include "lhmap/pipeline/frames.h"
@@ -45,6 +46,11 @@ constexpr double kNees95 = 12.592;     // its 95% quantile
 /// covariance is not positive definite.
 double FrameNees(const FrameRun& run);
 CovarianceConsistency ComputeCovarianceConsistency(const std::vector<FrameRun>& frames);
+
+/// How many frames were not flagged successful, per status (in EnumNames' order; a status no
+/// frame has is left out): why a run's other frames failed their checks.
+std::vector<std::pair<LocalizationStatus, int>> NotFlaggedByStatus(
+    const std::vector<FrameRun>& frames);
 
 /// Per-frame milliseconds of one stage (`stage` null: the total), median and p95.
 Quantiles TimeQuantiles(const std::vector<FrameRun>& frames, double StageTimes::*stage);
