@@ -64,30 +64,29 @@ std::string TimingTable(const std::vector<EvalRun>& runs) {
 // frames not flagged successful (how many per status), below the timing table.
 std::string StageNotes(const std::vector<EvalRun>& runs) {
   std::string note;
+  // A sentence after those before it, one space apart.
+  auto add = [&note](const std::string& sentence) { note += (note.empty() ? "" : " ") + sentence; };
   for (const EvalRun& run : runs) {
     if (!run.has_edge_alignment || IsSameFramesRun(run)) continue;
-    note += std::string(note.empty() ? "" : " ") + run.name +
-            ": edge alignment (in the solver time) " +
-            Format("%.1f", run.edge_alignment_ms.median) + " / " +
-            Format("%.1f", run.edge_alignment_ms.p95) + " ms; it moved the estimate in " +
-            Format("%.1f%%", 100 * run.edge_aligned_rate) + " of the frames.";
+    add(run.name + ": edge alignment (in the solver time) " +
+        Format("%.1f", run.edge_alignment_ms.median) + " / " +
+        Format("%.1f", run.edge_alignment_ms.p95) + " ms; it moved the estimate in " +
+        Format("%.1f%%", 100 * run.edge_aligned_rate) + " of the frames.");
   }
   for (const EvalRun& run : runs) {
     if (!run.has_ground || IsSameFramesRun(run)) continue;
-    note += std::string(note.empty() ? "" : " ") + run.name +
-            ": the ground step set height, pitch and roll from the road below the final estimate "
-            "in " +
-            Format("%.1f%%", 100 * run.ground_snapped_rate) + " of the frames.";
+    add(run.name +
+        ": the ground step set height, pitch and roll from the road below the final estimate in " +
+        Format("%.1f%%", 100 * run.ground_snapped_rate) + " of the frames.");
   }
   for (const EvalRun& run : runs) {
     if (run.not_flagged.empty()) continue;
     std::string counts;
     for (const auto& [status, n] : run.not_flagged) {
-      counts +=
-          std::string(counts.empty() ? "" : ", ") + std::to_string(n) + " " + EnumToString(status);
+      counts += (counts.empty() ? "" : ", ") + std::to_string(n) + " " + EnumToString(status);
     }
-    note += std::string(note.empty() ? "" : " ") + run.name + ": frames not flagged successful, " +
-            "by status (docs/localizer.md): " + counts + ".";
+    add(run.name + ": frames not flagged successful, by status (docs/localizer.md): " + counts +
+        ".");
   }
   return note;
 }
