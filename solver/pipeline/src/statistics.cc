@@ -64,7 +64,8 @@ CovarianceConsistency ComputeCovarianceConsistency(const std::vector<FrameRun>& 
 std::vector<std::pair<LocalizationStatus, int>> NotFlaggedByStatus(
     const std::vector<FrameRun>& frames) {
   std::vector<std::pair<LocalizationStatus, int>> counts;
-  for (const auto& [status, name] : EnumNames(LocalizationStatus{})) {
+  for (const auto& named : EnumNames(LocalizationStatus{})) {
+    const LocalizationStatus status = named.first;  // C++17 lambdas cannot capture a binding
     const int n =
         static_cast<int>(std::count_if(frames.begin(), frames.end(), [&](const FrameRun& f) {
           return !f.result.success && f.result.status == status;
