@@ -13,6 +13,8 @@
 # the voxel map's points), PER_FRAME (6000 points a frame before the cut), WORLDS ("sim real"),
 # SELECTIONS ("random network"), SPREAD (0: one ranking of the union; > 0: the cut spread over
 # cubes of this edge in metres, make_lhmap.spread_cell_m, for both selections),
+# TILE (0: the network's top N a frame; > 0: the network's selection keeps the same share of every
+# image tile of this many pixels a side, make_lhmap.image_tile_px; random is unchanged),
 # EDGE_SHARE (0: none; > 0: that share of each budget is an edge layer, make-lhmap --select edges,
 # which the edge alignment uses, eval.edge_map, and the selection gets the rest; the same layer
 # for both selections; the full map's row is unchanged),
@@ -29,6 +31,9 @@ SELECTIONS=${SELECTIONS:-random network}
 SPREAD=${SPREAD:-0}
 SPREAD_LABEL="" SPREAD_TAG=""  # a spread run's rows, maps and runs are its own, in the same OUT
 [[ $SPREAD != 0 ]] && SPREAD_LABEL=", spread over ${SPREAD} m cubes" SPREAD_TAG="_spread$SPREAD"
+TILE=${TILE:-0}
+TILE_LABEL="" TILE_TAG=""  # the network's rows only: random ignores the tiles
+[[ $TILE != 0 ]] && TILE_LABEL=", by ${TILE} px image tiles" TILE_TAG="_tile$TILE"
 EDGE_SHARE=${EDGE_SHARE:-0}
 [[ $EDGE_SHARE != 0 ]] && SPREAD_LABEL+=" + edge layer (${EDGE_SHARE} of the budget)" \
   SPREAD_TAG+="_edges$EDGE_SHARE"
@@ -62,6 +67,9 @@ world() {
   }
 }
 
+# tag_of SELECT: the suffix of SELECT's maps and runs (SPREAD, EDGE_SHARE, and TILE for network).
+tag_of() { if [[ $1 == network ]]; then echo "$SPREAD_TAG$TILE_TAG"; else echo "$SPREAD_TAG"; fi; }
+
 # make_map SELECT KEEP: the world's LHMap of that selection at that budget, into $MAP
 # (make_lhmap_at_budget, scripts/lib/lhmap_budget.sh); with EDGE_SHARE the budget's edge layer
 # into $EDGE_MAP first (a world holding fewer edge points gives them all) and the rest of the
@@ -79,10 +87,11 @@ make_map() {
       --out "$EDGE_MAP" | sed "s|^|  [$W edge layer $keep] |"
     budget=$((budget - $(pcd_points "$EDGE_MAP.pcd")))
   fi
-  MAP="$OUT/$W/${select}_$keep$SPREAD_TAG.lhmap"
+  MAP="$OUT/$W/${select}_$keep$(tag_of "$select").lhmap"
   [[ -f "$MAP" ]] && return 0
   args+=(--select "$select" --set make_lhmap.spread_cell_m="$SPREAD")
-  [[ $select == network ]] && args+=(--config configs/make_lhmap.yaml --model "$MODEL")
+  [[ $select == network ]] && args+=(--config configs/make_lhmap.yaml --model "$MODEL"
+    --set make_lhmap.image_tile_px="$TILE")
   make_lhmap_at_budget "$LHMAP" "$MAP" "$budget" "$PER_FRAME" "$W $select $keep" "${args[@]}"
 }
 
@@ -140,8 +149,10 @@ for W in $WORLDS; do
     for select in $SELECTIONS; do
       echo "== $W: $select selection, keeping $keep of the voxel map's points =="
       make_map "$select" "$keep"
-      evaluate "${select}_$keep$SPREAD_TAG" "$MAP" "$EDGE_MAP"
-      row "${select}_$keep$SPREAD_TAG" "$select$SPREAD_LABEL" "$MAP" "$EDGE_MAP" >> "$TABLE.tmp"
+      tag=$(tag_of "$select") label=$select$SPREAD_LABEL
+      [[ $select == network ]] && label+=$TILE_LABEL
+      evaluate "${select}_$keep$tag" "$MAP" "$EDGE_MAP"
+      row "${select}_$keep$tag" "$label" "$MAP" "$EDGE_MAP" >> "$TABLE.tmp"
     done
   done
 done

@@ -18,20 +18,30 @@ void MakeLHMapOptions::Check() const {
   CheckInRange("frame_step", frame_step, 1, 1e6);
   CheckInRange("max_points", max_points, 0, 2e9);
   CheckInRange("spread_cell_m", spread_cell_m, 0.0, 1e4);
+  CheckInRange("image_tile_px", image_tile_px, 0, 1e4);
   CheckInRange("edge_radius_m", edge_radius_m, 1e-3, 10.0);
   CheckInRange("edge_intensity_step", edge_intensity_step, 0.0, 1.0);
 }
 
 namespace {
 
+// A CV_32F view of the [H, W] plane of a [1, 1, H, W] network output (kept alive by the tensor).
+cv::Mat PlaneOf(const torch::Tensor& plane) {
+  return cv::Mat(static_cast<int>(plane.size(0)), static_cast<int>(plane.size(1)), CV_32F,
+                 plane.data_ptr<float>());
+}
+
 // One frame's selection: the pixels of `m` the network rates hottest (with their heat), or random
-// visible ones (heat 0), or with points_per_frame < 0 every visible one.
+// visible ones (heat 0), or with points_per_frame < 0 every visible one. With tile_px > 0 the
+// network's choice is the same share of every image tile (MakeLHMapOptions::image_tile_px), each
+// pixel given 1 - its place in its tile.
 std::vector<std::pair<cv::Point, float>> SelectInFrame(const MappingSample& m, LHMapNet& net,
-                                                       int points_per_frame, std::mt19937_64& rng) {
+                                                       int points_per_frame, int tile_px,
+                                                       std::mt19937_64& rng) {
   std::vector<std::pair<cv::Point, float>> selected;
+  std::vector<cv::Point> visible;
+  cv::findNonZero(m.both_visible > 0, visible);
   if (!net) {
-    std::vector<cv::Point> visible;
-    cv::findNonZero(m.both_visible > 0, visible);
     if (points_per_frame >= 0) {
       std::shuffle(visible.begin(), visible.end(), rng);
       visible.resize(std::min<size_t>(visible.size(), points_per_frame));
@@ -44,14 +54,21 @@ std::vector<std::pair<cv::Point, float>> SelectInFrame(const MappingSample& m, L
       net->forward(ImageToChw(m.base.rgb).unsqueeze(0), ImageToChw(m.base.depth).unsqueeze(0),
                    ImageToChw(m.gt_depth).unsqueeze(0), ImageToChw(m.both_visible).unsqueeze(0),
                    ImageToChw(m.gt_to_init).unsqueeze(0));
-  const torch::Tensor mask = out.selected_gt[0][0].contiguous();
   const torch::Tensor score = out.score[0][0].contiguous();
-  const cv::Mat selected_mask(static_cast<int>(mask.size(0)), static_cast<int>(mask.size(1)),
-                              CV_32F, mask.data_ptr<float>());
-  const cv::Mat heat(static_cast<int>(score.size(0)), static_cast<int>(score.size(1)), CV_32F,
-                     score.data_ptr<float>());
+  const cv::Mat heat = PlaneOf(score);
+  if (tile_px > 0) {
+    const cv::Mat place = PlaceInImageTiles(heat, m.both_visible, tile_px);
+    const double share =
+        visible.empty() ? 0.0 : static_cast<double>(points_per_frame) / visible.size();
+    for (const cv::Point& p : visible) {
+      const float q = place.at<float>(p);
+      if (q < share) selected.emplace_back(p, 1.0f - q);
+    }
+    return selected;
+  }
+  const torch::Tensor mask = out.selected_gt[0][0].contiguous();
   std::vector<cv::Point> pixels;
-  cv::findNonZero(selected_mask > 0, pixels);
+  cv::findNonZero(PlaneOf(mask) > 0, pixels);
   for (const cv::Point& p : pixels) selected.emplace_back(p, heat.at<float>(p));
   return selected;
 }
@@ -72,6 +89,35 @@ std::vector<double> PlaceInCell(const std::vector<uint32_t>& kept, const std::ve
 }
 
 }  // namespace
+
+cv::Mat PlaceInImageTiles(const cv::Mat& heat, const cv::Mat& visible, int tile_px) {
+  if (heat.type() != CV_32F || visible.type() != CV_32F || heat.size() != visible.size() ||
+      tile_px < 1) {
+    throw std::invalid_argument(
+        "PlaceInImageTiles: heat and visible must be CV_32F of one size, tile_px >= 1");
+  }
+  cv::Mat place(heat.size(), CV_32F, cv::Scalar(1.0f));
+  std::vector<cv::Point> members;
+  for (int y0 = 0; y0 < heat.rows; y0 += tile_px) {
+    for (int x0 = 0; x0 < heat.cols; x0 += tile_px) {
+      members.clear();
+      for (int y = y0; y < std::min(y0 + tile_px, heat.rows); ++y) {
+        for (int x = x0; x < std::min(x0 + tile_px, heat.cols); ++x) {
+          if (visible.at<float>(y, x) > 0.0f) members.emplace_back(x, y);
+        }
+      }
+      // Hottest first; equal heat in row-major order (members are already in that order).
+      std::stable_sort(members.begin(), members.end(), [&](const cv::Point& a, const cv::Point& b) {
+        return heat.at<float>(a) > heat.at<float>(b);
+      });
+      const double n = static_cast<double>(members.size());
+      for (size_t k = 0; k < members.size(); ++k) {
+        place.at<float>(members[k]) = static_cast<float>((k + 0.5) / n);
+      }
+    }
+  }
+  return place;
+}
 
 std::vector<uint32_t> CutLHMapToBudget(const std::vector<double>& rank,
                                        const std::vector<uint8_t>& keep, int max_points,
@@ -113,18 +159,21 @@ LHMapFile MakeLHMap(const SequenceSamples& samples, const std::string& checkpoin
   }
   const PointMap& map = samples.map();
   std::vector<uint8_t> keep(map.size(), 0);
-  std::vector<double> rank(map.size(), 0.0);  // the network's heat summed over the frames
+  std::vector<double> rank(map.size(), 0.0);  // the cut's rank (summed heat, or best tile place)
   const size_t frames = (samples.size() + o.frame_step - 1) / o.frame_step;
   ProgressBar bar("make-lhmap " + samples.sequence().sequence(), frames, progress);
   size_t done = 0;
   for (size_t f = 0; f < samples.size(); f += o.frame_step) {
     std::mt19937_64 rng(static_cast<uint64_t>(o.seed) * 1000003u + f);
     const MappingSample m = samples.BuildMapping(f, rng);
-    for (const auto& [p, heat] : SelectInFrame(m, net, edges ? -1 : o.points_per_frame, rng)) {
+    const auto selected =
+        SelectInFrame(m, net, edges ? -1 : o.points_per_frame, o.image_tile_px, rng);
+    for (const auto& [p, value] : selected) {
       const int32_t id = m.gt_map_index.at<int32_t>(p);
       if (id < 0) continue;
       keep[id] = 1;
-      rank[id] += heat;
+      // Summed heat; per tile, the best place over the frames (1 - place, so highest first).
+      rank[id] = o.image_tile_px > 0 ? std::max<double>(rank[id], value) : rank[id] + value;
     }
     bar.Update(++done);
   }

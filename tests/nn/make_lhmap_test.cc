@@ -128,6 +128,78 @@ TEST(MakeLHMap, AnEdgeLayerKeepsTheVisiblePointsOnReflectanceEdges) {
                std::invalid_argument);
 }
 
+// Places in image tiles: the k-th hottest of a tile's n visible pixels is placed at (k + 0.5) / n,
+// so that keeping the places below a share keeps that share of every tile, however hot the tile.
+TEST(PlaceInImageTiles, PlacesEachTilesPixelsByHeatWithinTheTile) {
+  constexpr float kExact = 1e-6f;
+  cv::Mat heat(4, 4, CV_32F), visible(4, 4, CV_32F, cv::Scalar(1.0f));
+  for (int i = 0; i < 16; ++i) heat.at<float>(i / 4, i % 4) = static_cast<float>(i);
+  visible.at<float>(0, 0) = 0.0f;  // the top-left tile has 3 visible pixels
+  const cv::Mat place = PlaceInImageTiles(heat, visible, 2);
+  EXPECT_GE(place.at<float>(0, 0), 1.0f);                // not visible: never kept
+  EXPECT_NEAR(place.at<float>(1, 1), 0.5f / 3, kExact);  // the tile's hottest (heat 5)
+  EXPECT_NEAR(place.at<float>(1, 0), 1.5f / 3, kExact);
+  EXPECT_NEAR(place.at<float>(0, 1), 2.5f / 3, kExact);
+  EXPECT_NEAR(place.at<float>(3, 3), 0.125f, kExact);  // the bottom-right tile: 15, 14, 11, 10
+  EXPECT_NEAR(place.at<float>(3, 2), 0.375f, kExact);
+  EXPECT_NEAR(place.at<float>(2, 3), 0.625f, kExact);
+  EXPECT_NEAR(place.at<float>(2, 2), 0.875f, kExact);
+
+  // A heat that rises to the right: the global top half would all lie in the right half; by
+  // tiles every 8 x 8 tile keeps half of its visible pixels, its hottest.
+  cv::Mat ramp(16, 32, CV_32F), all(16, 32, CV_32F, cv::Scalar(1.0f));
+  for (int y = 0; y < ramp.rows; ++y) {
+    for (int x = 0; x < ramp.cols; ++x) ramp.at<float>(y, x) = static_cast<float>(x + 0.01 * y);
+  }
+  const cv::Mat ramp_place = PlaceInImageTiles(ramp, all, 8);
+  for (int ty = 0; ty < 2; ++ty) {
+    for (int tx = 0; tx < 4; ++tx) {
+      const cv::Mat tile = ramp_place(cv::Rect(8 * tx, 8 * ty, 8, 8));
+      EXPECT_EQ(cv::countNonZero(tile < 0.5f), 32) << "tile " << tx << ", " << ty;
+      EXPECT_EQ(cv::countNonZero(tile(cv::Rect(4, 0, 4, 8)) < 0.5f), 32);  // its hotter half
+    }
+  }
+  // A partial tile at the image's edge is a tile of its own pixels.
+  const cv::Mat edge_place = PlaceInImageTiles(ramp, all, 12);
+  EXPECT_NEAR(edge_place.at<float>(15, 31), 0.5f / (4 * 8), kExact);
+  EXPECT_THROW(PlaceInImageTiles(ramp, visible, 8), std::invalid_argument);
+  EXPECT_THROW(PlaceInImageTiles(ramp, all, 0), std::invalid_argument);
+}
+
+// The network's selection by image tiles keeps about points_per_frame a frame, cut to a budget
+// by the best place, and is not the network's top N (which it would be if the option were lost).
+TEST(MakeLHMap, ANetworkSelectionByImageTilesKeepsItsShareOfEveryTile) {
+  test::TempDir dir;
+  test::SimulateTiny(dir.path(), 3);
+  const SequenceSamples samples(dir.path(), "00", "", test::TinySampleOptions(0.0, 0.0));
+  LHMapNetOptions l = test::TinyLHMapNetOptions();
+  LHMapNet net(l, test::TinyPoseNetOptions());
+  SaveModuleCheckpoint(dir / "net.ckpt", *net, LHMapNetIdentity(l, test::TinyPoseNetOptions()), 0);
+  MakeLHMapOptions o;
+  o.select = "network";
+  o.points_per_frame = 300;
+  o.frame_step = 3;  // one frame: its selection is the union
+  const auto make = [&] {
+    return MakeLHMap(samples, dir / "net.ckpt", l, test::TinyPoseNetOptions(), o, false);
+  };
+  const LHMapFile top_n = make();
+  o.image_tile_px = 16;
+  const LHMapFile tiled = make();
+  EXPECT_EQ(top_n.points.size(), 300u);
+  // Each tile keeps round(share * n) of its n pixels: near 300 in all.
+  EXPECT_NEAR(static_cast<double>(tiled.points.size()), 300.0, 30.0);
+  EXPECT_NE(tiled.source_index, top_n.source_index);
+  o.frame_step = 1;
+  const LHMapFile all = make();
+  o.max_points = 200;
+  const LHMapFile cut = make();
+  EXPECT_EQ(cut.points.size(), 200u);
+  EXPECT_TRUE(std::includes(all.source_index.begin(), all.source_index.end(),
+                            cut.source_index.begin(), cut.source_index.end()));
+  o.image_tile_px = -1;
+  EXPECT_THROW(make(), std::invalid_argument);
+}
+
 // The budget's cut: by rank alone it keeps the hottest cluster; spread over cubes it takes each
 // cube's hottest before any cube's second, so a cold cluster far away keeps its share.
 TEST(CutLHMapToBudget, SpreadsTheBudgetOverTheMapsCubes) {

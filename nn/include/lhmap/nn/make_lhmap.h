@@ -26,6 +26,12 @@ struct MakeLHMapOptions {
   /// gives its second, and so on, so that the budget covers the map as evenly as the union does.
   /// 0: one ranking over the whole union.
   double spread_cell_m = 0.0;
+  /// > 0 (select network): each frame keeps the same share of the visible points of every image
+  /// tile of this many pixels a side (the frame's points_per_frame over its visible points), the
+  /// hottest of each tile first, instead of the frame's hottest points wherever they lie; a point
+  /// is then ranked for the cut by its best place in a tile over the frames (PlaceInImageTiles),
+  /// so that a cut keeps the same share of every frame's tiles. 0: the network's top N a frame.
+  int image_tile_px = 0;
   /// select edges: the points visible in some frame whose intensity differs from a neighbour's
   /// within edge_radius_m by more than edge_intensity_step (IntensityContrast), ranked by that
   /// difference for the cut (points_per_frame is not used).
@@ -40,6 +46,7 @@ struct MakeLHMapOptions {
     v("seed", seed);
     v("max_points", max_points);
     v("spread_cell_m", spread_cell_m);
+    v("image_tile_px", image_tile_px);
     v("edge_radius_m", edge_radius_m);
     v("edge_intensity_step", edge_intensity_step);
   }
@@ -53,6 +60,13 @@ struct MakeLHMapOptions {
 std::vector<uint32_t> CutLHMapToBudget(const std::vector<double>& rank,
                                        const std::vector<uint8_t>& keep, int max_points,
                                        const PointMap& map, double cell_m);
+
+/// Each pixel's place in its image tile of `tile_px` pixels a side among the tile's visible pixels
+/// (`visible` > 0) by `heat` (CV_32F, the same size), hottest first: (k + 0.5) / n for the k-th of
+/// the tile's n visible pixels (ties by row, then column), so that the pixels placed below a share
+/// s are about s of every tile's. Not visible pixels get 1 or more (never kept). Throws
+/// std::invalid_argument unless heat and visible are CV_32F of one size and tile_px >= 1.
+cv::Mat PlaceInImageTiles(const cv::Mat& heat, const cv::Mat& visible, int tile_px);
 
 /// Runs the selection over every frame of the sequence at the ground-truth pose (no perturbation,
 /// so the result does not depend on a random draw) and returns the union, de-duplicated by source
