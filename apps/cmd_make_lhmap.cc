@@ -31,8 +31,11 @@ void PrintSizes(const MakeLHMapArgs& args, const LHMapFile& lhmap, const nn::Mak
   std::printf("voxel map: %llu points, %.2f MB%s\n",
               static_cast<unsigned long long>(lhmap.source_points), map_mb,
               ec ? " (as a binary PCD)" : " (its PCD)");
-  const std::string per_frame =
+  std::string per_frame =
       o.select == "edges" ? "" : ", " + std::to_string(o.points_per_frame) + " per frame";
+  if (o.select == "network" && o.image_tile_px > 0) {
+    per_frame += " by " + std::to_string(o.image_tile_px) + " px image tiles";
+  }
   std::printf(
       "%s (%s%s%s): %zu points (%.1f%% fewer), %.3f MB (%.1f%% smaller), %.0f ms per frame\n",
       o.select == "edges" ? "edge layer" : "LHMap", o.select.c_str(), per_frame.c_str(),

@@ -326,6 +326,20 @@ TEST(Cli, MakeLHMapWithTheShippedNetwork) {
   EXPECT_EQ(lhmap.selection, "network");
   EXPECT_GT(lhmap.points.size(), 100u);
   EXPECT_LE(lhmap.points.size(), 500u);
+  // The same choice made per image tile (make_lhmap.image_tile_px) says so and keeps the budget.
+  const CliRun tiled =
+      RunCli("make-lhmap --dataset " + dir / "data" + " --config " + source +
+             "/configs/make_lhmap.yaml --model " + source +
+             "/models/lhmap_cpu.ckpt --points-per-frame 400 --max-points 500 --quiet"
+             " --set make_lhmap.image_tile_px=16 --out " +
+             dir / "t.lhmap");
+  ASSERT_EQ(tiled.exit_code, 0) << tiled.out;
+  EXPECT_NE(tiled.out.find("LHMap (network, 400 per frame by 16 px image tiles, at most 500): "),
+            std::string::npos)
+      << tiled.out;
+  const LHMapFile by_tiles = ReadLHMap(dir / "t.lhmap");
+  EXPECT_GT(by_tiles.points.size(), 100u);
+  EXPECT_LE(by_tiles.points.size(), 500u);
 }
 
 TEST(Cli, BadInputGivesOneLineAndNoPartialOutput) {
