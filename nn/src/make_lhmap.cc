@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <random>
 #include <stdexcept>
 #include <unordered_map>
@@ -106,9 +107,13 @@ cv::Mat PlaceInImageTiles(const cv::Mat& heat, const cv::Mat& visible, int tile_
           if (visible.at<float>(y, x) > 0.0f) members.emplace_back(x, y);
         }
       }
-      // Hottest first; equal heat in row-major order (members are already in that order).
+      // Hottest first, a NaN heat last; equal heat in row-major order (the members' order).
+      const auto heat_of = [&](const cv::Point& p) {
+        const float h = heat.at<float>(p);
+        return std::isnan(h) ? -std::numeric_limits<float>::infinity() : h;
+      };
       std::stable_sort(members.begin(), members.end(), [&](const cv::Point& a, const cv::Point& b) {
-        return heat.at<float>(a) > heat.at<float>(b);
+        return heat_of(a) > heat_of(b);
       });
       const double n = static_cast<double>(members.size());
       for (size_t k = 0; k < members.size(); ++k) {

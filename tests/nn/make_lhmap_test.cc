@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <limits>
 
 #include "lhmap/core/io.h"
 #include "nn_test_util.h"
@@ -144,6 +145,12 @@ TEST(PlaceInImageTiles, PlacesEachTilesPixelsByHeatWithinTheTile) {
   EXPECT_NEAR(place.at<float>(3, 2), 0.375f, kExact);
   EXPECT_NEAR(place.at<float>(2, 3), 0.625f, kExact);
   EXPECT_NEAR(place.at<float>(2, 2), 0.875f, kExact);
+  // A NaN heat is placed as the coldest of its tile; the others keep their order.
+  heat.at<float>(2, 2) = std::numeric_limits<float>::quiet_NaN();  // the tile's first pixel
+  const cv::Mat with_nan = PlaceInImageTiles(heat, visible, 2);
+  EXPECT_NEAR(with_nan.at<float>(2, 2), 0.875f, kExact);
+  EXPECT_NEAR(with_nan.at<float>(3, 3), 0.125f, kExact);
+  EXPECT_NEAR(with_nan.at<float>(2, 3), 0.625f, kExact);
 
   // A heat that rises to the right: the global top half would all lie in the right half; by
   // tiles every 8 x 8 tile keeps half of its visible pixels, its hottest.

@@ -63,9 +63,10 @@ std::vector<uint32_t> CutLHMapToBudget(const std::vector<double>& rank,
 
 /// Each pixel's place in its image tile of `tile_px` pixels a side among the tile's visible pixels
 /// (`visible` > 0) by `heat` (CV_32F, the same size), hottest first: (k + 0.5) / n for the k-th of
-/// the tile's n visible pixels (ties by row, then column), so that the pixels placed below a share
-/// s are about s of every tile's. Not visible pixels get 1 or more (never kept). Throws
-/// std::invalid_argument unless heat and visible are CV_32F of one size and tile_px >= 1.
+/// the tile's n visible pixels (ties by row, then column; a NaN heat as the coldest), so that the
+/// pixels placed below a share s are about s of every tile's. Not visible pixels get 1 or more
+/// (never kept). Throws std::invalid_argument unless heat and visible are CV_32F of one size and
+/// tile_px >= 1.
 cv::Mat PlaceInImageTiles(const cv::Mat& heat, const cv::Mat& visible, int tile_px);
 
 /// Runs the selection over every frame of the sequence at the ground-truth pose (no perturbation,
