@@ -56,12 +56,14 @@ void Run(const CalibrateGroundArgs& args) {
   const PointMap map = ReadLocalizationMap(args.map);
   const pipeline::GroundCalibration c =
       pipeline::CalibrateGround(options, map, cam_from_map, seq.calibration().Cam2FromVelo());
-  // The rig's values into the ground section (enabled, with the spreads as its sigmas).
+  // The rig's values into the ground section (enabled, with the spreads as its sigmas and the tilt
+  // spread as the tilt a pose may keep).
   options.enabled = true;
   options.camera_up = {c.camera_up.x(), c.camera_up.y(), c.camera_up.z()};
   options.height_m = c.height_m;
   options.sigma_height_m = std::max(c.sd_height_m, 1e-3);
   options.sigma_tilt_deg = std::max(c.sd_tilt_deg, 0.01);
+  options.tilt_tolerance_deg = options.sigma_tilt_deg;
   Config out;
   out.Store("ground", options);
   out.Save(args.out);
@@ -69,7 +71,8 @@ void Run(const CalibrateGroundArgs& args) {
       "road plane below camera 2 on %d of %zu frames (%d without one)\n"
       "camera_up [%.6f, %.6f, %.6f] (tilt from straight down %.3f deg), height %.4f m\n"
       "spread over the frames: height %.4f m, tilt %.3f deg (written as ground.sigma_height_m / "
-      "sigma_tilt_deg, at least 0.001 m / 0.01 deg)\nwrote %s\n",
+      "sigma_tilt_deg, at least 0.001 m / 0.01 deg; the tilt's also as tilt_tolerance_deg)\n"
+      "wrote %s\n",
       c.frames, cam_from_map.size(), c.frames_without, c.camera_up.x(), c.camera_up.y(),
       c.camera_up.z(), std::acos(std::min(1.0, -c.camera_up.y())) * 180.0 / M_PI, c.height_m,
       c.sd_height_m, c.sd_tilt_deg, args.out.c_str());

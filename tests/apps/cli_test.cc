@@ -410,8 +410,8 @@ TEST(Cli, RefinePosesWritesKittiPosesAndTheOverlap) {
 }
 
 // calibrate-ground end to end on three simulated frames (the simulator's LiDAR rides 1.73 m above
-// a flat road): the written `ground` section loads back, a frame range beyond the sequence is one
-// error line.
+// a flat road): the written `ground` section loads back with the tilt spread as its tolerance, a
+// frame range beyond the sequence is one error line.
 TEST(Cli, CalibrateGroundWritesTheRigsGroundSection) {
   test::TempDir dir;
   test::SimulateTiny(dir.path(), 3);
@@ -429,6 +429,8 @@ TEST(Cli, CalibrateGroundWritesTheRigsGroundSection) {
   EXPECT_TRUE(g.enabled);
   EXPECT_NEAR(g.height_m, 1.65, 0.1);  // the camera ~8 cm below the LiDAR
   EXPECT_LT(std::acos(-g.CameraUp().y()) * 180.0 / M_PI, 2.0);
+  EXPECT_GT(g.tilt_tolerance_deg, 0.0);  // the frames' tilt spread, which a pose may keep
+  EXPECT_EQ(g.tilt_tolerance_deg, g.sigma_tilt_deg);
   r = RunCli(common + " --last-frame 7 --out " + dir / "x.yaml");
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_NE(r.out.find("has frames 0 to 2"), std::string::npos) << r.out;

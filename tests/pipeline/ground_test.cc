@@ -164,6 +164,48 @@ TEST(GroundTest, TheSnapSetsHeightAndTiltAndKeepsHeadingAndPositionAlongTheRoad)
   EXPECT_LT(same.rotation.angularDistance(estimate.rotation), kExact);
 }
 
+// With a tilt tolerance the snap turns a plane tilted within it not at all and one tilted beyond it
+// onto the tolerance's edge, about the axis across the normal and camera_up; either way the
+// height ends at the rig's. Exact planes, so the checks are exact.
+TEST(GroundTest, ATiltWithinTheToleranceIsKeptAndOneBeyondItEndsAtItsEdge) {
+  GroundOptions o = Rig();
+  o.tilt_tolerance_deg = 0.2;
+  const Rigid3d estimate = RigPose(o, 1.0, -2.0, 30.0);
+  // The plane as the snapped camera sees it: normal R n, distance d - (R n) . t.
+  auto plane_after = [&](const GroundPlane& plane, const Rigid3d& snapped) {
+    const Rigid3d delta = snapped * estimate.Inverse();
+    GroundPlane out = plane;
+    out.normal = delta.rotation * plane.normal;
+    out.distance_m = plane.distance_m - out.normal.dot(delta.translation);
+    return out;
+  };
+  const Eigen::Vector3d up = o.CameraUp();
+  const Eigen::Vector3d across = up.unitOrthogonal();
+  for (const double tilt_deg : {0.1, 0.19, 0.5, 2.0}) {
+    GroundPlane plane;
+    plane.normal = Eigen::AngleAxisd(tilt_deg * kDeg, across) * up;
+    plane.distance_m = o.height_m + 0.07;
+    const Rigid3d snapped = SnapToGround(o, plane, estimate);
+    const GroundPlane after = plane_after(plane, snapped);
+    EXPECT_NEAR(after.distance_m, o.height_m, kExact) << tilt_deg;
+    const double expected_deg = std::min(tilt_deg, o.tilt_tolerance_deg);
+    EXPECT_NEAR(AngleDeg(after.normal, up), expected_deg, 1e-5) << tilt_deg;
+    // Turned towards camera_up in the plane of the two (no turn about camera_up itself).
+    EXPECT_NEAR(after.normal.dot(up.cross(plane.normal).normalized()), 0.0, kExact) << tilt_deg;
+    EXPECT_NEAR(snapped.rotation.angularDistance(estimate.rotation) / kDeg, tilt_deg - expected_deg,
+                1e-5)
+        << tilt_deg;
+  }
+  // A tolerance of 0 turns the normal onto camera_up.
+  o.tilt_tolerance_deg = 0.0;
+  GroundPlane plane;
+  plane.normal = Eigen::AngleAxisd(0.1 * kDeg, across) * up;
+  plane.distance_m = o.height_m;
+  EXPECT_LT(AngleDeg(plane_after(plane, SnapToGround(o, plane, estimate)).normal, up), 1e-5);
+  o.tilt_tolerance_deg = -0.1;
+  EXPECT_THROW(o.Check(), std::invalid_argument);
+}
+
 // The information form: (cov^-1 + H^T W H)^-1 computed directly agrees with the Woodbury form, the
 // constrained directions end near their sigmas, and the others keep their variance.
 TEST(GroundTest, TheGroundsInformationTightensTiltAndHeightOnly) {

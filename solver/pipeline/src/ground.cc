@@ -87,6 +87,7 @@ void GroundOptions::Check() const {
   CheckInRange("ground.ransac_iterations", ransac_iterations, 1, 100000);
   CheckInRange("ground.min_inliers", min_inliers, 3, 100000000);
   CheckInRange("ground.max_tilt_deg", max_tilt_deg, 0.0, 90.0);
+  CheckInRange("ground.tilt_tolerance_deg", tilt_tolerance_deg, 0.0, 90.0);
   CheckInRange("ground.sigma_height_m", sigma_height_m, 1e-4, 100.0);
   CheckInRange("ground.sigma_tilt_deg", sigma_tilt_deg, 1e-3, 90.0);
 }
@@ -146,12 +147,19 @@ std::optional<GroundPlane> FitGroundPlane(const GroundOptions& options,
 
 Rigid3d SnapToGround(const GroundOptions& options, const GroundPlane& plane,
                      const Rigid3d& cam_from_map) {
-  // p' = turn * p takes the plane's normal to camera_up; rotating about the camera centre keeps
-  // the height, which the shift then sets: a plane point ends at -height_m along camera_up.
+  // p' = turn * p takes the plane's normal to within the tolerance of camera_up, about the axis
+  // across both; rotating about the camera centre keeps the height, which the shift along the
+  // turned normal then sets: a plane point ends at -height_m along it.
   const Eigen::Vector3d up = options.CameraUp();
-  const Eigen::Quaterniond turn = Eigen::Quaterniond::FromTwoVectors(plane.normal, up);
+  const Eigen::AngleAxisd full(Eigen::Quaterniond::FromTwoVectors(plane.normal, up));
+  const double excess = full.angle() - options.tilt_tolerance_deg * kDegToRad;
+  const Eigen::Quaterniond turn = excess > 0.0
+                                      ? Eigen::Quaterniond(Eigen::AngleAxisd(excess, full.axis()))
+                                      : Eigen::Quaterniond::Identity();
+  const Eigen::Vector3d normal = turn * plane.normal;
   const Rigid3d turned(turn, Eigen::Vector3d::Zero());
-  const Rigid3d lifted(Eigen::Quaterniond::Identity(), -(options.height_m - plane.distance_m) * up);
+  const Rigid3d lifted(Eigen::Quaterniond::Identity(),
+                       -(options.height_m - plane.distance_m) * normal);
   return lifted * turned * cam_from_map;
 }
 

@@ -34,6 +34,12 @@ struct GroundOptions {
   int ransac_iterations = 200;  // fixed seed: the same points give the same plane
   int min_inliers = 20;         // fewer: no plane, the estimate is kept
   double max_tilt_deg = 5.0;    // a plane tilted further from camera_up is not the road
+  /// How far the estimate's tilt to the plane may lie from camera_up and be kept: the rig's own
+  /// tilt to the road changes this much between places (braking, camber; CalibrateGround's
+  /// sd_tilt_deg), so within it the plane cannot tell the estimate's tilt is wrong. Beyond it the
+  /// estimate is turned onto the tolerance's edge, the least turn that takes it within. 0: turned
+  /// to camera_up whole.
+  double tilt_tolerance_deg = 0.0;
   /// The rig's spread about its values (CalibrateGround's), as the information the step adds to
   /// the result's covariance.
   double sigma_height_m = 0.01;
@@ -51,6 +57,7 @@ struct GroundOptions {
     v("ransac_iterations", ransac_iterations);
     v("min_inliers", min_inliers);
     v("max_tilt_deg", max_tilt_deg);
+    v("tilt_tolerance_deg", tilt_tolerance_deg);
     v("sigma_height_m", sigma_height_m);
     v("sigma_tilt_deg", sigma_tilt_deg);
   }
@@ -75,8 +82,9 @@ struct GroundPlane {
 std::optional<GroundPlane> FitGroundPlane(const GroundOptions& options,
                                           const std::vector<Eigen::Vector3f>& points_in_cam);
 
-/// `cam_from_map` turned by the least rotation that takes `plane`'s normal to camera_up and
-/// moved along it to height_m above the plane: heading and position along the road stay.
+/// `cam_from_map` turned by the least rotation that takes `plane`'s normal to within
+/// tilt_tolerance_deg of camera_up (to camera_up itself with a tolerance of 0) and moved along the
+/// turned normal to height_m above the plane: heading and position along the road stay.
 Rigid3d SnapToGround(const GroundOptions& options, const GroundPlane& plane,
                      const Rigid3d& cam_from_map);
 
