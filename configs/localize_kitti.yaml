@@ -17,9 +17,9 @@ localizer:
   # The solve's covariance times this is what the result reports: on real frames the flow's errors
   # are correlated across the image far more than in simulation. Chosen on the raw drive's
   # validation block (seeds 1-9, 135 runs, the 30 flagged; docs/training.md, "The covariance's
-  # scale") so that the flagged frames' median NEES is about the consistent 5.35: 5.25 (4.48 with
-  # 3800, 5.70 with 2500; seeds 10-27, not used to choose it: 5.21).
-  covariance_scale: 2800
+  # scale") so that the flagged frames' median NEES is about the consistent 5.35: 5.32 (with the
+  # ground step's tilt tolerance below; 4.54 with 2800, 4.89 with 2300, 5.49 with 1900).
+  covariance_scale: 2000
 forward_search:
   # Before pass 3 the estimate moves along the camera's forward axis to where the network's flow
   # is shortest (docs/localizer.md, "The forward search"): the fine-tuned network hardly corrects
@@ -51,6 +51,7 @@ ground:
   height_m: 1.6803
   sigma_height_m: 0.0043
   sigma_tilt_deg: 0.192
+  tilt_tolerance_deg: 0.192       # the tilt spread as well: a pose within it keeps its tilt
 network:
   preset: cpu
 torch:

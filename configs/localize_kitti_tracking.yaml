@@ -40,10 +40,11 @@ localizer:
   flag_max_distance_from_prior_m: 0.52
   # The solve's covariance times this is what the result reports (along the forward axis, where
   # the pass keeps its start, prior_sigma_t_m stands for the start's spread). Chosen on the raw
-  # drive's validation block (9 seeds, 135 runs, the 45 flagged; docs/training.md, "The
+  # drive's validation block (9 seeds, 135 runs, the 41 flagged; docs/training.md, "The
   # covariance's scale") so that the flagged frames' median NEES is about the consistent 5.35:
-  # 5.13 (2730 with 1, 8.8 with 500, 6.1 with 1000).
-  covariance_scale: 2000
+  # 5.34 (with the ground step's tilt tolerance below; 4.26 with 2000, 4.68 with 1600, 5.14 with
+  # 1300).
+  covariance_scale: 1200
 # The road below the camera (docs/localizer.md, "The ground step"): after the last pass the
 # estimate's height, pitch and roll are set from the road plane in the map below it. The rig's
 # values are the raw drive's camera 2 (2011_09_26), measured by `lhmap calibrate-ground` on frames
@@ -58,6 +59,7 @@ ground:
   height_m: 1.6803
   sigma_height_m: 0.0043
   sigma_tilt_deg: 0.192
+  tilt_tolerance_deg: 0.192       # the tilt spread as well: a pose within it keeps its tilt
 network:
   preset: cpu
 torch:
