@@ -2,7 +2,8 @@
 // and how long it takes, on the frames of a KITTI-format sequence (docs/real_frames.md): per frame,
 // the map cropped below camera 2 at the truth as the localizer crops it, FitGroundPlane and
 // SnapToGround with a config's `ground` section (e.g. a localizer config, or what
-// `lhmap calibrate-ground` wrote), and the snap's step from the truth. Prints the medians, p95 and
+// `lhmap calibrate-ground` wrote), and the snap's step from the truth, for the truth as an
+// estimate from a solve and as one without. Prints the medians, p95 and
 // maxima over the frames, and the median time of crop + fit + snap (a timing app: run it on a
 // quiet machine, it warms up on the first frame).
 //
@@ -14,6 +15,7 @@
 #include <cstdio>
 #include <iostream>
 #include <optional>
+#include <string>
 
 #include "lhmap/core/config.h"
 #include "lhmap/core/kitti.h"
@@ -45,7 +47,9 @@ void Run(const Args& args) {
   const lhmap::Rigid3d cam_from_velo = seq.calibration().Cam2FromVelo();
   const lhmap::CropOptions crop = lhmap::pipeline::GroundCrop(options, cam_from_velo);
   const int last = args.last_frame < 0 ? static_cast<int>(seq.size()) - 1 : args.last_frame;
-  std::vector<double> step_m, step_deg, ms;
+  // The step from the truth for an estimate from a solve (a tilt within ground.tilt_tolerance_deg
+  // kept) and for one without a solve of its own (turned to camera_up whole).
+  std::vector<double> step_m[2], step_deg[2], ms;
   int without = 0;
   std::vector<Eigen::Vector3f> points;
   for (int i = args.first_frame; i <= last; ++i) {
@@ -55,7 +59,9 @@ void Run(const Args& args) {
     const std::optional<lhmap::pipeline::GroundPlane> plane =
         lhmap::pipeline::FitGroundPlane(options, points);
     const lhmap::Rigid3d snapped =
-        plane ? lhmap::pipeline::SnapToGround(options, *plane, truth) : truth;
+        plane ? lhmap::pipeline::SnapToGround(options, *plane, truth,
+                                              lhmap::pipeline::TiltSource::kSolve)
+              : truth;
     const double seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     if (i > args.first_frame) ms.push_back(1000.0 * seconds);  // the first warms up
@@ -63,17 +69,30 @@ void Run(const Args& args) {
       ++without;
       continue;
     }
-    const lhmap::PoseError e = lhmap::ComputePoseError(snapped, truth);
-    step_m.push_back(e.translation_m);
-    step_deg.push_back(e.rotation_deg);
+    const lhmap::Rigid3d whole =
+        lhmap::pipeline::SnapToGround(options, *plane, truth, lhmap::pipeline::TiltSource::kNone);
+    int k = 0;
+    for (const lhmap::Rigid3d& pose : {snapped, whole}) {
+      const lhmap::PoseError e = lhmap::ComputePoseError(pose, truth);
+      step_m[k].push_back(e.translation_m);
+      step_deg[k].push_back(e.rotation_deg);
+      ++k;
+    }
   }
-  std::printf(
-      "ground step at the truth, frames %d-%d of sequence %s: a plane at %zu, none at %d\n"
-      "step from the truth: median %.4f m / %.3f deg, p95 %.4f m / %.3f deg, max %.4f m / %.3f "
-      "deg\ncrop + fit + snap: median %.2f ms a frame\n",
-      args.first_frame, last, seq.sequence().c_str(), step_m.size(), without, Quantile(step_m, 0.5),
-      Quantile(step_deg, 0.5), Quantile(step_m, 0.95), Quantile(step_deg, 0.95),
-      Quantile(step_m, 1.0), Quantile(step_deg, 1.0), Quantile(ms, 0.5));
+  std::printf("ground step at the truth, frames %d-%d of sequence %s: a plane at %zu, none at %d\n",
+              args.first_frame, last, seq.sequence().c_str(), step_m[0].size(), without);
+  const std::string what[2] = {"an estimate from a solve (tilt_tolerance_deg " +
+                                   std::to_string(options.tilt_tolerance_deg) + ")",
+                               "an estimate without a solve (tilt turned whole)"};
+  for (int k = 0; k < 2; ++k) {
+    std::printf(
+        "step from the truth, %s: median %.4f m / %.3f deg, p95 %.4f m / %.3f deg, max "
+        "%.4f m / %.3f deg\n",
+        what[k].c_str(), Quantile(step_m[k], 0.5), Quantile(step_deg[k], 0.5),
+        Quantile(step_m[k], 0.95), Quantile(step_deg[k], 0.95), Quantile(step_m[k], 1.0),
+        Quantile(step_deg[k], 1.0));
+  }
+  std::printf("crop + fit + snap: median %.2f ms a frame\n", Quantile(ms, 0.5));
 }
 
 }  // namespace

@@ -144,7 +144,7 @@ TEST(GroundTest, TheSnapSetsHeightAndTiltAndKeepsHeadingAndPositionAlongTheRoad)
   ASSERT_GT(std::abs(HeightOf(estimate) - o.height_m), 0.1);
   const std::optional<GroundPlane> plane = FitGroundPlane(o, InCamera(world, estimate));
   ASSERT_TRUE(plane.has_value());
-  const Rigid3d snapped = SnapToGround(o, *plane, estimate);
+  const Rigid3d snapped = SnapToGround(o, *plane, estimate, TiltSource::kSolve);
   EXPECT_LT(TiltErrorDeg(o, snapped), kPlaneAngleDeg);
   EXPECT_NEAR(HeightOf(snapped), o.height_m, kPlaneHeightM);
   // The camera centre moved along the road's normal only, and the optical axis' heading stayed.
@@ -159,14 +159,15 @@ TEST(GroundTest, TheSnapSetsHeightAndTiltAndKeepsHeadingAndPositionAlongTheRoad)
   GroundPlane level;
   level.normal = o.CameraUp();
   level.distance_m = o.height_m;
-  const Rigid3d same = SnapToGround(o, level, estimate);
+  const Rigid3d same = SnapToGround(o, level, estimate, TiltSource::kSolve);
   EXPECT_LT(TranslationDistance(same, estimate), kExact);
   EXPECT_LT(same.rotation.angularDistance(estimate.rotation), kExact);
 }
 
-// With a tilt tolerance the snap turns a plane tilted within it not at all and one tilted beyond it
-// onto the tolerance's edge, about the axis across the normal and camera_up; either way the
-// height ends at the rig's. Exact planes, so the checks are exact.
+// With a tilt tolerance the snap of an estimate from a solve turns a plane tilted within it not at
+// all and one tilted beyond it onto the tolerance's edge, about the axis across the normal and
+// camera_up; an estimate without a solve is turned whole; either way the height ends at the rig's.
+// Exact planes, so the checks are exact.
 TEST(GroundTest, ATiltWithinTheToleranceIsKeptAndOneBeyondItEndsAtItsEdge) {
   GroundOptions o = Rig();
   o.tilt_tolerance_deg = 0.2;
@@ -185,10 +186,15 @@ TEST(GroundTest, ATiltWithinTheToleranceIsKeptAndOneBeyondItEndsAtItsEdge) {
     GroundPlane plane;
     plane.normal = Eigen::AngleAxisd(tilt_deg * kDeg, across) * up;
     plane.distance_m = o.height_m + 0.07;
-    const Rigid3d snapped = SnapToGround(o, plane, estimate);
+    const Rigid3d snapped = SnapToGround(o, plane, estimate, TiltSource::kSolve);
     const GroundPlane after = plane_after(plane, snapped);
     EXPECT_NEAR(after.distance_m, o.height_m, kExact) << tilt_deg;
     const double expected_deg = std::min(tilt_deg, o.tilt_tolerance_deg);
+    // An estimate without a solve of its own is turned onto camera_up whatever the tolerance.
+    const GroundPlane whole =
+        plane_after(plane, SnapToGround(o, plane, estimate, TiltSource::kNone));
+    EXPECT_NEAR(whole.distance_m, o.height_m, kExact) << tilt_deg;
+    EXPECT_LT(AngleDeg(whole.normal, up), 1e-5) << tilt_deg;
     EXPECT_NEAR(AngleDeg(after.normal, up), expected_deg, 1e-5) << tilt_deg;
     // Turned towards camera_up in the plane of the two (no turn about camera_up itself).
     EXPECT_NEAR(after.normal.dot(up.cross(plane.normal).normalized()), 0.0, kExact) << tilt_deg;
@@ -201,7 +207,9 @@ TEST(GroundTest, ATiltWithinTheToleranceIsKeptAndOneBeyondItEndsAtItsEdge) {
   GroundPlane plane;
   plane.normal = Eigen::AngleAxisd(0.1 * kDeg, across) * up;
   plane.distance_m = o.height_m;
-  EXPECT_LT(AngleDeg(plane_after(plane, SnapToGround(o, plane, estimate)).normal, up), 1e-5);
+  EXPECT_LT(
+      AngleDeg(plane_after(plane, SnapToGround(o, plane, estimate, TiltSource::kSolve)).normal, up),
+      1e-5);
   o.tilt_tolerance_deg = -0.1;
   EXPECT_THROW(o.Check(), std::invalid_argument);
 }

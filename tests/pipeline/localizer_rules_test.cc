@@ -658,6 +658,51 @@ TEST_F(LocalizerRulesTest, TheGroundStepSetsHeightAndTiltFromTheRoadBelow) {
   EXPECT_LT(TranslationDistance(none.cam_from_map, prior), kExact);
 }
 
+// ground.tilt_tolerance_deg: an estimate from a solve keeps a tilt to the road within the tolerance
+// of the rig's and is turned onto its edge beyond it; the network's direct pose (mode mlp: no
+// solve) is turned onto the rig's tilt whole. The rig's camera_up here lies 1 deg from the
+// street's true normal, so the step turns an estimate near the truth by about 1 deg when whole,
+// by the tolerance less from a solve.
+TEST_F(LocalizerRulesTest, TheTiltToleranceKeepsASolvesTiltButNotTheNetworksPose) {
+  constexpr double kRigOffDeg = 1.0, kToleranceDeg = 0.2;
+  constexpr double kNearTruthDeg = 0.3;  // the solve's (~0.15 deg here) and the plane's tilt errors
+  constexpr double kSamePlaneDeg = 1e-6;  // two snaps of one estimate on one plane
+  const Eigen::Vector3d up =
+      Eigen::AngleAxisd(kRigOffDeg * M_PI / 180.0, Eigen::Vector3d::UnitX()) *
+      Eigen::Vector3d(0.0, -1.0, 0.0);
+  auto ground_turn_deg = [](const LocalizationResult& r) {
+    return r.cam_from_map.rotation.angularDistance(r.passes.back().before_ground.rotation) * 180 /
+           M_PI;
+  };
+  LocalizerOptions o = Options();
+  o.ground.enabled = true;
+  o.ground.camera_up = {up.x(), up.y(), up.z()};
+  o.ground.height_m = 1.6;
+  o.ground.tilt_tolerance_deg = kToleranceDeg;
+  const Rigid3d prior = Shift(0.4, 0.0, 0.3);
+  const std::vector<test::ScriptedStep> script = {ToTruth(prior), test::ScriptedStep()};
+  const LocalizationResult kept = Run(o, script, prior);
+  ASSERT_TRUE(kept.success) << kept.reason;
+  ASSERT_TRUE(kept.passes.back().ground_snapped);
+  ASSERT_TRUE(kept.passes.back().solver_used && !kept.passes.back().held);
+  o.ground.tilt_tolerance_deg = 0.0;
+  const LocalizationResult whole = Run(o, script, prior);
+  ASSERT_LT(
+      TranslationDistance(whole.passes.back().before_ground, kept.passes.back().before_ground),
+      kExact);
+  EXPECT_NEAR(ground_turn_deg(whole), kRigOffDeg, kNearTruthDeg);
+  EXPECT_NEAR(ground_turn_deg(whole) - ground_turn_deg(kept), kToleranceDeg, kSamePlaneDeg);
+  // Mode mlp at the truth, the network saying "stay": no solve, so the tilt is turned whole
+  // whatever the tolerance.
+  o.mode = LocalizerMode::kMlp;
+  const LocalizationResult mlp_whole = Run(o, {test::ScriptedStep()}, Rigid3d());
+  o.ground.tilt_tolerance_deg = kToleranceDeg;
+  const LocalizationResult mlp = Run(o, {test::ScriptedStep()}, Rigid3d());
+  ASSERT_TRUE(mlp.passes.back().ground_snapped);
+  EXPECT_NEAR(ground_turn_deg(mlp), kRigOffDeg, kNearTruthDeg);
+  EXPECT_NEAR(ground_turn_deg(mlp), ground_turn_deg(mlp_whole), kSamePlaneDeg);
+}
+
 // forward_search.before_pass 3: before pass 3 the network's flow is queried from each start of the
 // scan (17 from -2 to 2 m), and pass 3 starts from the one whose flow is shortest (the camera
 // advanced by its offset); a flow that says "stay" everywhere keeps the estimate; MLP mode skips

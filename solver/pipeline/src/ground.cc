@@ -146,13 +146,14 @@ std::optional<GroundPlane> FitGroundPlane(const GroundOptions& options,
 }
 
 Rigid3d SnapToGround(const GroundOptions& options, const GroundPlane& plane,
-                     const Rigid3d& cam_from_map) {
+                     const Rigid3d& cam_from_map, TiltSource tilt_source) {
   // p' = turn * p takes the plane's normal to within the tolerance of camera_up, about the axis
   // across both; rotating about the camera centre keeps the height, which the shift along the
   // turned normal then sets: a plane point ends at -height_m along it.
   const Eigen::Vector3d up = options.CameraUp();
   const Eigen::AngleAxisd full(Eigen::Quaterniond::FromTwoVectors(plane.normal, up));
-  const double excess = full.angle() - options.tilt_tolerance_deg * kDegToRad;
+  const double tolerance_deg = tilt_source == TiltSource::kSolve ? options.tilt_tolerance_deg : 0.0;
+  const double excess = full.angle() - tolerance_deg * kDegToRad;
   const Eigen::Quaterniond turn = excess > 0.0
                                       ? Eigen::Quaterniond(Eigen::AngleAxisd(excess, full.axis()))
                                       : Eigen::Quaterniond::Identity();

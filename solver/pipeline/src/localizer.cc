@@ -588,7 +588,10 @@ void Localizer::SnapToRoad(Frame* frame, Rigid3d* estimate, PassResult* pass,
   pass->ground_snapped = plane.has_value();
   pass->ground_inliers = plane ? plane->inliers : 0;
   pass->before_ground = *estimate;
-  if (plane) *estimate = SnapToGround(options_.ground, *plane, *estimate);
+  // A pass that took its solve carries the image's tilt; a held pass, or one without a solve,
+  // the network's pose or its start.
+  const TiltSource tilt = pass->solver_used && !pass->held ? TiltSource::kSolve : TiltSource::kNone;
+  if (plane) *estimate = SnapToGround(options_.ground, *plane, *estimate, tilt);
   pass->cam_from_map = *estimate;
   const double seconds = SecondsSince(t0);
   pass->times.solver_s += seconds;

@@ -34,11 +34,13 @@ struct GroundOptions {
   int ransac_iterations = 200;  // fixed seed: the same points give the same plane
   int min_inliers = 20;         // fewer: no plane, the estimate is kept
   double max_tilt_deg = 5.0;    // a plane tilted further from camera_up is not the road
-  /// How far the estimate's tilt to the plane may lie from camera_up and be kept: the rig's own
-  /// tilt to the road changes this much between places (braking, camber; CalibrateGround's
-  /// sd_tilt_deg), so within it the plane cannot tell the estimate's tilt is wrong. Beyond it the
-  /// estimate is turned onto the tolerance's edge, the least turn that takes it within. 0: turned
-  /// to camera_up whole.
+  /// How far the tilt to the plane of an estimate from a solve may lie from camera_up and be
+  /// kept: the rig's own tilt to the road changes this much between places (braking, camber;
+  /// CalibrateGround's sd_tilt_deg), so within it the plane cannot tell that a tilt the image's
+  /// correspondences gave is wrong. Beyond it the estimate is turned onto the tolerance's edge,
+  /// the least turn that takes it within. An estimate without a solve of its own (a held pass's,
+  /// the network's direct pose) is turned to camera_up whole: its tilt is no evidence. 0: every
+  /// estimate turned to camera_up whole.
   double tilt_tolerance_deg = 0.0;
   /// The rig's spread about its values (CalibrateGround's), as the information the step adds to
   /// the result's covariance.
@@ -82,11 +84,14 @@ struct GroundPlane {
 std::optional<GroundPlane> FitGroundPlane(const GroundOptions& options,
                                           const std::vector<Eigen::Vector3f>& points_in_cam);
 
-/// `cam_from_map` turned by the least rotation that takes `plane`'s normal to within
-/// tilt_tolerance_deg of camera_up (to camera_up itself with a tolerance of 0) and moved along the
-/// turned normal to height_m above the plane: heading and position along the road stay.
+/// Whose tilt `cam_from_map` carries: a solve's (the image's correspondences') or none of its own.
+enum class TiltSource { kSolve, kNone };
+
+/// `cam_from_map` turned by the least rotation that takes `plane`'s normal to camera_up (from a
+/// solve: to within tilt_tolerance_deg of it) and moved along the turned normal to height_m above
+/// the plane: heading and position along the road stay.
 Rigid3d SnapToGround(const GroundOptions& options, const GroundPlane& plane,
-                     const Rigid3d& cam_from_map);
+                     const Rigid3d& cam_from_map, TiltSource tilt_source);
 
 /// `covariance` (docs/conventions.md's tangent: [rotation rad, translation m], a left increment)
 /// with the ground's information added: the two tilts by sigma_tilt_deg, the height by
