@@ -51,7 +51,7 @@ ground:
   height_m: 1.6803
   sigma_height_m: 0.0043
   sigma_tilt_deg: 0.192
-  tilt_tolerance_deg: 0.192       # the tilt spread as well: a pose within it keeps its tilt
+  tilt_tolerance_deg: 0.192       # the tilt spread as well: a solve's tilt within it is kept
 network:
   preset: cpu
 torch:
