@@ -76,8 +76,8 @@ std::string StageNotes(const std::vector<EvalRun>& runs) {
   for (const EvalRun& run : runs) {
     if (!run.has_ground || IsSameFramesRun(run)) continue;
     add(run.name +
-        ": the ground step set height and tilt (within ground.tilt_tolerance_deg) from the road "
-        "below the final estimate in " +
+        ": the ground step set height and tilt (a solve's tilt kept within "
+        "ground.tilt_tolerance_deg) from the road below the final estimate in " +
         Format("%.1f%%", 100 * run.ground_snapped_rate) + " of the frames.");
   }
   for (const EvalRun& run : runs) {
