@@ -40,8 +40,10 @@ std::vector<std::pair<cv::Point, float>> SelectInFrame(const MappingSample& m, L
                                                        int points_per_frame, int tile_px,
                                                        std::mt19937_64& rng) {
   std::vector<std::pair<cv::Point, float>> selected;
+  // The visible pixels: the random selection's candidates and the tiles' share (the network's top
+  // N needs neither).
   std::vector<cv::Point> visible;
-  cv::findNonZero(m.both_visible > 0, visible);
+  if (!net || tile_px > 0) cv::findNonZero(m.both_visible > 0, visible);
   if (!net) {
     if (points_per_frame >= 0) {
       std::shuffle(visible.begin(), visible.end(), rng);
