@@ -1,7 +1,7 @@
 # `lhmap localize` on real KITTI frames from a tracking prior (docs/real_frames.md): a start within
 # about +-0.3 m / +-1.5 deg, as a SLAM back-end's prediction gives it. configs/eval/kitti_tracking.yaml
-# includes these settings and measures them: the model fine-tuned on real frames, no forward
-# search; a pass keeps its start's position along the camera's forward axis; a pass whose flow
+# includes these settings and measures them: the model fine-tuned on real frames and again on a
+# tracking prior's range (models/posenet_kitti_tracking.ckpt), no forward search; a pass keeps its start's position along the camera's forward axis; a pass whose flow
 # solve fails the inlier check moves its camera centre only half its solve's way across that axis
 # (the network's direct pose is good to ~0.35 m there, worse than such a start) and turns halfway
 # to the network's orientation (~1.0 deg off, better than such a start). For the protocol's
@@ -9,7 +9,10 @@
 localizer:
   mode: hybrid
   passes: 3
-  models: [models/posenet_kitti.ckpt]
+  # posenet_kitti.ckpt fine-tuned again on +-0.3 m / +-1.5 deg starts alone (docs/training.md, "The
+  # real-frame model for a tracking prior"): pass 3 0.209 -> 0.201 m (not measurable), 0.41 ->
+  # 0.38 deg, 41 -> 60 of 135 runs flagged successful, none beyond 1 m.
+  models: [models/posenet_kitti_tracking.ckpt]
   resize_scale: 0.5
   hold_low_inlier_passes: true
   held_pass_takes_mlp: false
@@ -40,11 +43,10 @@ localizer:
   flag_max_distance_from_prior_m: 0.52
   # The solve's covariance times this is what the result reports (along the forward axis, where
   # the pass keeps its start, prior_sigma_t_m stands for the start's spread). Chosen on the raw
-  # drive's validation block (9 seeds, 135 runs, the 41 flagged; docs/training.md, "The
+  # drive's validation block (9 seeds, 135 runs, the 60 flagged; docs/training.md, "The
   # covariance's scale") so that the flagged frames' median NEES is about the consistent 5.35:
-  # 5.34 (with the ground step's tilt tolerance below; 4.26 with 2000, 4.68 with 1600, 5.14 with
-  # 1300).
-  covariance_scale: 1200
+  # 5.37 (5.59 with 1200, 5.49 with 1250, 5.41 with 1300).
+  covariance_scale: 1350
 # The road below the camera (docs/localizer.md, "The ground step"): after the last pass the
 # estimate's height, pitch and roll are set from the road plane in the map below it. The rig's
 # values are the raw drive's camera 2 (2011_09_26), measured by `lhmap calibrate-ground` on frames

@@ -3,7 +3,8 @@
 # of ../shared/data/kitti-raw-0009 is split into a training block (frames 0-35, sequence 91) and a
 # contiguous validation block (frames 36-50, sequence 92), laid out as KITTI odometry sequences of
 # links under $SPLIT, with the poses refined by scripts/real_drive.sh (run it first). Trains with
-# $TRAIN_CONFIG (configs/train/kitti_finetune.yaml; scripts/real_lhmap.sh sets the LHMap
+# $TRAIN_CONFIG (configs/train/kitti_finetune.yaml; configs/train/kitti_tracking_finetune.yaml
+# makes models/posenet_kitti_tracking.ckpt from its result; scripts/real_lhmap.sh sets the LHMap
 # network's); rerunning resumes from its checkpoint. Arguments go on to `lhmap train`.
 # Environment: DRIVE (../shared/data/kitti-raw-0009), REAL (out/real), SPLIT (data/real_split),
 # TRAIN_CONFIG.

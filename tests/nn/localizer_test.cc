@@ -44,6 +44,9 @@ PoseNetworkSource CpuNetworks(const PoseNetOptions& options = PoseNetOptions::Pr
 const std::string kShippedModel = std::string(LHMAP_SOURCE_DIR) + "/models/posenet_cpu.ckpt";
 // The same network fine-tuned on real frames (configs/eval/kitti.yaml, docs/training.md).
 const std::string kShippedKittiModel = std::string(LHMAP_SOURCE_DIR) + "/models/posenet_kitti.ckpt";
+// That one fine-tuned again for a tracking prior (configs/eval/kitti_tracking.yaml).
+const std::string kShippedKittiTrackingModel =
+    std::string(LHMAP_SOURCE_DIR) + "/models/posenet_kitti_tracking.ckpt";
 
 // One tiny sequence and its map for the whole suite (the simulation takes a few seconds).
 class LocalizerTest : public ::testing::Test {
@@ -255,8 +258,8 @@ TEST_F(LocalizerTest, GreyImagesReachTheNetwork) {
   // twice gives the same poses. The shipped model reads the image (an untrained network's pose
   // hardly depends on it: below float resolution with some BLAS kernels, e.g. OpenBLAS' Haswell
   // ones), so its MLP pose moves by far more than kImageEffect on any BLAS.
-  // Both shipped models (the fine-tuned one loads with the same network options).
-  for (const std::string& model : {kShippedModel, kShippedKittiModel}) {
+  // The shipped pose models (the fine-tuned ones load with the same network options).
+  for (const std::string& model : {kShippedModel, kShippedKittiModel, kShippedKittiTrackingModel}) {
     ASSERT_TRUE(std::filesystem::exists(model)) << model;
     LocalizerOptions o = ShippedOptions(LocalizerMode::kMlp);
     o.models = {model};

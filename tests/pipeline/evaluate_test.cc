@@ -240,6 +240,33 @@ TEST(LocalizerConfigTest, TheLocalizeConfigsHoldTheirEvaluationsSettings) {
   }
 }
 
+// Every model a shipped config names is in the repository (paths are relative to its root, where
+// the README's commands run), and the real-frame configs name the models fine-tuned for their
+// start (docs/training.md): a config that lost its model would fail only when a user runs it.
+TEST(LocalizerConfigTest, TheShippedConfigsNameModelsThatShip) {
+  namespace fs = std::filesystem;
+  const fs::path root(LHMAP_SOURCE_DIR);
+  auto models_of = [&](const std::string& name) {
+    Config config = Config::FromFile((root / "configs" / name).string());
+    LocalizerOptions o;
+    LoadLocalizerSections(config, &o);
+    return o.models;
+  };
+  for (const std::string name :
+       {"localize.yaml", "localize_kitti.yaml", "localize_kitti_tracking.yaml", "eval/demo.yaml",
+        "eval/val04.yaml", "eval/kitti.yaml", "eval/kitti_tracking.yaml", "eval/kitti00.yaml"}) {
+    const std::vector<std::string> models = models_of(name);
+    ASSERT_FALSE(models.empty()) << name;
+    for (const std::string& model : models) {
+      EXPECT_TRUE(fs::is_regular_file(root / model)) << name << " names " << model;
+    }
+  }
+  EXPECT_EQ(models_of("localize_kitti.yaml"),
+            std::vector<std::string>{"models/posenet_kitti.ckpt"});
+  EXPECT_EQ(models_of("localize_kitti_tracking.yaml"),
+            std::vector<std::string>{"models/posenet_kitti_tracking.ckpt"});
+}
+
 // The forward_search section is one of the localizer's: read, written back, and a bad value named.
 TEST(LocalizerConfigTest, TheForwardSearchSectionIsReadAndWritten) {
   Config config = Config::FromString(
