@@ -1,10 +1,11 @@
 # `lhmap localize` on real KITTI frames from a tracking prior (docs/real_frames.md): a start within
 # about +-0.3 m / +-1.5 deg, as a SLAM back-end's prediction gives it. configs/eval/kitti_tracking.yaml
 # includes these settings and measures them: the model fine-tuned on real frames and again on a
-# tracking prior's range (models/posenet_kitti_tracking.ckpt), no forward search; a pass keeps its start's position along the camera's forward axis; a pass whose flow
-# solve fails the inlier check moves its camera centre only half its solve's way across that axis
-# (the network's direct pose is good to ~0.35 m there, worse than such a start) and turns halfway
-# to the network's orientation (~1.0 deg off, better than such a start). For the protocol's
+# tracking prior's range (models/posenet_kitti_tracking.ckpt), no forward search; a pass keeps
+# its start's position along the camera's forward axis; a pass whose flow solve fails the inlier
+# check moves its camera centre only half its solve's way across that axis (the network's direct
+# pose is good to ~0.35 m there, worse than such a start) and turns halfway to the network's
+# orientation (~1.0 deg off, better than such a start). For the protocol's
 # +-2 m / +-10 deg use configs/localize_kitti.yaml.
 localizer:
   mode: hybrid

@@ -240,30 +240,35 @@ TEST(LocalizerConfigTest, TheLocalizeConfigsHoldTheirEvaluationsSettings) {
   }
 }
 
-// Every model a shipped config names is in the repository (paths are relative to its root, where
-// the README's commands run), and the real-frame configs name the models fine-tuned for their
-// start (docs/training.md): a config that lost its model would fail only when a user runs it.
+// Every model a shipped localize or eval config names is in the repository (paths are relative to
+// its root, where the README's commands run), and the real-frame configs name the models
+// fine-tuned for their start (docs/training.md): a config that lost its model would fail only
+// when a user runs it.
 TEST(LocalizerConfigTest, TheShippedConfigsNameModelsThatShip) {
   namespace fs = std::filesystem;
   const fs::path root(LHMAP_SOURCE_DIR);
-  auto models_of = [&](const std::string& name) {
-    Config config = Config::FromFile((root / "configs" / name).string());
+  auto models_of = [&](const fs::path& path) {
+    Config config = Config::FromFile(path.string());
     LocalizerOptions o;
     LoadLocalizerSections(config, &o);
     return o.models;
   };
-  for (const std::string name :
-       {"localize.yaml", "localize_kitti.yaml", "localize_kitti_tracking.yaml", "eval/demo.yaml",
-        "eval/val04.yaml", "eval/kitti.yaml", "eval/kitti_tracking.yaml", "eval/kitti00.yaml"}) {
-    const std::vector<std::string> models = models_of(name);
-    ASSERT_FALSE(models.empty()) << name;
-    for (const std::string& model : models) {
-      EXPECT_TRUE(fs::is_regular_file(root / model)) << name << " names " << model;
+  int checked = 0;
+  for (const fs::path& folder : {root / "configs", root / "configs" / "eval"}) {
+    for (const fs::directory_entry& e : fs::directory_iterator(folder)) {
+      const std::string name = e.path().filename().string();
+      if (e.path().extension() != ".yaml") continue;
+      if (folder == root / "configs" && name.rfind("localize", 0) != 0) continue;
+      for (const std::string& model : models_of(e.path())) {
+        EXPECT_TRUE(fs::is_regular_file(root / model)) << e.path() << " names " << model;
+        ++checked;
+      }
     }
   }
-  EXPECT_EQ(models_of("localize_kitti.yaml"),
+  EXPECT_GT(checked, 10);
+  EXPECT_EQ(models_of(root / "configs/localize_kitti.yaml"),
             std::vector<std::string>{"models/posenet_kitti.ckpt"});
-  EXPECT_EQ(models_of("localize_kitti_tracking.yaml"),
+  EXPECT_EQ(models_of(root / "configs/localize_kitti_tracking.yaml"),
             std::vector<std::string>{"models/posenet_kitti_tracking.ckpt"});
 }
 
