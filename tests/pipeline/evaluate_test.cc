@@ -256,8 +256,8 @@ TEST(LocalizerConfigTest, TheShippedConfigsNameModelsThatShip) {
   int checked = 0;
   for (const fs::path& folder : {root / "configs", root / "configs" / "eval"}) {
     for (const fs::directory_entry& e : fs::directory_iterator(folder)) {
-      const std::string name = e.path().filename().string();
       if (e.path().extension() != ".yaml") continue;
+      const std::string name = e.path().filename().string();
       if (folder == root / "configs" && name.rfind("localize", 0) != 0) continue;
       for (const std::string& model : models_of(e.path())) {
         EXPECT_TRUE(fs::is_regular_file(root / model)) << e.path() << " names " << model;

@@ -190,12 +190,12 @@ TEST(GroundTest, ATiltWithinTheToleranceIsKeptAndOneBeyondItEndsAtItsEdge) {
     const GroundPlane after = plane_after(plane, snapped);
     EXPECT_NEAR(after.distance_m, o.height_m, kExact) << tilt_deg;
     const double expected_deg = std::min(tilt_deg, o.tilt_tolerance_deg);
+    EXPECT_NEAR(AngleDeg(after.normal, up), expected_deg, 1e-5) << tilt_deg;
     // An estimate without a solve of its own is turned onto camera_up whatever the tolerance.
     const GroundPlane whole =
         plane_after(plane, SnapToGround(o, plane, estimate, TiltSource::kNone));
     EXPECT_NEAR(whole.distance_m, o.height_m, kExact) << tilt_deg;
     EXPECT_LT(AngleDeg(whole.normal, up), 1e-5) << tilt_deg;
-    EXPECT_NEAR(AngleDeg(after.normal, up), expected_deg, 1e-5) << tilt_deg;
     // Turned towards camera_up in the plane of the two (no turn about camera_up itself).
     EXPECT_NEAR(after.normal.dot(up.cross(plane.normal).normalized()), 0.0, kExact) << tilt_deg;
     EXPECT_NEAR(snapped.rotation.angularDistance(estimate.rotation) / kDeg, tilt_deg - expected_deg,
